@@ -1,0 +1,73 @@
+# Helpers shared by every module, tool and test. Keep all target conventions here.
+
+set(DFSLAM_EXPORT_TARGETS "" CACHE INTERNAL "")
+
+function(dfslam_set_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+  if(DFSLAM_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+# dfslam_add_library(<module> SRCS ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+# Creates target dfslam_<module> (alias dfslam::<module>), installed and exported.
+function(dfslam_add_library module)
+  cmake_parse_arguments(ARG "" "" "SRCS;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  set(target dfslam_${module})
+  add_library(${target} ${ARG_SRCS})
+  add_library(dfslam::${module} ALIAS ${target})
+  target_include_directories(${target}
+    PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+    PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${module})
+  dfslam_set_warnings(${target})
+  install(TARGETS ${target} EXPORT dfslamTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  set(DFSLAM_EXPORT_TARGETS ${DFSLAM_EXPORT_TARGETS} ${target} CACHE INTERNAL "")
+endfunction()
+
+# dfslam_add_tool(<name> SRCS ... DEPS ...): a thin main() over library calls, installed.
+function(dfslam_add_tool name)
+  cmake_parse_arguments(ARG "" "" "SRCS;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SRCS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  dfslam_set_warnings(${name})
+  install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endfunction()
+
+# dfslam_add_test_module(<module> [DEPS ...]): one GoogleTest binary per module built from
+# tests/<module>/*_test.cc, each test registered with CTest under the label <module>.
+function(dfslam_add_test_module module)
+  cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
+  file(GLOB srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cc")
+  if(NOT srcs)
+    return()
+  endif()
+  set(target dfslam_${module}_test)
+  add_executable(${target} ${srcs})
+  target_link_libraries(${target} PRIVATE dfslam_testing ${ARG_DEPS} GTest::gtest GTest::gmock)
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR})
+  dfslam_set_warnings(${target})
+  gtest_discover_tests(${target}
+    WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
+    PROPERTIES LABELS ${module}
+    DISCOVERY_TIMEOUT 60)
+endfunction()
+
+function(dfslam_install_package)
+  include(CMakePackageConfigHelpers)
+  install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/dfslam DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(EXPORT dfslamTargets NAMESPACE dfslam:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dfslam)
+  configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/dfslamConfig.cmake.in
+    ${PROJECT_BINARY_DIR}/dfslamConfig.cmake
+    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dfslam)
+  write_basic_package_version_file(${PROJECT_BINARY_DIR}/dfslamConfigVersion.cmake
+    VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+  install(FILES ${PROJECT_BINARY_DIR}/dfslamConfig.cmake
+                ${PROJECT_BINARY_DIR}/dfslamConfigVersion.cmake
+          DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dfslam)
+endfunction()

@@ -1,0 +1,26 @@
+// Small filesystem helpers that throw FileError with the path in the message.
+#ifndef DFSLAM_UTIL_FILE_H_
+#define DFSLAM_UTIL_FILE_H_
+
+#include <string>
+#include <vector>
+
+namespace dfslam {
+
+// Throws FileError unless `path` is an existing regular file. `what` says what the file is for
+// (e.g. "settings file"), and appears in the message.
+void RequireFile(const std::string& path, const std::string& what);
+// Throws FileError unless `path` is an existing directory.
+void RequireDirectory(const std::string& path, const std::string& what);
+// Reads the whole file; throws FileError if it cannot.
+std::string ReadFileToString(const std::string& path);
+// Writes atomically: to "<path>.tmp.<pid>" then rename(2). Throws FileError on failure.
+void WriteFileAtomically(const std::string& path, const std::string& contents);
+// Creates the directory and its parents if needed; throws FileError on failure.
+void MakeDirectories(const std::string& path);
+// "a/b" + "c" -> "a/b/c".
+std::string JoinPath(const std::string& a, const std::string& b);
+
+}  // namespace dfslam
+
+#endif  // DFSLAM_UTIL_FILE_H_

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Installs every build and test dependency of dfslam from Debian 12 packages.
+# Idempotent and non-interactive: packages already present are skipped, and apt is only
+# called when something is missing.
+#
+#   scripts/install_deps.sh             build + test dependencies
+#   scripts/install_deps.sh --training  also Python/PyTorch for scripts/train_tfeat.py
+set -euo pipefail
+
+packages=(
+  build-essential cmake ninja-build pkg-config git
+  libeigen3-dev libopencv-dev libceres-dev libsuitesparse-dev libflann-dev
+  libgoogle-glog-dev libgflags-dev libgtest-dev libgmock-dev
+  opencv-doc   # real image pairs with ground-truth homographies (graf1/graf3) for dfslam_descbench
+)
+training_packages=(python3 python3-numpy python3-torch python3-onnx python3-opencv)
+
+for arg in "$@"; do
+  case "$arg" in
+    --training) packages+=("${training_packages[@]}") ;;
+    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
+    *) echo "install_deps.sh: unknown option '$arg' (try --help)" >&2; exit 2 ;;
+  esac
+done
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install_deps.sh: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+sudo=""
+if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+echo "install_deps.sh: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$sudo apt-get update -qq
+$sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "install_deps.sh: done"

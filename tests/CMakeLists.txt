@@ -1,0 +1,15 @@
+# Shared test helpers (temporary folders, paths to optional real data, Eigen matchers).
+add_library(dfslam_testing STATIC testing/test_support.cc)
+target_include_directories(dfslam_testing PUBLIC ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(dfslam_testing PUBLIC dfslam::dfslam GTest::gtest)
+target_compile_definitions(dfslam_testing PUBLIC
+  DFSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  DFSLAM_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
+# One test binary per module: tests/<module>/*_test.cc (the layout mirrors src/).
+foreach(module IN ITEMS util geometry io eval synth feature vocabulary map match optim
+                        tracking mapping loop system install)
+  if(IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/${module}")
+    dfslam_add_test_module(${module} DEPS dfslam::dfslam GTest::gtest_main)
+  endif()
+endforeach()
