@@ -1,0 +1,76 @@
+// Feature extraction: one keypoint detector (FAST on a grid + quadtree, ORB-SLAM's scheme)
+// feeds every descriptor, so ORB and TFeat runs see exactly the same corners.
+//
+//   auto extractor = FeatureExtractor::Create(options);   // switches on options.descriptor
+//   Features f = extractor->Extract(gray);
+//
+// Keypoints are cv::KeyPoint in level-0 pixels (distorted, as detected) with:
+//   octave   = pyramid level, size = patch diameter at that level times its scale,
+//   angle    = intensity-centroid orientation in degrees [0, 360), response = FAST score.
+// Undistortion by the camera model is done by the caller (the SLAM Frame) with Camera.
+#ifndef DFSLAM_FEATURE_EXTRACTOR_H_
+#define DFSLAM_FEATURE_EXTRACTOR_H_
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "dfslam/feature/descriptors.h"
+#include "dfslam/feature/pyramid.h"
+
+namespace dfslam {
+
+struct DetectorOptions {
+  int num_features = 1000;  // ORBextractor.nFeatures: total over all levels
+  PyramidOptions pyramid;
+  int initial_fast_threshold = 20;  // ORBextractor.iniThFAST
+  int min_fast_threshold = 7;       // ORBextractor.minThFAST: fallback in low-texture cells
+  int cell_size = 30;               // FAST grid cell edge in level pixels
+  bool Check(std::string* why) const;
+};
+
+// Which TFeat executor runs the network.
+enum class TFeatExecutor {
+  kOpenCvDnn,  // reference: cv::dnn::readNetFromONNX
+  kNative,     // hand-optimised batched kernels with runtime CPU dispatch (checked at load)
+};
+
+struct TFeatOptions {
+  std::string model_path = "models/tfeat.onnx";  // ONNX, input Nx1x32x32 -> output Nx128
+  TFeatExecutor executor = TFeatExecutor::kNative;
+  int num_threads = 0;  // 0: all cores
+  bool Check(std::string* why) const;
+};
+
+struct FeatureExtractorOptions {
+  DescriptorType descriptor = DescriptorType::kOrb;
+  DetectorOptions detector;
+  TFeatOptions tfeat;  // used when descriptor == kTFeat
+  bool Check(std::string* why) const;
+};
+
+struct Features {
+  std::vector<cv::KeyPoint> keypoints;
+  Descriptors descriptors;  // one row per keypoint
+};
+
+class FeatureExtractor {
+ public:
+  virtual ~FeatureExtractor() = default;
+
+  // Throws SettingsError for invalid options and ModelError for a bad TFeat model.
+  static std::unique_ptr<FeatureExtractor> Create(const FeatureExtractorOptions& options);
+
+  // `gray` must be CV_8UC1 and non-empty (InvalidArgument otherwise). A uniform image gives
+  // no features, not an error.
+  virtual Features Extract(const cv::Mat& gray) = 0;
+  virtual DescriptorType descriptor_type() const = 0;
+  // Scale of each pyramid level (for the SLAM's sigma^2 and scale-invariance ranges).
+  virtual const std::vector<double>& level_scales() const = 0;
+};
+
+}  // namespace dfslam
+
+#endif  // DFSLAM_FEATURE_EXTRACTOR_H_
