@@ -8,8 +8,14 @@ target_compile_definitions(dfslam_testing PUBLIC
 
 # One test binary per module: tests/<module>/*_test.cc (the layout mirrors src/).
 foreach(module IN ITEMS util geometry io eval synth feature vocabulary map match optim
-                        tracking mapping loop system install)
+                        tracking mapping loop system)
   if(IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/${module}")
     dfslam_add_test_module(${module} DEPS dfslam::dfslam GTest::gtest_main)
   endif()
 endforeach()
+
+# The installed package works from an external project (find_package(dfslam)).
+add_test(NAME install.find_package
+  COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DWORK_DIR=${PROJECT_BINARY_DIR}/install_test -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
+set_tests_properties(install.find_package PROPERTIES LABELS install TIMEOUT 600)
