@@ -1,0 +1,250 @@
+// rgbd_odometry_tum: a frame-to-frame RGB-D visual odometry baseline on TUM-layout sequences.
+//
+// No map, no keyframes, no bundle adjustment: each frame is matched to the previous one with the
+// configured descriptor (ORB or TFeat, same FAST keypoints), the previous frame's keypoints are
+// lifted to 3D with its depth image, and the relative pose comes from PnP inside RANSAC. It is the
+// stand-in estimator of the quick start until the SLAM core lands, and a lower bound that the
+// SLAM must beat. Drift accumulates without bound by design.
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "dfslam/feature/extractor.h"
+#include "dfslam/feature/matcher.h"
+#include "dfslam/io/datasets.h"
+#include "dfslam/io/settings.h"
+#include "dfslam/io/trajectory_io.h"
+#include "dfslam/util/error.h"
+#include "dfslam/util/logging.h"
+#include "dfslam/util/timer.h"
+
+namespace dfslam {
+namespace {
+
+constexpr char kUsage[] = R"(usage: rgbd_odometry_tum SETTINGS SEQUENCE_DIR ASSOCIATIONS [options]
+
+Frame-to-frame RGB-D odometry baseline (no map, no BA) on a TUM-layout sequence.
+
+  SETTINGS       ORB-SLAM2-style settings YAML (Examples/RGB-D/TUM1.yaml, or the settings.yaml
+                 that dfslam_synth writes next to a rendered sequence)
+  SEQUENCE_DIR   folder with rgb/, depth/ and the association file
+  ASSOCIATIONS   association file ("t_rgb rgb/x.png t_depth depth/x.png" per line)
+
+options:
+  --descriptor orb|tfeat   override Descriptor.type of the settings
+  --model FILE             override Descriptor.model (TFeat ONNX)
+  --out FILE               trajectory output, TUM format (default: CameraTrajectory.txt);
+                           an existing file is not overwritten unless --overwrite is given
+  --overwrite              allow replacing --out
+  --max-frames N           stop after N frames (default: all)
+  -h, --help               this text
+
+Prints per-frame tracking statistics and the median time per frame. Exit status 1 on error.
+)";
+
+struct Args {
+  std::string settings, sequence, associations, out = "CameraTrajectory.txt", descriptor, model;
+  bool overwrite = false;
+  long max_frames = -1;
+};
+
+Args ParseArgs(int argc, char** argv) {
+  Args args;
+  std::vector<std::string> positional;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](const char* name) -> std::string {
+      if (i + 1 >= argc) throw InvalidArgument(std::string(name) + " needs a value");
+      return argv[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      std::exit(0);
+    } else if (a == "--descriptor") {
+      args.descriptor = value("--descriptor");
+    } else if (a == "--model") {
+      args.model = value("--model");
+    } else if (a == "--out") {
+      args.out = value("--out");
+    } else if (a == "--overwrite") {
+      args.overwrite = true;
+    } else if (a == "--max-frames") {
+      args.max_frames = std::atol(value("--max-frames").c_str());
+    } else if (!a.empty() && a[0] == '-') {
+      throw InvalidArgument("unknown option " + a + " (try --help)");
+    } else {
+      positional.push_back(a);
+    }
+  }
+  if (positional.size() != 3) throw InvalidArgument("expected SETTINGS SEQUENCE_DIR ASSOCIATIONS (try --help)");
+  args.settings = positional[0];
+  args.sequence = positional[1];
+  args.associations = positional[2];
+  return args;
+}
+
+FeatureExtractorOptions ExtractorOptionsFrom(const Settings& s) {
+  FeatureExtractorOptions options;
+  options.descriptor = s.descriptor;
+  options.detector.num_features = s.extractor.num_features;
+  options.detector.pyramid.num_levels = s.extractor.num_levels;
+  options.detector.pyramid.scale_factor = s.extractor.scale_factor;
+  options.detector.initial_fast_threshold = s.extractor.initial_fast_threshold;
+  options.detector.min_fast_threshold = s.extractor.min_fast_threshold;
+  options.tfeat.model_path = s.descriptor_model;
+  options.tfeat.executor = s.descriptor_executor == DescriptorExecutor::kOpenCv ? TFeatExecutor::kOpenCvDnn
+                                                                                : TFeatExecutor::kNative;
+  return options;
+}
+
+// One processed frame: features with undistorted pixels and (where depth is valid) 3D points.
+struct OdometryFrame {
+  Features features;
+  std::vector<cv::Point2f> undistorted;
+  std::vector<cv::Point3f> point_in_cam;  // z <= 0 when the depth is missing
+};
+
+OdometryFrame ProcessFrame(FeatureExtractor& extractor, const Settings& s, const DatasetFrame& frame) {
+  cv::Mat gray;
+  if (frame.image.channels() == 3) {
+    cv::cvtColor(frame.image, gray, s.rgb ? cv::COLOR_RGB2GRAY : cv::COLOR_BGR2GRAY);
+  } else {
+    gray = frame.image;
+  }
+  OdometryFrame out;
+  out.features = extractor.Extract(gray);
+  const Camera& cam = s.camera;
+  for (const cv::KeyPoint& kp : out.features.keypoints) {
+    const Eigen::Vector2d u = cam.UndistortPixel(Eigen::Vector2d(kp.pt.x, kp.pt.y));
+    out.undistorted.emplace_back(static_cast<float>(u.x()), static_cast<float>(u.y()));
+    const int x = cvRound(kp.pt.x), y = cvRound(kp.pt.y);
+    double z = 0.0;
+    if (x >= 0 && y >= 0 && x < frame.second.cols && y < frame.second.rows) {
+      z = frame.second.at<uint16_t>(y, x) / cam.depth_map_factor;
+    }
+    const Eigen::Vector3d p = cam.Unproject(u, z);
+    out.point_in_cam.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(z));
+  }
+  return out;
+}
+
+// Relative pose cur_from_prev by PnP RANSAC on matches prev(3D) -> cur(2D). False if too few inliers.
+bool EstimateMotion(const OdometryFrame& prev, const OdometryFrame& cur, const Settings& s,
+                    Rigid3d* cur_from_prev, int* inliers_out) {
+  MatcherOptions mo;
+  mo.ratio = static_cast<float>(s.Matcher().ratio);
+  mo.mutual = true;
+  mo.max_distance = static_cast<float>(s.Matcher().loose);
+  const std::vector<cv::DMatch> matches = MatchDescriptors(prev.features.descriptors, cur.features.descriptors, mo);
+  std::vector<cv::Point3f> object;
+  std::vector<cv::Point2f> image;
+  for (const cv::DMatch& m : matches) {
+    const cv::Point3f& p = prev.point_in_cam[m.queryIdx];
+    if (p.z <= 0.1f || p.z > 10.0f) continue;
+    object.push_back(p);
+    image.push_back(cur.undistorted[m.trainIdx]);
+  }
+  *inliers_out = 0;
+  if (object.size() < 12) return false;
+  cv::Mat K;
+  cv::eigen2cv(s.camera.K(), K);
+  cv::Mat rvec, tvec, inliers;
+  const bool ok = cv::solvePnPRansac(object, image, K, cv::noArray(), rvec, tvec, false, 200, 2.0f, 0.999,
+                                     inliers, cv::SOLVEPNP_EPNP);
+  *inliers_out = inliers.rows;
+  if (!ok || inliers.rows < 12) return false;
+  // Refine on the inliers only.
+  std::vector<cv::Point3f> in_obj;
+  std::vector<cv::Point2f> in_img;
+  for (int i = 0; i < inliers.rows; ++i) {
+    in_obj.push_back(object[inliers.at<int>(i)]);
+    in_img.push_back(image[inliers.at<int>(i)]);
+  }
+  cv::solvePnPRefineLM(in_obj, in_img, K, cv::noArray(), rvec, tvec);
+  cv::Mat r;
+  cv::Rodrigues(rvec, r);
+  Eigen::Matrix3d rot;
+  Eigen::Vector3d t;
+  cv::cv2eigen(r, rot);
+  cv::cv2eigen(tvec, t);
+  *cur_from_prev = Rigid3d(Eigen::Quaterniond(rot), t);
+  return true;
+}
+
+int Run(const Args& args) {
+  Settings settings = LoadSettings(args.settings, SensorType::kRgbd);
+  if (!args.descriptor.empty()) {
+    const auto type = ParseDescriptorType(args.descriptor);
+    if (!type) throw InvalidArgument("--descriptor: expected orb or tfeat, got '" + args.descriptor + "'");
+    settings.descriptor = *type;
+  }
+  if (!args.model.empty()) settings.descriptor_model = args.model;
+  if (!args.overwrite && std::ifstream(args.out).good()) {
+    throw FileError(DescribeProblem(args.out, "--out", "exists; pass --overwrite to replace it"));
+  }
+  const TumReader reader = TumReader::Rgbd(args.sequence, args.associations);
+  auto extractor = FeatureExtractor::Create(ExtractorOptionsFrom(settings));
+  std::printf("rgbd_odometry_tum: %zu frames, descriptor %s, %d features\n", reader.size(),
+              DescriptorTypeName(settings.descriptor), settings.extractor.num_features);
+
+  Trajectory trajectory;
+  Rigid3d world_from_cam;
+  Rigid3d last_motion;  // cur_from_prev of the previous step (constant-velocity fallback)
+  OdometryFrame prev;
+  std::vector<double> frame_ms;
+  int failures = 0;
+  const size_t n = args.max_frames > 0 ? std::min<size_t>(reader.size(), args.max_frames) : reader.size();
+  for (size_t i = 0; i < n; ++i) {
+    const DatasetFrame frame = reader.Read(i);
+    Timer timer;
+    OdometryFrame cur = ProcessFrame(*extractor, settings, frame);
+    if (i > 0) {
+      Rigid3d cur_from_prev;
+      int inliers = 0;
+      if (EstimateMotion(prev, cur, settings, &cur_from_prev, &inliers)) {
+        last_motion = cur_from_prev;
+      } else {
+        ++failures;
+        cur_from_prev = last_motion;
+      }
+      world_from_cam = world_from_cam * cur_from_prev.Inverse();
+    }
+    frame_ms.push_back(timer.ElapsedMs());
+    trajectory.push_back({frame.timestamp, world_from_cam});
+    prev = std::move(cur);
+    if ((i + 1) % 50 == 0 || i + 1 == n) {
+      std::fprintf(stderr, "\r  frame %zu / %zu", i + 1, n);
+      std::fflush(stderr);
+    }
+  }
+  std::fprintf(stderr, "\n");
+  WriteTrajectory(args.out, trajectory, TrajectoryFormat::kTum);
+  const SampleStats stats = Summarize(frame_ms);
+  std::printf("frames %zu, motion-estimation failures %d (constant velocity used)\n", n, failures);
+  std::printf("time per frame: median %.1f ms, mean %.1f ms, max %.1f ms\n", stats.median, stats.mean, stats.max);
+  std::printf("trajectory written to %s\n", args.out.c_str());
+  return 0;
+}
+
+}  // namespace
+}  // namespace dfslam
+
+int main(int argc, char** argv) {
+  dfslam::InitLogging(argv[0]);
+  try {
+    return dfslam::Run(dfslam::ParseArgs(argc, argv));
+  } catch (const dfslam::Error& e) {
+    std::fprintf(stderr, "rgbd_odometry_tum: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rgbd_odometry_tum: unexpected error: %s\n", e.what());
+    return 1;
+  }
+}
