@@ -1,0 +1,156 @@
+#include "dfslam/optim/synthetic_scene.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <glog/logging.h>
+
+namespace dfslam {
+
+bool SyntheticSceneOptions::Check(std::string* why) const {
+  auto fail = [why](const char* message) {
+    if (why != nullptr) *why = message;
+    return false;
+  };
+  if (num_cameras < 1 || num_points < 0) return fail("SyntheticSceneOptions: bad counts");
+  if (observations_per_point < 1) {
+    return fail("SyntheticSceneOptions.observations_per_point must be >= 1");
+  }
+  if (!(distance > box_size) || !(box_size > 0.0)) {
+    return fail("SyntheticSceneOptions: need distance > box_size > 0");
+  }
+  if (pixel_noise < 0.0 || scale_factor < 1.0 || num_levels < 1 || max_octave < 0 ||
+      max_octave >= num_levels) {
+    return fail("SyntheticSceneOptions: bad noise or pyramid settings");
+  }
+  if (outlier_fraction < 0.0 || outlier_fraction > 1.0) {
+    return fail("SyntheticSceneOptions.outlier_fraction must be in [0, 1]");
+  }
+  return true;
+}
+
+namespace {
+
+Eigen::Vector3d RandomUnitVector(Random* random) {
+  Eigen::Vector3d v(random->Gaussian(), random->Gaussian(), random->Gaussian());
+  return v.norm() > 1e-12 ? Eigen::Vector3d(v.normalized()) : Eigen::Vector3d::UnitX();
+}
+
+// cam_from_world of a camera at `position` looking at the origin, image y along world +y.
+Rigid3d LookAtOrigin(const Eigen::Vector3d& position) {
+  const Eigen::Vector3d z = (-position).normalized();
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitY().cross(z).normalized();
+  const Eigen::Vector3d y = z.cross(x);
+  Eigen::Matrix3d world_from_cam_rotation;
+  world_from_cam_rotation << x, y, z;
+  const Rigid3d world_from_cam(Eigen::Quaterniond(world_from_cam_rotation), position);
+  return world_from_cam.Inverse();
+}
+
+void AddObservations(const SyntheticSceneOptions& options, int point_index, Random* random,
+                     SyntheticScene* scene) {
+  const Eigen::Vector3d& point = scene->points_in_world[point_index];
+  std::vector<int> visible;
+  for (int c = 0; c < options.num_cameras; ++c) {
+    const Eigen::Vector3d x_cam = scene->cam_from_world[c] * point;
+    if (x_cam.z() > 0.1 && scene->camera.InImage(scene->camera.Project(x_cam), 5.0)) {
+      visible.push_back(c);
+    }
+  }
+  std::shuffle(visible.begin(), visible.end(), random->engine());
+  if (static_cast<int>(visible.size()) > options.observations_per_point) {
+    visible.resize(options.observations_per_point);
+  }
+  std::sort(visible.begin(), visible.end());
+  for (int c : visible) {
+    const Eigen::Vector3d x_cam = scene->cam_from_world[c] * point;
+    ReprojectionObservation obs;
+    obs.pose_index = c;
+    obs.point_index = point_index;
+    obs.octave = random->UniformInt(0, options.max_octave);
+    const double sigma = options.pixel_noise * std::pow(options.scale_factor, obs.octave);
+    const Eigen::Vector2d ideal = scene->camera.Project(x_cam);
+    obs.pixel = ideal + Eigen::Vector2d(random->Gaussian(0, sigma), random->Gaussian(0, sigma));
+    if (options.stereo) {
+      obs.right_x = scene->camera.RightX(ideal.x(), x_cam.z()) + random->Gaussian(0, sigma);
+    }
+    bool outlier = random->Uniform() < options.outlier_fraction;
+    if (outlier) {
+      const double angle = random->Uniform(0.0, 2.0 * M_PI);
+      const Eigen::Vector2d offset =
+          random->Uniform(20.0, 60.0) * Eigen::Vector2d(std::cos(angle), std::sin(angle));
+      obs.pixel += offset;
+      if (options.stereo) obs.right_x = std::max(0.0, obs.right_x + offset.x());
+    }
+    scene->observations.push_back(obs);
+    scene->observation_is_outlier.push_back(outlier);
+  }
+}
+
+}  // namespace
+
+SyntheticScene MakeSyntheticScene(const SyntheticSceneOptions& options) {
+  std::string why;
+  CHECK(options.Check(&why)) << why;
+  Random random(options.seed);
+  SyntheticScene scene;
+  scene.camera.width = 640;
+  scene.camera.height = 480;
+  scene.camera.fx = scene.camera.fy = 500.0;
+  scene.camera.cx = 320.0;
+  scene.camera.cy = 240.0;
+  scene.camera.bf = options.stereo ? 40.0 : 0.0;
+  scene.level_sigma2 = MakeLevelSigma2(options.scale_factor, options.num_levels);
+
+  const double arc = options.arc_degrees * M_PI / 180.0;
+  for (int c = 0; c < options.num_cameras; ++c) {
+    const double t = options.num_cameras > 1 ? c / (options.num_cameras - 1.0) - 0.5 : 0.0;
+    const double angle = arc * t;
+    const Eigen::Vector3d position(options.distance * std::sin(angle),
+                                   0.3 * std::sin(5.0 * angle),  // a little height variation
+                                   -options.distance * std::cos(angle));
+    scene.cam_from_world.push_back(LookAtOrigin(position));
+  }
+  const double half = 0.5 * options.box_size;
+  for (int p = 0; p < options.num_points; ++p) {
+    scene.points_in_world.emplace_back(random.Uniform(-half, half), random.Uniform(-half, half),
+                                       random.Uniform(-half, half));
+  }
+  for (int p = 0; p < options.num_points; ++p) AddObservations(options, p, &random, &scene);
+  return scene;
+}
+
+std::vector<PoseObservation> SyntheticScene::PoseObservationsOf(int camera_index,
+                                                                std::vector<bool>* is_outlier) const {
+  std::vector<PoseObservation> result;
+  if (is_outlier != nullptr) is_outlier->clear();
+  for (size_t i = 0; i < observations.size(); ++i) {
+    const ReprojectionObservation& obs = observations[i];
+    if (obs.pose_index != camera_index) continue;
+    PoseObservation pose_obs;
+    pose_obs.pixel = obs.pixel;
+    pose_obs.right_x = obs.right_x;
+    pose_obs.octave = obs.octave;
+    pose_obs.point_in_world = points_in_world[obs.point_index];
+    result.push_back(pose_obs);
+    if (is_outlier != nullptr) is_outlier->push_back(observation_is_outlier[i]);
+  }
+  return result;
+}
+
+Rigid3d PerturbPose(const Rigid3d& b_from_a, double rotation_degrees, double translation,
+                    Random* random) {
+  const Eigen::Quaterniond delta(
+      Eigen::AngleAxisd(rotation_degrees * M_PI / 180.0, RandomUnitVector(random)));
+  const Rigid3d perturbation(delta, translation * RandomUnitVector(random));
+  return perturbation * b_from_a;
+}
+
+void PerturbPoints(double sigma, Random* random, std::vector<Eigen::Vector3d>* points) {
+  for (Eigen::Vector3d& p : *points) {
+    p += Eigen::Vector3d(random->Gaussian(0, sigma), random->Gaussian(0, sigma),
+                         random->Gaussian(0, sigma));
+  }
+}
+
+}  // namespace dfslam
