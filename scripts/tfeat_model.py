@@ -1,0 +1,235 @@
+"""TFeat network, the .dfpatch reader, the patch normalisation and the validation metrics.
+
+Shared by scripts/train_tfeat.py (and usable on its own, e.g. to look at a dataset). The
+conventions here must match the C++ side exactly:
+  - include/dfslam/feature/patch.h: a patch is 32x32 uint8 grey levels; the network input is
+        (p - p.mean()) / (p.std(unbiased=False) + 1.0)      per patch, in grey levels;
+  - include/dfslam/feature/tfeat_model.h: conv 7x7x32, tanh, max-pool 2x2, conv 6x6x64, tanh,
+    flatten (channel-major), fully connected 4096 -> 128; the unit-length L2 normalisation is
+    done outside the exported graph;
+  - tools/make_patches/patch_dataset.h: the .dfpatch file layout (also docs/training.md).
+"""
+
+import dataclasses
+import struct
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+PATCH_SIZE = 32
+PATCH_PIXELS = PATCH_SIZE * PATCH_SIZE
+PATCH_STD_EPSILON = 1.0  # kPatchStdEpsilon in patch.h, grey levels
+DESCRIPTOR_DIMS = 128
+MAGIC = b"DFPATCH1"
+HEADER_BYTES = 64
+
+
+class TFeat(nn.Module):
+    """TFeat (Balntas et al., BMVC 2016) as dfslam runs it; forward() returns raw 128-D outputs.
+
+    Use descriptors() for the unit-length vectors that dfslam compares.
+    """
+
+    def __init__(self):
+        super().__init__()
+        self.conv1 = nn.Conv2d(1, 32, kernel_size=7)
+        self.pool = nn.MaxPool2d(kernel_size=2, stride=2)
+        self.conv2 = nn.Conv2d(32, 64, kernel_size=6)
+        self.fc = nn.Linear(64 * 8 * 8, DESCRIPTOR_DIMS)
+
+    def forward(self, x):
+        x = self.pool(torch.tanh(self.conv1(x)))
+        x = torch.tanh(self.conv2(x))
+        return self.fc(torch.flatten(x, 1))
+
+    def descriptors(self, x):
+        return F.normalize(self.forward(x), p=2.0, dim=1, eps=1e-10)
+
+
+def normalize_patches(patches):
+    """uint8 or float patches (N, 32, 32) or (N, 1, 32, 32), grey levels -> (N, 1, 32, 32) input.
+
+    Exactly patch.h's NormalizePatch: (p - mean) / (population std + 1.0), per patch.
+    """
+    x = patches.to(torch.float32).reshape(-1, 1, PATCH_SIZE, PATCH_SIZE)
+    flat = x.reshape(x.shape[0], -1)
+    # In double, as the C++ side, then back to float.
+    mean = flat.double().mean(dim=1)
+    std = flat.double().std(dim=1, unbiased=False)
+    out = (flat.double() - mean[:, None]) / (std[:, None] + PATCH_STD_EPSILON)
+    return out.to(torch.float32).reshape(-1, 1, PATCH_SIZE, PATCH_SIZE)
+
+
+@dataclasses.dataclass
+class PatchSet:
+    """A .dfpatch file in memory. Patches are sorted by point id."""
+
+    patches: np.ndarray  # (N, 32, 32) uint8
+    point_id: np.ndarray  # (N,) int32
+    source_id: np.ndarray
+    scene_id: np.ndarray
+    view_id: np.ndarray  # (N,) int16
+    octave: np.ndarray
+    geometry: np.ndarray  # (N, 3) float32: x, y, angle
+    sources: list
+    num_points: int
+    num_scenes: int
+
+    @property
+    def num_patches(self):
+        return int(self.patches.shape[0])
+
+    def point_ranges(self):
+        """(start, count) per point id, as two int64 arrays of length num_points."""
+        counts = np.bincount(self.point_id, minlength=self.num_points).astype(np.int64)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+        return starts, counts
+
+
+def read_patch_set(path):
+    with open(path, "rb") as f:
+        raw = f.read()
+    if len(raw) < HEADER_BYTES or raw[:8] != MAGIC:
+        raise ValueError(f"{path}: not a DFPATCH1 patch file")
+    version, patch_size, n, points, sources, scenes = struct.unpack_from("<IIQQII", raw, 8)
+    if version != 1 or patch_size != PATCH_SIZE:
+        raise ValueError(f"{path}: version {version} / patch_size {patch_size} unsupported")
+    off = HEADER_BYTES
+
+    def take(dtype, count):
+        nonlocal off
+        dtype = np.dtype(dtype)
+        if off + dtype.itemsize * count > len(raw):
+            raise ValueError(f"{path}: file is truncated")
+        a = np.frombuffer(raw, dtype=dtype, count=count, offset=off)
+        off += dtype.itemsize * count
+        return a
+
+    patches = take(np.uint8, n * PATCH_PIXELS).reshape(n, PATCH_SIZE, PATCH_SIZE)
+    point_id = take("<i4", n)
+    source_id = take("<i4", n)
+    scene_id = take("<i4", n)
+    view_id = take("<i2", n)
+    octave = take("<i2", n)
+    geometry = take("<f4", 3 * n).reshape(n, 3)
+    names = []
+    for _ in range(sources):
+        (length,) = struct.unpack_from("<I", raw, off)
+        off += 4
+        names.append(raw[off:off + length].decode("utf-8"))
+        off += length
+    if n and (np.any(np.diff(point_id) < 0) or point_id[0] < 0 or point_id[-1] >= points):
+        raise ValueError(f"{path}: point ids are not sorted or out of range")
+    return PatchSet(patches, point_id, source_id, scene_id, view_id, octave, geometry, names,
+                    int(points), int(scenes))
+
+
+def write_patch_set(path, patches, point_id, source_id=None, sources=("synthetic",)):
+    """Writes a minimal .dfpatch (used by the checks to hand patches to the C++ tools)."""
+    n = int(patches.shape[0])
+    point_id = np.asarray(point_id, dtype="<i4")
+    zeros32 = np.zeros(n, dtype="<i4")
+    source_id = zeros32 if source_id is None else np.asarray(source_id, dtype="<i4")
+    header = MAGIC + struct.pack("<IIQQII", 1, PATCH_SIZE, n, int(point_id.max(initial=-1)) + 1,
+                                 len(sources), 1)
+    header += b"\0" * (HEADER_BYTES - len(header))
+    with open(path, "wb") as f:
+        f.write(header)
+        f.write(np.ascontiguousarray(patches, dtype=np.uint8).tobytes())
+        f.write(point_id.tobytes())
+        f.write(source_id.tobytes())
+        f.write(zeros32.tobytes())  # scene_id
+        f.write(np.zeros(n, "<i2").tobytes())  # view_id
+        f.write(np.zeros(n, "<i2").tobytes())  # octave
+        f.write(np.zeros(3 * n, "<f4").tobytes())
+        for s in sources:
+            b = s.encode("utf-8")
+            f.write(struct.pack("<I", len(b)) + b)
+
+
+@torch.no_grad()
+def describe(model, patches_uint8, batch=2048, device="cpu"):
+    """Unit descriptors (N, 128) float32 numpy of uint8 patches (N, 32, 32)."""
+    model.eval()
+    out = []
+    for i in range(0, len(patches_uint8), batch):
+        x = normalize_patches(torch.from_numpy(np.asarray(patches_uint8[i:i + batch])))
+        out.append(model.descriptors(x.to(device)).cpu())
+    if not out:
+        return np.zeros((0, DESCRIPTOR_DIMS), np.float32)
+    return torch.cat(out).numpy()
+
+
+def fpr_at_95_tpr(pos_dist, neg_dist):
+    """False positive rate at the distance threshold that accepts 95% of the positives."""
+    threshold = np.quantile(pos_dist, 0.95)
+    return float(np.mean(neg_dist <= threshold))
+
+
+def average_precision(correct_sorted):
+    """AP of a ranked list of booleans (HPatches matching task style)."""
+    correct_sorted = np.asarray(correct_sorted, dtype=np.float64)
+    if correct_sorted.size == 0:
+        return 0.0
+    hits = np.cumsum(correct_sorted)
+    precision = hits / np.arange(1, correct_sorted.size + 1)
+    total = correct_sorted.sum()
+    return float((precision * correct_sorted).sum() / total) if total > 0 else 0.0
+
+
+def evaluate(model, data, rng, max_points=4000, device="cpu"):
+    """Validation metrics on a PatchSet: FPR95 (verification) and matching mAP.
+
+    FPR95: one positive pair per point (two of its views at random) and as many negative pairs
+    (the first patch against the second patch of another random point).
+    Matching mAP (HPatches matching style): for every scene and view k > 0, each reference
+    patch (view 0) with an observation in view k is a query against all patches of view k in
+    that scene; its nearest neighbour is correct if it is the same point; the queries sorted by
+    distance give an AP; mAP is the mean over (scene, view) pairs.
+    """
+    starts, counts = data.point_ranges()
+    # Whole scenes, in random order, until max_points points: matching needs every patch of a
+    # scene's views, so scenes are never cut into.
+    point_scene = data.scene_id[starts]
+    scene_points = np.bincount(point_scene, minlength=data.num_scenes)
+    order = rng.permutation(data.num_scenes)
+    taken = order[:max(1, int(np.searchsorted(np.cumsum(scene_points[order]), max_points) + 1))]
+    chosen = np.isin(point_scene, taken)
+    points = np.nonzero(chosen)[0]
+    first = starts[points]
+    second = starts[points] + 1 + (rng.random(len(points)) * (counts[points] - 1)).astype(np.int64)
+    idx = np.nonzero(chosen[data.point_id])[0]
+    desc = describe(model, data.patches[idx], device=device)
+    where = np.full(data.num_patches, -1, np.int64)
+    where[idx] = np.arange(len(idx))
+    a, b = desc[where[first]], desc[where[second]]
+    pos = np.linalg.norm(a - b, axis=1)
+    shift = 1 + rng.integers(0, max(1, len(points) - 1), size=len(points))
+    other = (np.arange(len(points)) + shift) % len(points)
+    neg = np.linalg.norm(a - b[other], axis=1)
+    fpr95 = fpr_at_95_tpr(pos, neg)
+
+    aps = []
+    scene = data.scene_id[idx]
+    view = data.view_id[idx]
+    pid = data.point_id[idx]
+    for s in np.unique(scene):
+        in_scene = np.nonzero(scene == s)[0]
+        ref = in_scene[view[in_scene] == 0]
+        for k in np.unique(view[in_scene]):
+            if k == 0:
+                continue
+            db = in_scene[view[in_scene] == k]
+            queries = ref[np.isin(pid[ref], pid[db])]
+            if len(queries) < 2:
+                continue
+            d = torch.cdist(torch.from_numpy(desc[queries]), torch.from_numpy(desc[db])).numpy()
+            nn_idx = d.argmin(axis=1)
+            nn_dist = d[np.arange(len(queries)), nn_idx]
+            correct = pid[db][nn_idx] == pid[queries]
+            aps.append(average_precision(correct[np.argsort(nn_dist, kind="stable")]))
+    mean_ap = float(np.mean(aps)) if aps else 0.0
+    return {"fpr95": fpr95, "map": mean_ap, "pos_mean": float(pos.mean()),
+            "neg_mean": float(neg.mean()), "points": int(len(points))}
