@@ -1,0 +1,154 @@
+#include "dfslam/feature/patch.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "dfslam/util/error.h"
+#include "dfslam/util/logging.h"
+
+namespace dfslam {
+namespace {
+
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+constexpr double kPatchCentre = 0.5 * (kPatchSize - 1);
+
+void RequireGray(const cv::Mat& gray, const char* what) {
+  if (gray.empty() || gray.type() != CV_8UC1) {
+    throw InvalidArgument(std::string(what) + ": expected a non-empty CV_8UC1 image");
+  }
+}
+
+// Bilinear sample with replicated borders (coordinates in pixels, pixel centres at integers).
+inline double SampleClamped(const cv::Mat& img, double x, double y) {
+  const int max_x = img.cols - 1;
+  const int max_y = img.rows - 1;
+  x = std::clamp(x, 0.0, static_cast<double>(max_x));
+  y = std::clamp(y, 0.0, static_cast<double>(max_y));
+  const int x0 = static_cast<int>(x);
+  const int y0 = static_cast<int>(y);
+  const int x1 = std::min(x0 + 1, max_x);
+  const int y1 = std::min(y0 + 1, max_y);
+  const double fx = x - x0;
+  const double fy = y - y0;
+  const uint8_t* r0 = img.ptr<uint8_t>(y0);
+  const uint8_t* r1 = img.ptr<uint8_t>(y1);
+  const double top = r0[x0] + fx * (r0[x1] - r0[x0]);
+  const double bottom = r1[x0] + fx * (r1[x1] - r1[x0]);
+  return top + fy * (bottom - top);
+}
+
+// Same without clamping; the caller guarantees 0 <= x < cols - 1 and 0 <= y < rows - 1.
+inline double SampleInside(const cv::Mat& img, double x, double y) {
+  const int x0 = static_cast<int>(x);
+  const int y0 = static_cast<int>(y);
+  const double fx = x - x0;
+  const double fy = y - y0;
+  const uint8_t* r0 = img.ptr<uint8_t>(y0) + x0;
+  const uint8_t* r1 = r0 + img.step[0];
+  const double top = r0[0] + fx * (r0[1] - r0[0]);
+  const double bottom = r1[0] + fx * (r1[1] - r1[0]);
+  return top + fy * (bottom - top);
+}
+
+inline uint8_t RoundToByte(double v) {
+  return static_cast<uint8_t>(std::clamp(v + 0.5, 0.0, 255.0));
+}
+
+}  // namespace
+
+void CutPatch(const cv::Mat& gray, double x, double y, double angle_deg, double step,
+              uint8_t* out) {
+  DCHECK(!gray.empty() && gray.type() == CV_8UC1);
+  const double a = angle_deg < 0.0 ? 0.0 : angle_deg * kDegToRad;
+  // Image displacement per patch column (du) and per patch row (dv).
+  const double du_x = std::cos(a) * step, du_y = std::sin(a) * step;
+  const double dv_x = -du_y, dv_y = du_x;
+  const double origin_x = x - kPatchCentre * (du_x + dv_x);
+  const double origin_y = y - kPatchCentre * (du_y + dv_y);
+
+  // The sampled area is the parallelogram spanned by the four corner samples.
+  const double span = (kPatchSize - 1);
+  double min_x = origin_x, max_x = origin_x, min_y = origin_y, max_y = origin_y;
+  for (const auto& [cx, cy] : {std::pair{span, 0.0}, {0.0, span}, {span, span}}) {
+    const double px = origin_x + cx * du_x + cy * dv_x;
+    const double py = origin_y + cx * du_y + cy * dv_y;
+    min_x = std::min(min_x, px), max_x = std::max(max_x, px);
+    min_y = std::min(min_y, py), max_y = std::max(max_y, py);
+  }
+  const bool inside = min_x >= 0.0 && min_y >= 0.0 && max_x < gray.cols - 1 &&
+                      max_y < gray.rows - 1;
+  for (int i = 0; i < kPatchSize; ++i) {
+    double px = origin_x + i * dv_x;
+    double py = origin_y + i * dv_y;
+    uint8_t* row = out + i * kPatchSize;
+    if (inside) {
+      for (int j = 0; j < kPatchSize; ++j, px += du_x, py += du_y) {
+        row[j] = RoundToByte(SampleInside(gray, px, py));
+      }
+    } else {
+      for (int j = 0; j < kPatchSize; ++j, px += du_x, py += du_y) {
+        row[j] = RoundToByte(SampleClamped(gray, px, py));
+      }
+    }
+  }
+}
+
+cv::Mat CutPatches(const ImagePyramid& pyramid, const std::vector<cv::KeyPoint>& keypoints) {
+  cv::Mat patches(static_cast<int>(keypoints.size()), kPatchPixels, CV_8UC1);
+  const double step = kPatchSupport / kPatchSize;
+  for (size_t i = 0; i < keypoints.size(); ++i) {
+    const cv::KeyPoint& kp = keypoints[i];
+    if (kp.octave < 0 || kp.octave >= pyramid.num_levels()) {
+      throw InvalidArgument("CutPatches: keypoint " + std::to_string(i) + " has octave " +
+                            std::to_string(kp.octave) + ", the pyramid has " +
+                            std::to_string(pyramid.num_levels()) + " levels");
+    }
+    const double inv_scale = 1.0 / pyramid.ScaleOfLevel(kp.octave);
+    CutPatch(pyramid.level(kp.octave), kp.pt.x * inv_scale, kp.pt.y * inv_scale, kp.angle, step,
+             patches.ptr<uint8_t>(static_cast<int>(i)));
+  }
+  return patches;
+}
+
+cv::Mat CutPatches(const cv::Mat& gray, const std::vector<PatchSpec>& specs) {
+  RequireGray(gray, "CutPatches");
+  cv::Mat patches(static_cast<int>(specs.size()), kPatchPixels, CV_8UC1);
+  for (size_t i = 0; i < specs.size(); ++i) {
+    const PatchSpec& s = specs[i];
+    if (!(s.scale > 0.0)) {
+      throw InvalidArgument("CutPatches: spec " + std::to_string(i) + " has scale " +
+                            std::to_string(s.scale) + ", expected > 0");
+    }
+    CutPatch(gray, s.x, s.y, s.angle_deg, s.scale * kPatchSupport / kPatchSize,
+             patches.ptr<uint8_t>(static_cast<int>(i)));
+  }
+  return patches;
+}
+
+void NormalizePatch(const uint8_t* patch, float* out) {
+  double sum = 0.0, sum_sq = 0.0;
+  for (int k = 0; k < kPatchPixels; ++k) {
+    sum += patch[k];
+    sum_sq += static_cast<double>(patch[k]) * patch[k];
+  }
+  const double mean = sum / kPatchPixels;
+  const double var = std::max(0.0, sum_sq / kPatchPixels - mean * mean);
+  const double inv = 1.0 / (std::sqrt(var) + kPatchStdEpsilon);
+  for (int k = 0; k < kPatchPixels; ++k) {
+    out[k] = static_cast<float>((patch[k] - mean) * inv);
+  }
+}
+
+cv::Mat NormalizePatches(const cv::Mat& patches) {
+  if (patches.type() != CV_8UC1 || (patches.rows > 0 && patches.cols != kPatchPixels)) {
+    throw InvalidArgument("NormalizePatches: expected N x 1024 CV_8UC1 patches");
+  }
+  cv::Mat input(patches.rows, kPatchPixels, CV_32FC1);
+  for (int i = 0; i < patches.rows; ++i) {
+    NormalizePatch(patches.ptr<uint8_t>(i), input.ptr<float>(i));
+  }
+  return input;
+}
+
+}  // namespace dfslam

@@ -1,0 +1,158 @@
+// ONNX reading and the TFeat architecture checks: good files load with the right numbers, and
+// every kind of bad file is a ModelError naming the file and the problem, at load time.
+#include "dfslam/feature/tfeat_model.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "dfslam/util/error.h"
+#include "dfslam/util/file.h"
+#include "dfslam/util/random.h"
+#include "feature/tfeat_onnx_writer.h"
+#include "testing/test_support.h"
+
+namespace dfslam {
+namespace {
+
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+
+std::string RandomModelPath() { return testing::SourceDir() + "/models/tfeat_random.onnx"; }
+
+// The message of the ModelError that loading `path` throws ("" if none).
+std::string LoadError(const std::string& path) {
+  try {
+    LoadTFeatOnnx(path);
+  } catch (const ModelError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string WriteModel(const testing::TempDir& dir, const std::string& name,
+                       const std::string& bytes) {
+  const std::string path = dir.File(name);
+  WriteFileAtomically(path, bytes);
+  return path;
+}
+
+TEST(TFeatModelTest, LoadsCommittedRandomModel) {
+  const TFeatWeights w = LoadTFeatOnnx(RandomModelPath());
+  ASSERT_EQ(w.conv1_weight.size(), 32u * 49u);
+  ASSERT_EQ(w.conv2_weight.size(), 64u * 32u * 36u);
+  ASSERT_EQ(w.fc_weight.size(), 128u * 4096u);
+  ASSERT_EQ(w.fc_bias.size(), 128u);
+  // First/last values and sums as printed by onnx.numpy_helper for this file.
+  EXPECT_FLOAT_EQ(w.conv1_weight.front(), 0.07360903173685074f);
+  EXPECT_FLOAT_EQ(w.conv1_weight.back(), -0.06671693176031113f);
+  EXPECT_FLOAT_EQ(w.conv2_bias.back(), 0.027845583856105804f);
+  EXPECT_FLOAT_EQ(w.fc_weight.front(), -0.009262697771191597f);
+  EXPECT_FLOAT_EQ(w.fc_bias.back(), -0.010796817019581795f);
+  double sum = 0.0;
+  for (float v : w.fc_weight) sum += v;
+  EXPECT_NEAR(sum, 6.811863960698247, 1e-6);
+  sum = 0.0;
+  for (float v : w.conv2_weight) sum += v;
+  EXPECT_NEAR(sum, 2.037096590842765, 1e-6);
+}
+
+TEST(TFeatModelTest, WrittenModelRoundTripsInAllEncodings) {
+  testing::TempDir dir;
+  testing::TestModelSpec spec;
+  spec.weights = testing::RandomTFeatWeights(7);
+  for (bool float_data : {false, true}) {
+    for (bool matmul : {false, true}) {
+      spec.float_data = float_data;
+      spec.matmul_add = matmul;
+      const TFeatWeights w =
+          LoadTFeatOnnx(WriteModel(dir, "m.onnx", testing::WriteTFeatOnnx(spec)));
+      EXPECT_EQ(w.conv1_weight, spec.weights.conv1_weight);
+      EXPECT_EQ(w.conv2_weight, spec.weights.conv2_weight);
+      EXPECT_EQ(w.conv2_bias, spec.weights.conv2_bias);
+      EXPECT_EQ(w.fc_weight, spec.weights.fc_weight) << "float_data " << float_data
+                                                     << " matmul " << matmul;
+      EXPECT_EQ(w.fc_bias, spec.weights.fc_bias);
+    }
+  }
+}
+
+TEST(TFeatModelTest, MissingFileNamesThePath) {
+  const std::string path = "/nonexistent/dir/tfeat_missing.onnx";
+  EXPECT_THAT(LoadError(path), HasSubstr(path));
+}
+
+TEST(TFeatModelTest, TruncatedFilesAreModelErrors) {
+  const std::string bytes = ReadFileToString(RandomModelPath());
+  testing::TempDir dir;
+  for (size_t length : {size_t{0}, size_t{1}, size_t{100}, size_t{5000}, bytes.size() / 2,
+                        bytes.size() - 1}) {
+    const std::string path = WriteModel(dir, "truncated.onnx", bytes.substr(0, length));
+    EXPECT_THAT(LoadError(path), HasSubstr("truncated.onnx")) << "length " << length;
+  }
+}
+
+TEST(TFeatModelTest, RandomBytesAreModelErrors) {
+  testing::TempDir dir;
+  Random random(3);
+  for (int trial = 0; trial < 20; ++trial) {
+    std::string bytes(1000 + trial * 37, '\0');
+    for (char& c : bytes) c = static_cast<char>(random.UniformInt(0, 255));
+    const std::string path = WriteModel(dir, "noise.onnx", bytes);
+    EXPECT_THAT(LoadError(path), HasSubstr("noise.onnx")) << "trial " << trial;
+  }
+  const std::string text = WriteModel(dir, "text.onnx", "this is not a model\n");
+  EXPECT_THAT(LoadError(text), HasSubstr("text.onnx"));
+}
+
+TEST(TFeatModelTest, WrongInputShapeIsNamed) {
+  testing::TempDir dir;
+  testing::TestModelSpec spec;
+  spec.weights = testing::RandomTFeatWeights(1);
+  spec.input_dims = {-1, 1, 48, 48};
+  const std::string path = WriteModel(dir, "wrong_input.onnx", testing::WriteTFeatOnnx(spec));
+  EXPECT_THAT(LoadError(path),
+              AllOf(HasSubstr("wrong_input.onnx"), HasSubstr("input 'patches'"),
+                    HasSubstr("[?,1,48,48]"), HasSubstr("[?,1,32,32]")));
+  spec.input_dims = {-1, 3, 32, 32};
+  EXPECT_THAT(LoadError(WriteModel(dir, "rgb.onnx", testing::WriteTFeatOnnx(spec))),
+              HasSubstr("[?,3,32,32]"));
+}
+
+TEST(TFeatModelTest, WrongOutputDimIsNamed) {
+  testing::TempDir dir;
+  testing::TestModelSpec spec;
+  spec.weights = testing::RandomTFeatWeights(1);
+  spec.output_dims = {-1, 64};
+  const std::string path = WriteModel(dir, "wrong_output.onnx", testing::WriteTFeatOnnx(spec));
+  EXPECT_THAT(LoadError(path), AllOf(HasSubstr("wrong_output.onnx"),
+                                     HasSubstr("output 'descriptors'"), HasSubstr("[?,64]")));
+}
+
+TEST(TFeatModelTest, WrongWeightShapeIsNamed) {
+  testing::TempDir dir;
+  testing::TestModelSpec spec;
+  spec.weights = testing::RandomTFeatWeights(1);
+  spec.weights.fc_bias.resize(64);  // a 64-D head with a 128-D graph output
+  std::string error = LoadError(WriteModel(dir, "fc64.onnx", testing::WriteTFeatOnnx(spec)));
+  EXPECT_THAT(error, AllOf(HasSubstr("fc64.onnx"), HasSubstr("fc bias"), HasSubstr("[64]")));
+
+  spec.weights = testing::RandomTFeatWeights(1);
+  spec.matmul_add = true;
+  spec.fc_shape_128_by_4096_for_matmul = true;
+  error = LoadError(WriteModel(dir, "matmul.onnx", testing::WriteTFeatOnnx(spec)));
+  EXPECT_THAT(error, AllOf(HasSubstr("fc weight"), HasSubstr("[128,4096]"),
+                           HasSubstr("[4096,128]")));
+}
+
+TEST(TFeatModelTest, WrongOpsAreNamed) {
+  testing::TempDir dir;
+  testing::TestModelSpec spec;
+  spec.weights = testing::RandomTFeatWeights(1);
+  spec.activation = "Relu";
+  const std::string path = WriteModel(dir, "relu.onnx", testing::WriteTFeatOnnx(spec));
+  EXPECT_THAT(LoadError(path),
+              AllOf(HasSubstr("relu.onnx"), HasSubstr("Relu"), HasSubstr("expected op Tanh")));
+}
+
+}  // namespace
+}  // namespace dfslam
