@@ -28,6 +28,8 @@ struct DetectorOptions {
   int initial_fast_threshold = 20;  // ORBextractor.iniThFAST
   int min_fast_threshold = 7;       // ORBextractor.minThFAST: fallback in low-texture cells
   int cell_size = 30;               // FAST grid cell edge in level pixels
+  int edge_margin = 16;  // min distance of a keypoint to its level's border (>= 15, so the
+                         // radius-15 orientation disc and the ORB pattern fit without padding)
   bool Check(std::string* why) const;
 };
 

@@ -1,8 +1,12 @@
 // Image pyramid shared by the keypoint detector and every descriptor.
 //
-// Level 0 is the input image; level l is the input resized by 1 / scale_factor^l (area
-// interpolation). Keypoints are always expressed in level-0 pixel coordinates; a keypoint of
-// octave l lies at (x, y) / ScaleOfLevel(l) in level l.
+// Level 0 is the input image (shared, not copied); level l has the size of the input divided by
+// scale_factor^l (rounded) and is resized from level l-1 with bilinear interpolation (each step
+// shrinks by only scale_factor, ~1.2, so bilinear does not alias; ORB-SLAM does the same).
+// Keypoints are always expressed in level-0 pixel coordinates; a keypoint of octave l lies at
+// (x, y) / ScaleOfLevel(l) in level l.
+//
+// Immutable after construction: any thread may read it.
 #ifndef DFSLAM_FEATURE_PYRAMID_H_
 #define DFSLAM_FEATURE_PYRAMID_H_
 
@@ -22,8 +26,12 @@ struct PyramidOptions {
 class ImagePyramid {
  public:
   ImagePyramid() = default;
-  // `gray` must be a non-empty CV_8UC1 image; throws InvalidArgument otherwise.
+  // `gray` must be a non-empty CV_8UC1 image; throws InvalidArgument otherwise, and
+  // SettingsError for invalid options. Levels never shrink below 1x1 pixel.
   ImagePyramid(const cv::Mat& gray, const PyramidOptions& options);
+
+  // Scales scale_factor^l for l = 0..num_levels-1 (what ScaleOfLevel returns).
+  static std::vector<double> LevelScales(const PyramidOptions& options);
 
   int num_levels() const { return static_cast<int>(levels_.size()); }
   const cv::Mat& level(int l) const { return levels_[l]; }

@@ -1,0 +1,79 @@
+#include "dfslam/feature/extractor.h"
+
+#include <utility>
+
+#include "dfslam/feature/descriptor_computer.h"
+#include "dfslam/feature/detector.h"
+#include "dfslam/feature/orb.h"
+#include "dfslam/util/error.h"
+#include "dfslam/util/logging.h"
+
+// DFSLAM_HAVE_TFEAT is defined by src/feature/module.cmake once the TFeat sources are listed.
+#if defined(DFSLAM_HAVE_TFEAT) && DFSLAM_HAVE_TFEAT
+#include "dfslam/feature/tfeat.h"
+#define DFSLAM_WITH_TFEAT 1
+#else
+#define DFSLAM_WITH_TFEAT 0
+#endif
+
+namespace dfslam {
+namespace {
+
+// The one extractor: the shared detector, then the descriptor computer on the same pyramid.
+// Not thread-safe (the computer may keep scratch buffers); use one extractor per thread.
+class DetectAndDescribe : public FeatureExtractor {
+ public:
+  DetectAndDescribe(const DetectorOptions& options, std::unique_ptr<DescriptorComputer> computer)
+      : detector_(options),
+        computer_(std::move(computer)),
+        level_scales_(ImagePyramid::LevelScales(options.pyramid)) {
+    CHECK(computer_ != nullptr);
+  }
+
+  Features Extract(const cv::Mat& gray) override {
+    if (gray.empty() || gray.type() != CV_8UC1) {
+      throw InvalidArgument("FeatureExtractor::Extract: the image must be a non-empty CV_8UC1 "
+                            "(grayscale) image");
+    }
+    const ImagePyramid pyramid(gray, detector_.options().pyramid);
+    Features features;
+    features.keypoints = detector_.Detect(pyramid);
+    features.descriptors = computer_->Compute(pyramid, features.keypoints);
+    CHECK_EQ(features.descriptors.size(), static_cast<int>(features.keypoints.size()));
+    CHECK(features.descriptors.type == computer_->type());
+    VLOG(2) << "extracted " << features.keypoints.size() << " "
+            << DescriptorTypeName(computer_->type()) << " features";
+    return features;
+  }
+
+  DescriptorType descriptor_type() const override { return computer_->type(); }
+  const std::vector<double>& level_scales() const override { return level_scales_; }
+
+ private:
+  KeypointDetector detector_;
+  std::unique_ptr<DescriptorComputer> computer_;
+  std::vector<double> level_scales_;
+};
+
+}  // namespace
+
+std::unique_ptr<FeatureExtractor> FeatureExtractor::Create(const FeatureExtractorOptions& options) {
+  std::string why;
+  if (!options.Check(&why)) throw SettingsError(why);
+  std::unique_ptr<DescriptorComputer> computer;
+  switch (options.descriptor) {
+    case DescriptorType::kOrb:
+      computer = CreateOrbDescriptor();
+      break;
+    case DescriptorType::kTFeat:
+#if DFSLAM_WITH_TFEAT
+      computer = CreateTFeatDescriptor(options.tfeat);
+#else
+      throw SettingsError("descriptor: tfeat is not available in this build");
+#endif
+      break;
+  }
+  return std::make_unique<DetectAndDescribe>(options.detector, std::move(computer));
+}
+
+}  // namespace dfslam
