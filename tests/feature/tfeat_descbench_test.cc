@@ -1,0 +1,131 @@
+// The metrics of dfslam_descbench (tools/dfslam_descbench.h) on pairs with exact answers, and
+// its readers of the HPatches and OpenCV-sample layouts.
+#include "tools/dfslam_descbench.h"
+
+#include <filesystem>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "dfslam/util/error.h"
+#include "dfslam/util/random.h"
+#include "testing/test_support.h"
+
+namespace dfslam::descbench {
+namespace {
+
+using ::testing::HasSubstr;
+
+// 200 keypoints in a 400 x 300 image 1 and their images under h in image 2; descriptors equal
+// for corresponding points (first `correct` of them at the true position, the rest 10 px off),
+// plus `extra` unmatched keypoints in image 2 with far-away descriptors.
+struct Synthetic {
+  ImagePair pair;
+  DescribedImage a, b;
+};
+
+Synthetic MakeSynthetic(int correct, int wrong, int extra) {
+  Synthetic s;
+  s.pair.gray1 = cv::Mat(300, 400, CV_8UC1, cv::Scalar(0));
+  s.pair.gray2 = cv::Mat(300, 400, CV_8UC1, cv::Scalar(0));
+  s.pair.h_2_from_1 = cv::Matx33d(0.9, 0.05, 20, -0.04, 0.95, 10, 1e-5, 2e-5, 1.0);
+  Random random(4);
+  const int n = correct + wrong;
+  s.a.descriptors = cv::Mat(n, 8, CV_32F);
+  s.b.descriptors = cv::Mat(n + extra, 8, CV_32F);
+  for (int i = 0; i < n; ++i) {
+    const cv::Point2d p(random.Uniform(30, 370), random.Uniform(30, 270));
+    cv::Point2d q = Apply(s.pair.h_2_from_1, p);
+    if (i >= correct) q.x += 10.0;
+    s.a.keypoints.emplace_back(cv::Point2f(p), 31.0f);
+    s.b.keypoints.emplace_back(cv::Point2f(q), 31.0f);
+    for (int k = 0; k < 8; ++k) {
+      const float v = static_cast<float>(random.Uniform(0, 1));
+      s.a.descriptors.at<float>(i, k) = v;
+      s.b.descriptors.at<float>(i, k) = v;
+    }
+  }
+  for (int i = n; i < n + extra; ++i) {
+    s.b.keypoints.emplace_back(cv::Point2f(random.Uniform(0, 400), random.Uniform(0, 300)), 31.0f);
+    for (int k = 0; k < 8; ++k) s.b.descriptors.at<float>(i, k) = 100.0f + i;
+  }
+  s.a.norm = s.b.norm = cv::NORM_L2;
+  return s;
+}
+
+TEST(DescbenchTest, CountsCorrectMatchesAndEstimatesTheHomography) {
+  const Synthetic s = MakeSynthetic(150, 50, 30);
+  const PairMetrics m = Evaluate(s.pair, s.a, s.b);
+  EXPECT_EQ(m.keypoints1, 200);
+  EXPECT_EQ(m.keypoints2, 230);
+  EXPECT_EQ(m.matches, 200);
+  EXPECT_EQ(m.correct, 150);
+  EXPECT_DOUBLE_EQ(m.precision, 0.75);
+  // All 200 image-1 points map inside image 2, and at least 200 image-2 points map back inside.
+  EXPECT_EQ(m.overlap, 200);
+  EXPECT_DOUBLE_EQ(m.matching_score, 0.75);
+  EXPECT_TRUE(m.homography_ok);
+  EXPECT_LT(m.corner_error, 0.05);  // RANSAC rejects the 10 px outliers, inliers are exact
+}
+
+TEST(DescbenchTest, MostlyWrongMatchesFailTheHomography) {
+  const Synthetic s = MakeSynthetic(3, 100, 0);
+  const PairMetrics m = Evaluate(s.pair, s.a, s.b);
+  EXPECT_EQ(m.correct, 3);
+  EXPECT_NEAR(m.precision, 3.0 / 103, 1e-12);
+  // 100 points consistently 10 px off: RANSAC finds that (wrong) homography.
+  EXPECT_FALSE(m.homography_ok);
+  EXPECT_GT(m.corner_error, 5.0);
+  const Summary summary = Summarise({m, Evaluate(s.pair, MakeSynthetic(150, 50, 30).a,
+                                                 MakeSynthetic(150, 50, 30).b)});
+  EXPECT_EQ(summary.pairs, 2);
+  EXPECT_DOUBLE_EQ(summary.homography_rate, 0.5);
+  EXPECT_NEAR(summary.correct, (3 + 150) / 2.0, 1e-12);
+}
+
+TEST(DescbenchTest, ReadsHPatchesLayout) {
+  testing::TempDir dir;
+  const std::string seq = dir.File("v_test");
+  std::filesystem::create_directories(seq);
+  for (int k = 1; k <= 3; ++k) {
+    cv::imwrite(seq + "/" + std::to_string(k) + ".ppm",
+                cv::Mat(40, 50, CV_8UC3, cv::Scalar(10 * k, 20, 30)));
+  }
+  testing::WriteTextFile(seq + "/H_1_2", "1 0 5\n0 1 -3\n0 0 1\n");
+  testing::WriteTextFile(seq + "/H_1_3", "2 0 0 0 2 0 0 0 1");
+  const std::vector<ImagePair> pairs = LoadHPatches(dir.path());
+  ASSERT_EQ(pairs.size(), 2u);
+  EXPECT_EQ(pairs[0].name, "v_test 1-2");
+  EXPECT_EQ(pairs[1].name, "v_test 1-3");
+  EXPECT_EQ(pairs[0].gray2.type(), CV_8UC1);
+  EXPECT_DOUBLE_EQ(pairs[0].h_2_from_1(0, 2), 5.0);
+  EXPECT_DOUBLE_EQ(pairs[1].h_2_from_1(1, 1), 2.0);
+  // The same from the sequence folder itself (with a trailing slash).
+  EXPECT_EQ(LoadHPatches(seq + "/")[1].name, "v_test 1-3");
+
+  testing::WriteTextFile(seq + "/H_1_3", "2 0 0 0 2 0 0 0");
+  try {
+    LoadHPatches(seq);
+    FAIL() << "expected DatasetError";
+  } catch (const DatasetError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("H_1_3"));
+  }
+  EXPECT_THROW(LoadHPatches(dir.File("missing")), DatasetError);
+}
+
+TEST(DescbenchTest, ReadsOpenCvGrafSample) {
+  const std::string dir = "/usr/share/doc/opencv-doc/examples/data";
+  if (!std::filesystem::exists(dir + "/H1to3p.xml")) {
+    GTEST_SKIP() << "opencv-doc sample data not installed (" << dir << ")";
+  }
+  const ImagePair pair = LoadGrafPair(dir);
+  EXPECT_EQ(pair.gray1.type(), CV_8UC1);
+  EXPECT_FALSE(pair.gray2.empty());
+  EXPECT_NEAR(pair.h_2_from_1(0, 0), 0.76285898, 1e-7);
+  EXPECT_NEAR(pair.h_2_from_1(1, 2), -76.999973, 1e-5);
+}
+
+}  // namespace
+}  // namespace dfslam::descbench

@@ -1,0 +1,515 @@
+// dfslam_descbench: compares local descriptors (ORB and TFeat on the same dfslam FAST keypoints,
+// OpenCV SIFT with its own detector for reference) on image pairs with a known homography, and
+// times the two TFeat executors side by side (--speed). Thin main() over dfslam::feature and
+// tools/dfslam_descbench.h; see --help and docs/features.md.
+#include <time.h>
+
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <opencv2/core/utility.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "dfslam/feature/detector.h"
+#include "dfslam/feature/orb.h"
+#include "dfslam/feature/patch.h"
+#include "dfslam/feature/pyramid.h"
+#include "dfslam/feature/tfeat.h"
+#include "dfslam/util/error.h"
+#include "dfslam/util/logging.h"
+#include "dfslam/util/random.h"
+#include "dfslam/util/timer.h"
+#include "dfslam_descbench.h"
+
+namespace {
+
+using namespace dfslam;             // NOLINT(build/namespaces): a tool's main file
+using namespace dfslam::descbench;  // NOLINT(build/namespaces)
+
+constexpr const char* kGrafDir = "/usr/share/doc/opencv-doc/examples/data";
+
+constexpr const char* kUsage = R"(dfslam_descbench: local descriptors on image pairs with a known homography.
+
+usage:
+  dfslam_descbench [--hpatches DIR ...] [--graf [DIR]] [--model [LABEL=]FILE ...] [options]
+  dfslam_descbench --speed [--model FILE] [--speed-patches N] [--speed-runs R]
+
+data (at least one, unless --speed):
+  --hpatches DIR        an HPatches sequence folder (1.ppm .. 6.ppm, H_1_k: 3x3 text homographies
+                        mapping image-1 pixels to image k; pairs 1-2 .. 1-6), or a folder of such
+                        sequences. Repeatable.
+  --graf [DIR]          OpenCV's sample pair graf1.png / graf3.png with H1to3p.xml (key H13) in
+                        DIR (default /usr/share/doc/opencv-doc/examples/data)
+
+descriptors (ORB and every TFeat model run on the SAME keypoints of dfslam's FAST/quadtree
+detector; SIFT uses OpenCV's own detector):
+  --model [LABEL=]FILE  a TFeat ONNX model; repeat to compare models (LABEL defaults to the file
+                        name without .onnx). Default: models/tfeat.onnx if it exists.
+  --features N          keypoints per image for the detector and for SIFT (default 1000)
+  --executor E          native | opencv: TFeat executor (default native, self-checked at load)
+  --threads N           TFeat threads, 0 = all cores (default 0)
+  --no-orb, --no-sift   leave ORB / SIFT out
+
+output:
+  (default)             a markdown table per descriptor, means over all pairs
+  --per-pair            also a markdown table per pair
+  --json FILE           write every number as JSON to FILE (schema in docs/features.md)
+
+speed (TFeat executors side by side on the same batch):
+  --speed               time OpenCV DNN and the native executor at 1 and 2 threads; runs are
+                        interleaved, medians reported (wall clock and process CPU time). Uses the
+                        first --model, else models/tfeat_random.onnx (speed does not depend on
+                        the weights); patches come from the first image pair if data is given,
+                        else from a synthetic texture. Runs after the matching benchmark if data
+                        is given too.
+  --speed-patches N     batch size (default 1000)
+  --speed-runs R        timed runs per configuration (default 7)
+  --speed-isa all       also time the AVX2 and scalar kernels (default: the best ISA only)
+  -h, --help            this text
+
+metrics (per pair, docs/features.md): matches = mutual nearest neighbours (Hamming for ORB, L2
+otherwise); correct = matches whose image-1 keypoint maps under the true H within 3 px of its
+partner; precision = correct / matches; matching score = correct / min(keypoints of image 1
+inside image 2, keypoints of image 2 inside image 1); homography ok = cv::findHomography
+(RANSAC, 3 px) on the matches maps the four image-1 corners within 5 px (mean) of the truth.
+Exit status: 0 ok, 1 error (message on stderr).
+)";
+
+struct ModelArg {
+  std::string label;
+  std::string path;
+};
+
+struct Args {
+  std::vector<std::string> hpatches;
+  std::string graf;  // empty: not requested
+  std::vector<ModelArg> models;
+  int features = 1000;
+  TFeatExecutor executor = TFeatExecutor::kNative;
+  int threads = 0;
+  bool orb = true;
+  bool sift = true;
+  bool per_pair = false;
+  std::string json;
+  bool speed = false;
+  int speed_patches = 1000;
+  int speed_runs = 7;
+  bool speed_all_isas = false;
+};
+
+int ParsePositive(const std::string& flag, const std::string& value, int min_value) {
+  size_t used = 0;
+  int v = 0;
+  try {
+    v = std::stoi(value, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != value.size() || v < min_value) {
+    throw InvalidArgument(flag + ": expected an integer >= " + std::to_string(min_value) +
+                          ", got '" + value + "'");
+  }
+  return v;
+}
+
+ModelArg ParseModel(const std::string& value) {
+  const size_t eq = value.find('=');
+  if (eq != std::string::npos && eq > 0) return {value.substr(0, eq), value.substr(eq + 1)};
+  return {std::filesystem::path(value).stem().string(), value};
+}
+
+Args ParseArgs(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string flag = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw InvalidArgument(flag + ": missing value (see --help)");
+      return argv[++i];
+    };
+    if (flag == "--hpatches") {
+      a.hpatches.push_back(value());
+    } else if (flag == "--graf") {
+      a.graf = (i + 1 < argc && argv[i + 1][0] != '-') ? argv[++i] : kGrafDir;
+    } else if (flag == "--model") {
+      a.models.push_back(ParseModel(value()));
+    } else if (flag == "--features") {
+      a.features = ParsePositive(flag, value(), 1);
+    } else if (flag == "--executor") {
+      const std::string e = value();
+      if (e != "native" && e != "opencv") throw InvalidArgument("--executor: native or opencv");
+      a.executor = e == "native" ? TFeatExecutor::kNative : TFeatExecutor::kOpenCvDnn;
+    } else if (flag == "--threads") {
+      a.threads = ParsePositive(flag, value(), 0);
+    } else if (flag == "--no-orb") {
+      a.orb = false;
+    } else if (flag == "--no-sift") {
+      a.sift = false;
+    } else if (flag == "--per-pair") {
+      a.per_pair = true;
+    } else if (flag == "--json") {
+      a.json = value();
+    } else if (flag == "--speed") {
+      a.speed = true;
+    } else if (flag == "--speed-patches") {
+      a.speed_patches = ParsePositive(flag, value(), 1);
+    } else if (flag == "--speed-runs") {
+      a.speed_runs = ParsePositive(flag, value(), 1);
+    } else if (flag == "--speed-isa") {
+      const std::string v = value();
+      if (v != "all" && v != "best") throw InvalidArgument("--speed-isa: all or best");
+      a.speed_all_isas = v == "all";
+    } else {
+      throw InvalidArgument("unknown option '" + flag + "' (see --help)");
+    }
+  }
+  if (a.hpatches.empty() && a.graf.empty() && !a.speed) {
+    throw InvalidArgument("no data: give --hpatches DIR and/or --graf, or --speed (see --help)");
+  }
+  if (a.models.empty() && std::filesystem::exists("models/tfeat.onnx")) {
+    a.models.push_back({"tfeat", "models/tfeat.onnx"});
+  }
+  return a;
+}
+
+// The dfslam detector's pyramid and keypoints of one image (shared by ORB and TFeat).
+struct Detection {
+  ImagePyramid pyramid;
+  std::vector<cv::KeyPoint> keypoints;
+};
+
+// One descriptor under test.
+struct Method {
+  std::string name;
+  std::string detail;  // model file and executor, for the JSON
+  std::unique_ptr<DescriptorComputer> computer;  // ORB / TFeat; null for SIFT
+  std::vector<PairMetrics> metrics;
+};
+
+DetectorOptions DetectorOptionsFor(const Args& args) {
+  DetectorOptions options;  // ORB-SLAM2's defaults: 8 levels, scale 1.2, FAST 20 / 7
+  options.num_features = args.features;
+  return options;
+}
+
+class Bench {
+ public:
+  explicit Bench(const Args& args) : args_(args), detector_(DetectorOptionsFor(args)) {}
+
+  void AddMethods() {
+    if (args_.orb) methods_.push_back({"ORB", "dfslam ORB, 256 bits", CreateOrbDescriptor(), {}});
+    for (const ModelArg& m : args_.models) {
+      TFeatOptions options;
+      options.model_path = m.path;
+      options.executor = args_.executor;
+      options.num_threads = args_.threads;
+      TFeatSelfCheck check;
+      std::unique_ptr<TFeatNetwork> network = CreateTFeatNetwork(options, TFeatIsa::kAuto, &check);
+      std::ostringstream detail;
+      detail << m.path << ", " << network->Describe();
+      if (check.ran) {
+        detail << ", self-check " << (check.passed ? "passed" : "FAILED") << " (max abs diff "
+               << check.max_abs_diff << ")";
+      }
+      std::cerr << "TFeat " << m.label << ": " << detail.str() << "\n";
+      methods_.push_back({"TFeat " + m.label, detail.str(), CreateTFeatDescriptor(std::move(network)), {}});
+    }
+    if (args_.sift) methods_.push_back({"SIFT", "OpenCV SIFT, own detector", nullptr, {}});
+  }
+
+  void Run(const std::vector<ImagePair>& pairs) {
+    for (size_t i = 0; i < pairs.size(); ++i) {
+      std::cerr << "[" << i + 1 << "/" << pairs.size() << "] " << pairs[i].name << "\n";
+      for (Method& m : methods_) {
+        m.metrics.push_back(Evaluate(pairs[i], Describe(m, pairs[i].gray1),
+                                     Describe(m, pairs[i].gray2)));
+      }
+    }
+  }
+
+  const std::vector<Method>& methods() const { return methods_; }
+  const Detection& Detect(const cv::Mat& gray) {
+    auto it = detections_.find(gray.data);
+    if (it == detections_.end()) {
+      Detection d;
+      d.pyramid = ImagePyramid(gray, detector_.options().pyramid);
+      d.keypoints = detector_.Detect(d.pyramid);
+      it = detections_.emplace(gray.data, std::move(d)).first;
+    }
+    return it->second;
+  }
+
+ private:
+  DescribedImage Describe(Method& m, const cv::Mat& gray) {
+    DescribedImage out;
+    if (m.computer == nullptr) {  // SIFT
+      cv::Ptr<cv::SIFT> sift = cv::SIFT::create(args_.features);
+      sift->detectAndCompute(gray, cv::noArray(), out.keypoints, out.descriptors);
+      out.norm = cv::NORM_L2;
+      return out;
+    }
+    const Detection& d = Detect(gray);
+    out.keypoints = d.keypoints;
+    out.descriptors = m.computer->Compute(d.pyramid, d.keypoints).data;
+    out.norm = m.computer->type() == DescriptorType::kOrb ? cv::NORM_HAMMING : cv::NORM_L2;
+    return out;
+  }
+
+  const Args& args_;
+  KeypointDetector detector_;
+  std::vector<Method> methods_;
+  std::map<const uchar*, Detection> detections_;  // by image data (image 1 recurs in pairs)
+};
+
+std::string Fixed(double v, int digits) {
+  if (!std::isfinite(v)) return "inf";
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(digits);
+  s << v;
+  return s.str();
+}
+
+void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
+                 const std::vector<Method>& methods) {
+  std::cout << "## Descriptors on " << pairs.size() << " image pairs (--features " << args.features
+            << ")\n\n"
+            << "| descriptor | pairs | keypoints | matches | correct | precision | matching score "
+               "| H ok | median corner err [px] |\n"
+            << "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  for (const Method& m : methods) {
+    const Summary s = Summarise(m.metrics);
+    std::cout << "| " << m.name << " | " << s.pairs << " | " << Fixed(s.keypoints, 0) << " | "
+              << Fixed(s.matches, 1) << " | " << Fixed(s.correct, 1) << " | "
+              << Fixed(s.precision, 3) << " | " << Fixed(s.matching_score, 3) << " | "
+              << Fixed(100.0 * s.homography_rate, 0) << "% | " << Fixed(s.median_corner_error, 2)
+              << " |\n";
+  }
+  if (!args.per_pair) return;
+  std::cout << "\n| pair | descriptor | kp1 | kp2 | overlap | matches | correct | precision | "
+               "matching score | H ok | corner err [px] |\n"
+            << "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|\n";
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    for (const Method& m : methods) {
+      const PairMetrics& p = m.metrics[i];
+      std::cout << "| " << pairs[i].name << " | " << m.name << " | " << p.keypoints1 << " | "
+                << p.keypoints2 << " | " << p.overlap << " | " << p.matches << " | " << p.correct
+                << " | " << Fixed(p.precision, 3) << " | " << Fixed(p.matching_score, 3) << " | "
+                << (p.homography_ok ? "yes" : "no") << " | " << Fixed(p.corner_error, 2) << " |\n";
+    }
+  }
+}
+
+std::string JsonNumber(double v) { return std::isfinite(v) ? Fixed(v, 6) : "null"; }
+
+std::string JsonString(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+// ---- speed ------------------------------------------------------------------------------
+
+struct SpeedConfig {
+  std::string name;
+  int threads;
+  std::unique_ptr<TFeatNetwork> network;
+  std::vector<double> wall_ms, cpu_ms;
+};
+
+double ProcessCpuMs() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return 1e3 * ts.tv_sec + 1e-6 * ts.tv_nsec;
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n == 0 ? 0.0 : (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
+}
+
+std::string LoadAverage() {
+  std::ifstream in("/proc/loadavg");
+  std::string one, five, fifteen;
+  return (in >> one >> five >> fifteen) ? one + " " + five + " " + fifteen : "unknown";
+}
+
+// `count` normalised patches: detected keypoints of `gray` (cycled), or a synthetic texture.
+cv::Mat SpeedInput(Bench& bench, const std::vector<ImagePair>& pairs, int count) {
+  std::vector<PatchSpec> specs;
+  cv::Mat source;
+  if (!pairs.empty()) {
+    source = pairs[0].gray1;
+    for (const cv::KeyPoint& k : bench.Detect(source).keypoints) {
+      specs.push_back({k.pt.x, k.pt.y, k.angle, std::pow(1.2, k.octave)});
+    }
+  }
+  if (specs.empty()) {
+    Random random(7);
+    cv::Mat noise(480, 640, CV_8UC1);
+    for (int y = 0; y < noise.rows; ++y) {
+      for (int x = 0; x < noise.cols; ++x) noise.at<uint8_t>(y, x) = random.UniformInt(0, 255);
+    }
+    cv::GaussianBlur(noise, source, cv::Size(0, 0), 2.0);
+    for (int k = 0; k < count; ++k) {
+      specs.push_back({random.Uniform(16, 624), random.Uniform(16, 464), random.Uniform(0, 360),
+                       random.Uniform(1, 3)});
+    }
+  }
+  std::vector<PatchSpec> cycled(count);
+  for (int k = 0; k < count; ++k) cycled[k] = specs[k % specs.size()];
+  return NormalizePatches(CutPatches(source, cycled));
+}
+
+void RunSpeed(const Args& args, Bench& bench, const std::vector<ImagePair>& pairs,
+              std::ostringstream* json) {
+  const std::string model = args.models.empty() ? "models/tfeat_random.onnx" : args.models[0].path;
+  const TFeatWeights weights = LoadTFeatOnnx(model);
+  const cv::Mat input = SpeedInput(bench, pairs, args.speed_patches);
+  std::vector<TFeatIsa> isas = {BestTFeatIsa()};
+  if (args.speed_all_isas) {
+    for (TFeatIsa isa : {TFeatIsa::kAvx2, TFeatIsa::kScalar}) {
+      if (isa != isas[0] && TFeatIsaSupported(isa)) isas.push_back(isa);
+    }
+  }
+  std::vector<SpeedConfig> configs;
+  for (int threads : {1, 2}) {
+    configs.push_back({"opencv-dnn", threads, CreateOpenCvTFeatNetwork(model, threads), {}, {}});
+    for (TFeatIsa isa : isas) {
+      NativeTFeatOptions options;
+      options.isa = isa;
+      options.num_threads = threads;
+      configs.push_back({std::string("native ") + TFeatIsaName(isa), threads,
+                         CreateNativeTFeatNetwork(weights, options), {}, {}});
+    }
+  }
+  const cv::Mat check_input = TFeatSelfCheckInput();
+  const double diff = MaxAbsDifference(*configs[1].network, *configs[0].network, check_input);
+  const std::string load_before = LoadAverage();
+  cv::Mat output(input.rows, kTFeatOutputs, CV_32FC1);
+  for (SpeedConfig& c : configs) c.network->Run(input.ptr<float>(), input.rows, output.ptr<float>());
+  for (int run = 0; run < args.speed_runs; ++run) {  // interleaved: load changes hit all alike
+    std::cerr << "speed run " << run + 1 << "/" << args.speed_runs << "\n";
+    for (SpeedConfig& c : configs) {
+      const double cpu0 = ProcessCpuMs();
+      Timer timer;
+      c.network->Run(input.ptr<float>(), input.rows, output.ptr<float>());
+      c.wall_ms.push_back(timer.ElapsedMs());
+      c.cpu_ms.push_back(ProcessCpuMs() - cpu0);
+    }
+  }
+  const int n = input.rows;
+  std::cout << "\n## TFeat executors, batch of " << n << " patches, median of " << args.speed_runs
+            << " interleaved runs\n\nmodel " << model << "; native " << TFeatIsaName(isas[0])
+            << " vs OpenCV DNN on the self-check patches: max abs diff " << diff
+            << "; load average before " << load_before << ", after " << LoadAverage()
+            << "; cv::getNumThreads after the runs: " << cv::getNumThreads() << "\n\n"
+            << "| executor | threads | wall us/patch | wall ms/batch | min wall us/patch | CPU "
+               "us/patch | speed-up vs OpenCV (wall) |\n|---|---:|---:|---:|---:|---:|---:|\n";
+  *json << "  \"speed\": {\"model\": " << JsonString(model) << ", \"patches\": " << n
+        << ", \"runs\": " << args.speed_runs << ", \"self_check_max_abs_diff\": " << JsonNumber(diff)
+        << ", \"load_average\": " << JsonString(load_before) << ", \"configs\": [";
+  double reference_us = 0.0;
+  for (size_t k = 0; k < configs.size(); ++k) {
+    const SpeedConfig& c = configs[k];
+    const double wall_us = 1e3 * Median(c.wall_ms) / n;
+    const double min_us = 1e3 * *std::min_element(c.wall_ms.begin(), c.wall_ms.end()) / n;
+    const double cpu_us = 1e3 * Median(c.cpu_ms) / n;
+    if (c.name == "opencv-dnn") reference_us = wall_us;
+    std::cout << "| " << c.name << " | " << c.threads << " | " << Fixed(wall_us, 1) << " | "
+              << Fixed(wall_us * n / 1e3, 1) << " | " << Fixed(min_us, 1) << " | "
+              << Fixed(cpu_us, 1) << " | " << Fixed(reference_us / wall_us, 2) << "x |\n";
+    *json << (k ? ", " : "") << "{\"executor\": " << JsonString(c.name)
+          << ", \"threads\": " << c.threads << ", \"wall_us_per_patch\": " << JsonNumber(wall_us)
+          << ", \"min_wall_us_per_patch\": " << JsonNumber(min_us)
+          << ", \"cpu_us_per_patch\": " << JsonNumber(cpu_us) << "}";
+  }
+  *json << "]},\n";
+}
+
+void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
+               const std::vector<Method>& methods, const std::string& speed_json) {
+  std::ostringstream j;
+  j << "{\n  \"features\": " << args.features << ",\n" << speed_json << "  \"pairs\": [";
+  for (size_t i = 0; i < pairs.size(); ++i) j << (i ? ", " : "") << JsonString(pairs[i].name);
+  j << "],\n  \"descriptors\": [\n";
+  for (size_t k = 0; k < methods.size(); ++k) {
+    const Method& m = methods[k];
+    const Summary s = Summarise(m.metrics);
+    j << "    {\"name\": " << JsonString(m.name) << ", \"detail\": " << JsonString(m.detail)
+      << ",\n     \"mean\": {\"keypoints\": " << JsonNumber(s.keypoints)
+      << ", \"matches\": " << JsonNumber(s.matches) << ", \"correct\": " << JsonNumber(s.correct)
+      << ", \"precision\": " << JsonNumber(s.precision)
+      << ", \"matching_score\": " << JsonNumber(s.matching_score)
+      << ", \"homography_rate\": " << JsonNumber(s.homography_rate)
+      << ", \"median_corner_error\": " << JsonNumber(s.median_corner_error) << "},\n"
+      << "     \"per_pair\": [";
+    for (size_t i = 0; i < m.metrics.size(); ++i) {
+      const PairMetrics& p = m.metrics[i];
+      j << (i ? ",\n       " : "\n       ") << "{\"keypoints1\": " << p.keypoints1
+        << ", \"keypoints2\": " << p.keypoints2 << ", \"overlap\": " << p.overlap
+        << ", \"matches\": " << p.matches << ", \"correct\": " << p.correct
+        << ", \"precision\": " << JsonNumber(p.precision)
+        << ", \"matching_score\": " << JsonNumber(p.matching_score)
+        << ", \"homography_ok\": " << (p.homography_ok ? "true" : "false")
+        << ", \"corner_error\": " << JsonNumber(p.corner_error) << "}";
+    }
+    j << "]}" << (k + 1 < methods.size() ? "," : "") << "\n";
+  }
+  j << "  ]\n}\n";
+  std::ofstream out(args.json);
+  out << j.str();
+  if (!out) throw FileError(DescribeProblem(args.json, "", "cannot write the JSON output"));
+}
+
+int Main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::string(argv[i]) == "-h" || std::string(argv[i]) == "--help") {
+      std::cout << kUsage;
+      return 0;
+    }
+  }
+  const Args args = ParseArgs(argc, argv);
+  std::vector<ImagePair> pairs;
+  for (const std::string& dir : args.hpatches) {
+    for (ImagePair& p : LoadHPatches(dir)) pairs.push_back(std::move(p));
+  }
+  if (!args.graf.empty()) pairs.push_back(LoadGrafPair(args.graf));
+  Bench bench(args);
+  std::ostringstream speed_json;
+  if (!pairs.empty()) {
+    bench.AddMethods();
+    bench.Run(pairs);
+    PrintTables(args, pairs, bench.methods());
+  }
+  if (args.speed) RunSpeed(args, bench, pairs, &speed_json);
+  if (!args.json.empty()) WriteJson(args, pairs, bench.methods(), speed_json.str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  dfslam::InitLogging(argv[0]);
+  try {
+    return Main(argc, argv);
+  } catch (const dfslam::Error& e) {
+    std::cerr << "dfslam_descbench: " << e.what() << "\n";
+  } catch (const cv::Exception& e) {
+    std::cerr << "dfslam_descbench: OpenCV: " << e.what() << "\n";
+  }
+  return 1;
+}

@@ -1,0 +1,5 @@
+# dfslam_descbench: ORB / TFeat / SIFT on image pairs with a known homography, and the TFeat
+# executor speed benchmark (--speed). See docs/features.md.
+dfslam_add_tool(dfslam_descbench
+  SRCS dfslam_descbench.cc
+  DEPS dfslam::feature dfslam::util ${OpenCV_LIBS})
