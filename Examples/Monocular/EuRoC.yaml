@@ -1,0 +1,55 @@
+%YAML:1.0
+# EuRoC MAV, cam0 of the VI-Sensor (752x480, 20 Hz): published calibration (mav0/cam0/sensor.yaml).
+# ORB-SLAM2 settings format plus dfslam keys; every key is described in docs/settings.md.
+
+#---------------------------------------------------------------------------------------------
+# Camera: pinhole intrinsics in pixels, OpenCV radial-tangential distortion k1 k2 p1 p2 [k3]
+#---------------------------------------------------------------------------------------------
+Camera.fx: 458.654
+Camera.fy: 457.296
+Camera.cx: 367.215
+Camera.cy: 248.375
+
+Camera.k1: -0.28340811
+Camera.k2: 0.07395907
+Camera.p1: 0.00019359
+Camera.p2: 1.76187114e-05
+
+Camera.width: 752
+Camera.height: 480
+
+# Frames per second of the sequence
+Camera.fps: 20.0
+
+# Channel order of colour images (1: RGB, 0: BGR; grayscale images ignore it)
+Camera.RGB: 1
+
+#---------------------------------------------------------------------------------------------
+# Keypoint detector (FAST on a grid over a scale pyramid), shared by every descriptor
+#---------------------------------------------------------------------------------------------
+ORBextractor.nFeatures: 1000
+ORBextractor.scaleFactor: 1.2
+ORBextractor.nLevels: 8
+ORBextractor.iniThFAST: 20
+ORBextractor.minThFAST: 7
+
+#---------------------------------------------------------------------------------------------
+# dfslam keys (defaults shown)
+#---------------------------------------------------------------------------------------------
+# Local descriptor: "orb" (256-bit, Hamming) or "tfeat" (128-D float, L2)
+Descriptor.type: "orb"
+# TFeat network (ONNX) and the executor running it: "native" or "opencv"
+Descriptor.model: "../../models/tfeat.onnx"
+Descriptor.executor: "native"
+# Vocabulary file; "" means it is given on the command line
+Vocabulary.path: ""
+# Descriptor distance thresholds of the matcher, per descriptor type
+Matcher.orb.strict: 50
+Matcher.orb.loose: 100
+Matcher.orb.ratio: 0.75
+# TFeat values are placeholders, to be set by measurement in the feature issue
+Matcher.tfeat.strict: 0.7
+Matcher.tfeat.loose: 1.0
+Matcher.tfeat.ratio: 0.8
+# 1: run local mapping and loop closing inline, so runs are reproducible
+System.deterministic: 0

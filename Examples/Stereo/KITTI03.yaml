@@ -1,0 +1,61 @@
+%YAML:1.0
+# KITTI odometry sequences 03 (rectified grayscale image_0/image_1, 1242x375, 10 Hz): published calibration.
+# ORB-SLAM2 settings format plus dfslam keys; every key is described in docs/settings.md.
+
+#---------------------------------------------------------------------------------------------
+# Camera: pinhole intrinsics in pixels, OpenCV radial-tangential distortion k1 k2 p1 p2 [k3]
+#---------------------------------------------------------------------------------------------
+Camera.fx: 721.5377
+Camera.fy: 721.5377
+Camera.cx: 609.5593
+Camera.cy: 172.854
+
+Camera.k1: 0.0
+Camera.k2: 0.0
+Camera.p1: 0.0
+Camera.p2: 0.0
+
+Camera.width: 1242
+Camera.height: 375
+
+# Frames per second of the sequence
+Camera.fps: 10.0
+
+# Channel order of colour images (1: RGB, 0: BGR; grayscale images ignore it)
+Camera.RGB: 1
+
+# Stereo baseline times fx (pixels * metres)
+Camera.bf: 387.5744
+
+# Close/far point threshold, in multiples of the baseline
+ThDepth: 35.0
+
+#---------------------------------------------------------------------------------------------
+# Keypoint detector (FAST on a grid over a scale pyramid), shared by every descriptor
+#---------------------------------------------------------------------------------------------
+ORBextractor.nFeatures: 2000
+ORBextractor.scaleFactor: 1.2
+ORBextractor.nLevels: 8
+ORBextractor.iniThFAST: 20
+ORBextractor.minThFAST: 7
+
+#---------------------------------------------------------------------------------------------
+# dfslam keys (defaults shown)
+#---------------------------------------------------------------------------------------------
+# Local descriptor: "orb" (256-bit, Hamming) or "tfeat" (128-D float, L2)
+Descriptor.type: "orb"
+# TFeat network (ONNX) and the executor running it: "native" or "opencv"
+Descriptor.model: "../../models/tfeat.onnx"
+Descriptor.executor: "native"
+# Vocabulary file; "" means it is given on the command line
+Vocabulary.path: ""
+# Descriptor distance thresholds of the matcher, per descriptor type
+Matcher.orb.strict: 50
+Matcher.orb.loose: 100
+Matcher.orb.ratio: 0.75
+# TFeat values are placeholders, to be set by measurement in the feature issue
+Matcher.tfeat.strict: 0.7
+Matcher.tfeat.loose: 1.0
+Matcher.tfeat.ratio: 0.8
+# 1: run local mapping and loop closing inline, so runs are reproducible
+System.deterministic: 0
