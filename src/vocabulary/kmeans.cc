@@ -1,6 +1,7 @@
 #include "vocabulary/kmeans.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstring>
@@ -228,19 +229,38 @@ class NodeClusterer {
   std::vector<Distance> distance_;     // per point, to its assigned centre
 };
 
+// kSpreadBits[b] holds bit i of b in byte i: adding it to a word of eight byte-wide counters
+// counts the bits of one descriptor byte at once.
+constexpr std::array<uint64_t, 256> MakeSpreadBits() {
+  std::array<uint64_t, 256> table{};
+  for (unsigned b = 0; b < 256; ++b) {
+    for (unsigned i = 0; i < 8; ++i) table[b] |= static_cast<uint64_t>((b >> i) & 1u) << (8 * i);
+  }
+  return table;
+}
+constexpr std::array<uint64_t, 256> kSpreadBits = MakeSpreadBits();
+
 // Bitwise majority (k-medians under Hamming): a bit is set when more than half the members
-// have it set (ties: 0).
+// have it set (ties: 0). Counts in byte-wide lanes, flushed before they can overflow.
 template <>
 void NodeClusterer<BinaryDescriptor256>::ComputeCentre(const std::vector<uint32_t>& members,
                                                        uint8_t* centre) const {
-  uint32_t counts[256] = {};
+  uint64_t counts[256] = {};
+  uint64_t lanes[32] = {};
+  int in_lanes = 0;
+  auto flush = [&]() {
+    for (int byte = 0; byte < 32; ++byte) {
+      for (int bit = 0; bit < 8; ++bit) counts[byte * 8 + bit] += (lanes[byte] >> (8 * bit)) & 0xFF;
+      lanes[byte] = 0;
+    }
+    in_lanes = 0;
+  };
   for (uint32_t i : members) {
     const uint8_t* p = Point(i);
-    for (int byte = 0; byte < 32; ++byte) {
-      const unsigned v = p[byte];
-      for (int bit = 0; bit < 8; ++bit) counts[byte * 8 + bit] += (v >> bit) & 1u;
-    }
+    for (int byte = 0; byte < 32; ++byte) lanes[byte] += kSpreadBits[p[byte]];
+    if (++in_lanes == 255) flush();
   }
+  flush();
   const size_t size = members.size();
   for (int byte = 0; byte < 32; ++byte) {
     unsigned v = 0;
