@@ -46,8 +46,10 @@ std::vector<double> ReadKittiTimes(const std::string& path);
 // Text of a trajectory in `format` (what WriteTrajectory writes).
 std::string FormatTrajectory(const Trajectory& trajectory, TrajectoryFormat format);
 
-// Exact conversions between EuRoC nanosecond timestamps and seconds (extended precision, so
-// SecondsToNanoseconds(NanosecondsToSeconds(ns)) == ns whenever the double can tell them apart).
+// Conversions between EuRoC nanosecond timestamps and seconds, in extended precision:
+// NanosecondsToSeconds gives the nearest double, and NanosecondsToSeconds(SecondsToNanoseconds(t))
+// == t for Unix-epoch times. A double resolves only 238 ns at 1.4e9 s, so for such times
+// SecondsToNanoseconds(NanosecondsToSeconds(ns)) is within 119 ns of ns (exact below ~1e6 s).
 double NanosecondsToSeconds(int64_t ns);
 int64_t SecondsToNanoseconds(double seconds);
 
