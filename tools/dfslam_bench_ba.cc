@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "dfslam/optim/bundle_adjustment.h"
+#include "dfslam/optim/pose_optimization.h"
 #include "dfslam/optim/synthetic_scene.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
@@ -20,7 +21,8 @@ const char kUsage[] =
     "Usage: dfslam_bench_ba [--option=value ...]\n"
     "Times a synthetic bundle adjustment (cameras on an arc around a box of points, Gaussian\n"
     "pixel noise, poses and points perturbed from the truth) with DENSE_SCHUR, SPARSE_SCHUR and\n"
-    "ITERATIVE_SCHUR, and prints the median / min wall time of the Ceres solve per solver.\n"
+    "ITERATIVE_SCHUR, and prints the median / min wall time of the Ceres solve per solver;\n"
+    "then times motion-only BA (4 rounds x 10 iterations) of camera 2 from a perturbed pose.\n"
     "Options:\n"
     "  --cameras=N        number of cameras (default 20); the first 2 are fixed\n"
     "  --points=N         number of points (default 2000)\n"
@@ -31,13 +33,21 @@ const char kUsage[] =
     "  --runs=N           timed runs per solver; the median is reported (default 5)\n"
     "  --threads=N        Ceres threads (default 1)\n"
     "  --solvers=LIST     comma-separated subset of dense,sparse,iterative (default all three)\n"
+    "  --autodiff=0|1     1: autodiff Jacobians instead of the analytic ones (default 0)\n"
+    "  --layout=NAME      arc (every camera sees every point: dense reduced system) or\n"
+    "                     trajectory (cameras along a line, 0.3 m apart, past a wall of points:\n"
+    "                     banded, like a SLAM map) (default arc)\n"
+    "  --step=M           trajectory: metres between cameras (default 0.3; larger is sparser)\n"
     "  --seed=N           seed of the scene and the perturbation (default 1)\n"
     "  --help             this text\n";
 
 struct Args {
   int cameras = 20, points = 2000, obs_per_point = 10, iterations = 10, runs = 5, threads = 1;
+  int autodiff = 0;
   double noise = 1.0;
+  double step = 0.3;
   std::string solvers = "dense,sparse,iterative";
+  std::string layout = "arc";
   uint64_t seed = 1;
 };
 
@@ -77,12 +87,19 @@ Args Parse(int argc, char** argv, bool* help) {
     else if (key == "iterations") args.iterations = ToInt(key, value);
     else if (key == "runs") args.runs = ToInt(key, value);
     else if (key == "threads") args.threads = ToInt(key, value);
+    else if (key == "autodiff") args.autodiff = ToInt(key, value);
     else if (key == "seed") args.seed = static_cast<uint64_t>(ToInt(key, value));
     else if (key == "noise") args.noise = std::atof(value.c_str());
+    else if (key == "step") args.step = std::atof(value.c_str());
     else if (key == "solvers") args.solvers = value;
+    else if (key == "layout") args.layout = value;
     else
       throw dfslam::InvalidArgument(
           dfslam::DescribeProblem("command line", "--" + key, "unknown option (see --help)"));
+  }
+  if (args.layout != "arc" && args.layout != "trajectory") {
+    throw dfslam::InvalidArgument(
+        dfslam::DescribeProblem("command line", "--layout", "expected arc or trajectory"));
   }
   if (args.cameras < 3 || args.runs < 1 || args.iterations < 1 || args.threads < 1) {
     throw dfslam::InvalidArgument(dfslam::DescribeProblem(
@@ -110,6 +127,29 @@ std::vector<dfslam::LinearSolverChoice> ParseSolvers(const std::string& list) {
   return result;
 }
 
+// Motion-only BA of camera 2 (all its observations, points at the truth), perturbed start.
+void RunPoseOnly(const Args& args, const dfslam::SyntheticScene& scene) {
+  const std::vector<dfslam::PoseObservation> observations = scene.PoseObservationsOf(2);
+  dfslam::Random random(args.seed + 2000);
+  const dfslam::Rigid3d start = dfslam::PerturbPose(scene.cam_from_world[2], 2.0, 0.1, &random);
+  std::vector<double> seconds;
+  dfslam::PoseOptimizationResult result;
+  for (int run = 0; run < args.runs; ++run) {
+    dfslam::Rigid3d pose = start;
+    dfslam::PoseOptimizationOptions options;
+    options.solver.num_threads = args.threads;
+    dfslam::Timer timer;
+    result = dfslam::OptimizePose(scene.camera, scene.level_sigma2, observations, &pose, nullptr,
+                                  options);
+    seconds.push_back(timer.ElapsedSeconds());
+  }
+  const dfslam::SampleStats stats = dfslam::Summarize(seconds);
+  std::printf("motion-only BA: %zu observations, %d rounds, %d iterations, %d inliers: "
+              "median %.2f ms, min %.2f ms\n",
+              observations.size(), result.num_rounds, result.num_iterations, result.num_inliers,
+              1e3 * stats.median, 1e3 * stats.min);
+}
+
 void Run(const Args& args) {
   dfslam::SyntheticSceneOptions scene_options;
   scene_options.num_cameras = args.cameras;
@@ -117,6 +157,9 @@ void Run(const Args& args) {
   scene_options.observations_per_point = args.obs_per_point;
   scene_options.pixel_noise = args.noise;
   scene_options.seed = args.seed;
+  scene_options.trajectory_step = args.step;
+  scene_options.layout = args.layout == "arc" ? dfslam::SyntheticLayout::kArc
+                                              : dfslam::SyntheticLayout::kTrajectory;
   const dfslam::SyntheticScene scene = dfslam::MakeSyntheticScene(scene_options);
   dfslam::Random random(args.seed + 1000);
   std::vector<dfslam::Rigid3d> start_poses = scene.cam_from_world;
@@ -127,10 +170,10 @@ void Run(const Args& args) {
   }
   std::vector<Eigen::Vector3d> start_points = scene.points_in_world;
   dfslam::PerturbPoints(0.1, &random, &start_points);
-  std::printf("scene: %d cameras, %d points, %zu observations, noise %.2f px, %d iterations, "
-              "%d threads\n",
-              args.cameras, args.points, scene.observations.size(), args.noise, args.iterations,
-              args.threads);
+  std::printf("scene: %s, %d cameras, %d points, %zu observations, noise %.2f px, %d iterations, "
+              "%d threads, %s Jacobians\n",
+              args.layout.c_str(), args.cameras, args.points, scene.observations.size(), args.noise, args.iterations,
+              args.threads, args.autodiff ? "autodiff" : "analytic");
   std::printf("%-16s %10s %10s %10s %6s %14s %14s\n", "solver", "median_s", "min_s", "total_s",
               "iters", "initial_cost", "final_cost");
   for (const dfslam::LinearSolverChoice choice : ParseSolvers(args.solvers)) {
@@ -143,6 +186,7 @@ void Run(const Args& args) {
           dfslam::GlobalBundleAdjustmentOptions(args.iterations);
       options.solver.linear_solver = choice;
       options.solver.num_threads = args.threads;
+      options.analytic_jacobians = args.autodiff == 0;
       last = dfslam::BundleAdjust(scene.camera, scene.level_sigma2, &poses, fixed, &points,
                                   scene.observations, nullptr, options);
       solve_seconds.push_back(last.first_pass.seconds);
@@ -155,6 +199,7 @@ void Run(const Args& args) {
                 solve.min, total.median, last.first_pass.num_iterations,
                 last.first_pass.initial_cost, last.first_pass.final_cost);
   }
+  RunPoseOnly(args, scene);
 }
 
 }  // namespace

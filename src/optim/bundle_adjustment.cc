@@ -68,12 +68,14 @@ struct BaContext {
 };
 
 ceres::CostFunction* NewCost(const PinholeIntrinsics& k, const ReprojectionObservation& obs,
-                             double sqrt_information) {
+                             double sqrt_information, bool analytic) {
   if (obs.IsStereo()) {
-    return ReprojectionError<3>::Create(
-        k, Eigen::Vector3d(obs.pixel.x(), obs.pixel.y(), obs.right_x), sqrt_information);
+    const Eigen::Vector3d measured(obs.pixel.x(), obs.pixel.y(), obs.right_x);
+    return analytic ? AnalyticReprojectionError<3>::Create(k, measured, sqrt_information)
+                    : ReprojectionError<3>::Create(k, measured, sqrt_information);
   }
-  return ReprojectionError<2>::Create(k, obs.pixel, sqrt_information);
+  return analytic ? AnalyticReprojectionError<2>::Create(k, obs.pixel, sqrt_information)
+                  : ReprojectionError<2>::Create(k, obs.pixel, sqrt_information);
 }
 
 // One LM solve over the observations not `excluded`.
@@ -191,7 +193,7 @@ BundleAdjustmentResult BundleAdjust(const Camera& camera, const std::vector<doub
         << "observation " << i << ": point_index " << obs.point_index << " out of range";
     CHECK(!obs.IsStereo() || camera.IsStereo()) << "stereo observation, mono camera";
     ctx.sqrt_info[i] = optim_internal::SqrtInformation(level_sigma2, obs.octave);
-    ctx.costs[i].reset(NewCost(ctx.intrinsics, obs, ctx.sqrt_info[i]));
+    ctx.costs[i].reset(NewCost(ctx.intrinsics, obs, ctx.sqrt_info[i], options.analytic_jacobians));
   }
   ctx.pose_manifold = NewPoseManifold();
   ctx.huber_mono = std::make_unique<ceres::HuberLoss>(std::sqrt(options.chi2_mono));

@@ -16,6 +16,7 @@ bool SyntheticSceneOptions::Check(std::string* why) const {
   if (observations_per_point < 1) {
     return fail("SyntheticSceneOptions.observations_per_point must be >= 1");
   }
+  if (!(trajectory_step > 0.0)) return fail("SyntheticSceneOptions.trajectory_step must be > 0");
   if (!(distance > box_size) || !(box_size > 0.0)) {
     return fail("SyntheticSceneOptions: need distance > box_size > 0");
   }
@@ -87,6 +88,41 @@ void AddObservations(const SyntheticSceneOptions& options, int point_index, Rand
   }
 }
 
+void MakeArc(const SyntheticSceneOptions& options, Random* random, SyntheticScene* scene) {
+  const double arc = options.arc_degrees * M_PI / 180.0;
+  for (int c = 0; c < options.num_cameras; ++c) {
+    const double t = options.num_cameras > 1 ? c / (options.num_cameras - 1.0) - 0.5 : 0.0;
+    const double angle = arc * t;
+    const Eigen::Vector3d position(options.distance * std::sin(angle),
+                                   0.3 * std::sin(5.0 * angle),  // a little height variation
+                                   -options.distance * std::cos(angle));
+    scene->cam_from_world.push_back(LookAtOrigin(position));
+  }
+  const double half = 0.5 * options.box_size;
+  for (int p = 0; p < options.num_points; ++p) {
+    scene->points_in_world.emplace_back(random->Uniform(-half, half), random->Uniform(-half, half),
+                                        random->Uniform(-half, half));
+  }
+}
+
+void MakeTrajectory(const SyntheticSceneOptions& options, Random* random,
+                    SyntheticScene* scene) {
+  const double length = options.trajectory_step * (options.num_cameras - 1);
+  for (int c = 0; c < options.num_cameras; ++c) {
+    const double x = options.trajectory_step * c;
+    // Small rotation and height wiggles so that no two cameras are parallel.
+    const Eigen::Quaterniond world_from_cam(
+        Eigen::AngleAxisd(0.05 * std::sin(0.7 * c), Eigen::Vector3d::UnitY()) *
+        Eigen::AngleAxisd(0.03 * std::cos(0.9 * c), Eigen::Vector3d::UnitX()));
+    scene->cam_from_world.push_back(
+        Rigid3d(world_from_cam, Eigen::Vector3d(x, 0.1 * std::sin(0.5 * c), 0.0)).Inverse());
+  }
+  for (int p = 0; p < options.num_points; ++p) {
+    scene->points_in_world.emplace_back(random->Uniform(-2.0, length + 2.0),
+                                        random->Uniform(-2.0, 2.0), random->Uniform(4.0, 8.0));
+  }
+}
+
 }  // namespace
 
 SyntheticScene MakeSyntheticScene(const SyntheticSceneOptions& options) {
@@ -102,19 +138,10 @@ SyntheticScene MakeSyntheticScene(const SyntheticSceneOptions& options) {
   scene.camera.bf = options.stereo ? 40.0 : 0.0;
   scene.level_sigma2 = MakeLevelSigma2(options.scale_factor, options.num_levels);
 
-  const double arc = options.arc_degrees * M_PI / 180.0;
-  for (int c = 0; c < options.num_cameras; ++c) {
-    const double t = options.num_cameras > 1 ? c / (options.num_cameras - 1.0) - 0.5 : 0.0;
-    const double angle = arc * t;
-    const Eigen::Vector3d position(options.distance * std::sin(angle),
-                                   0.3 * std::sin(5.0 * angle),  // a little height variation
-                                   -options.distance * std::cos(angle));
-    scene.cam_from_world.push_back(LookAtOrigin(position));
-  }
-  const double half = 0.5 * options.box_size;
-  for (int p = 0; p < options.num_points; ++p) {
-    scene.points_in_world.emplace_back(random.Uniform(-half, half), random.Uniform(-half, half),
-                                       random.Uniform(-half, half));
+  if (options.layout == SyntheticLayout::kArc) {
+    MakeArc(options, &random, &scene);
+  } else {
+    MakeTrajectory(options, &random, &scene);
   }
   for (int p = 0; p < options.num_points; ++p) AddObservations(options, p, &random, &scene);
   return scene;

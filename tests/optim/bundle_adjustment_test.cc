@@ -254,6 +254,30 @@ TEST(BundleAdjustmentTest, StructureOnlyWithAllPosesFixedIsExact) {
   EXPECT_LT(PointRms(p.points, scene.points_in_world), 1e-6);
 }
 
+TEST(BundleAdjustmentTest, LargeTrajectoryPicksSparseSchurAndConverges) {
+  SyntheticSceneOptions options;
+  options.layout = SyntheticLayout::kTrajectory;
+  options.num_cameras = 60;  // > SolverOptions::dense_max_poses free poses
+  options.num_points = 1500;
+  options.trajectory_step = 0.5;
+  options.pixel_noise = 0.5;
+  options.seed = 39;
+  const SyntheticScene scene = MakeSyntheticScene(options);
+  Perturbed p = Perturb(scene, 2, 0.5, 0.05, 0.1, 40);
+  // Fix both ends: with the gauge fixed at one end only, a monocular 30 m strip drifts in scale.
+  for (int c : {58, 59}) {
+    p.fixed[c] = true;
+    p.poses[c] = scene.cam_from_world[c];
+  }
+  const double before = PointRms(p.points, scene.points_in_world);
+  const BundleAdjustmentResult result =
+      BundleAdjust(scene.camera, scene.level_sigma2, &p.poses, p.fixed, &p.points,
+                   scene.observations, nullptr, GlobalBundleAdjustmentOptions(20));
+  EXPECT_EQ(result.num_free_poses, 56);
+  EXPECT_EQ(result.first_pass.linear_solver, ceres::SPARSE_SCHUR);
+  EXPECT_LT(PointRms(p.points, scene.points_in_world), 0.2 * before);
+}
+
 TEST(BundleAdjustmentTest, DenseSparseAndIterativeSchurAgree) {
   const SyntheticScene scene = Scene(15, 300, 1.0, 0.0, false, 37);
   const Perturbed start = Perturb(scene, 2, 1.0, 0.1, 0.1, 38);

@@ -93,9 +93,117 @@ TEST(ReprojectionErrorTest, JacobiansMatchNumericDifferentiation) {
   std::unique_ptr<ceres::CostFunction> stereo(
       ReprojectionError<3>::Create(k, Eigen::Vector3d(300, 200, 290), 0.8));
   ExpectJacobiansMatchNumeric(*stereo, {manifold.get(), nullptr}, {pose.data(), point.data()});
+  std::unique_ptr<ceres::CostFunction> analytic_mono(
+      AnalyticReprojectionError<2>::Create(k, Eigen::Vector2d(300, 200), 0.8));
+  ExpectJacobiansMatchNumeric(*analytic_mono, {manifold.get(), nullptr},
+                              {pose.data(), point.data()});
+  std::unique_ptr<ceres::CostFunction> analytic_stereo(
+      AnalyticReprojectionError<3>::Create(k, Eigen::Vector3d(300, 200, 290), 0.8));
+  ExpectJacobiansMatchNumeric(*analytic_stereo, {manifold.get(), nullptr},
+                              {pose.data(), point.data()});
   std::unique_ptr<ceres::CostFunction> pose_only(PoseOnlyReprojectionError<3>::Create(
       k, Eigen::Vector3d(300, 200, 290), 0.8, point));
   ExpectJacobiansMatchNumeric(*pose_only, {manifold.get()}, {pose.data()});
+}
+
+// Tangent-space Jacobians (J_ambient * PlusJacobian) of a (pose, point) cost function.
+std::vector<Eigen::MatrixXd> TangentJacobians(const ceres::CostFunction& cost, PoseBlock* pose,
+                                              Eigen::Vector3d* point,
+                                              const ceres::Manifold& manifold,
+                                              Eigen::VectorXd* residual) {
+  const int n = cost.num_residuals();
+  Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor> j_pose(n, 7);
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> j_point(n, 3);
+  double* jacobians[2] = {j_pose.data(), j_point.data()};
+  double* blocks[2] = {pose->data(), point->data()};
+  residual->resize(n);
+  EXPECT_TRUE(cost.Evaluate(blocks, residual->data(), jacobians));
+  Eigen::Matrix<double, 7, 6, Eigen::RowMajor> plus;
+  EXPECT_TRUE(manifold.PlusJacobian(pose->data(), plus.data()));
+  return {j_pose * plus, j_point};
+}
+
+// Central differences through Manifold::Plus in the tangent space of the pose. (GradientChecker
+// differentiates the quaternion's ambient coordinates, which loses accuracy for some
+// orientations, e.g. |w| ~ 0.01: 0.2% error where the Plus-based difference agrees with the
+// analytic and the autodiff Jacobians to 1e-9.)
+void ExpectTangentJacobiansMatchCentralDifferences(const ceres::CostFunction& cost,
+                                                   const PoseBlock& pose,
+                                                   const Eigen::Vector3d& point,
+                                                   const ceres::Manifold& manifold) {
+  const int n = cost.num_residuals();
+  PoseBlock pose_copy = pose;
+  Eigen::Vector3d point_copy = point;
+  Eigen::VectorXd residual;
+  const std::vector<Eigen::MatrixXd> analytic =
+      TangentJacobians(cost, &pose_copy, &point_copy, manifold, &residual);
+  const double h = 1e-6;
+  auto eval = [&](const PoseBlock& x, const Eigen::Vector3d& p) {
+    Eigen::VectorXd r(n);
+    const double* blocks[2] = {x.data(), p.data()};
+    EXPECT_TRUE(cost.Evaluate(blocks, r.data(), nullptr));
+    return r;
+  };
+  Eigen::MatrixXd numeric_pose(n, 6), numeric_point(n, 3);
+  for (int d = 0; d < 6; ++d) {
+    Eigen::Matrix<double, 6, 1> delta = Eigen::Matrix<double, 6, 1>::Zero();
+    PoseBlock plus, minus;
+    delta[d] = h;
+    manifold.Plus(pose.data(), delta.data(), plus.data());
+    delta[d] = -h;
+    manifold.Plus(pose.data(), delta.data(), minus.data());
+    numeric_pose.col(d) = (eval(plus, point) - eval(minus, point)) / (2 * h);
+  }
+  for (int d = 0; d < 3; ++d) {
+    Eigen::Vector3d step = Eigen::Vector3d::Zero();
+    step[d] = h;
+    numeric_point.col(d) = (eval(pose, point + step) - eval(pose, point - step)) / (2 * h);
+  }
+  const double scale = std::max(1.0, numeric_pose.cwiseAbs().maxCoeff());
+  EXPECT_LT((analytic[0] - numeric_pose).cwiseAbs().maxCoeff(), 1e-6 * scale);
+  EXPECT_LT((analytic[1] - numeric_point).cwiseAbs().maxCoeff(),
+            1e-6 * std::max(1.0, numeric_point.cwiseAbs().maxCoeff()));
+}
+
+template <int kDim>
+void ExpectAnalyticMatchesAutodiff(const Eigen::Matrix<double, kDim, 1>& measured) {
+  const PinholeIntrinsics k = TestIntrinsics();
+  Random random(5);
+  const std::unique_ptr<ceres::Manifold> manifold = NewPoseManifold();
+  for (int trial = 0; trial < 20; ++trial) {
+    const Eigen::Quaterniond q(random.Gaussian(), random.Gaussian(), random.Gaussian(),
+                               random.Gaussian());
+    PoseBlock pose = ToPoseBlock(Rigid3d(q.normalized(), Eigen::Vector3d(random.Uniform(-1, 1),
+                                                                         random.Uniform(-1, 1),
+                                                                         random.Uniform(-1, 1))));
+    // A point 2-6 m in front of the camera.
+    const Rigid3d cam_from_world = FromPoseBlock(pose.data());
+    Eigen::Vector3d point = cam_from_world.Inverse() *
+                            Eigen::Vector3d(random.Uniform(-1, 1), random.Uniform(-1, 1),
+                                            random.Uniform(2, 6));
+    std::unique_ptr<ceres::CostFunction> autodiff(ReprojectionError<kDim>::Create(k, measured, 0.7));
+    std::unique_ptr<ceres::CostFunction> analytic(
+        AnalyticReprojectionError<kDim>::Create(k, measured, 0.7));
+    Eigen::VectorXd r_auto, r_analytic;
+    const auto j_auto = TangentJacobians(*autodiff, &pose, &point, *manifold, &r_auto);
+    const auto j_analytic = TangentJacobians(*analytic, &pose, &point, *manifold, &r_analytic);
+    EXPECT_LT((r_auto - r_analytic).norm(), 1e-9);
+    for (int b = 0; b < 2; ++b) {
+      const double scale = std::max(1.0, j_auto[b].cwiseAbs().maxCoeff());
+      EXPECT_LT((j_auto[b] - j_analytic[b]).cwiseAbs().maxCoeff(), 1e-10 * scale)
+          << "block " << b << "\nautodiff\n" << j_auto[b] << "\nanalytic\n" << j_analytic[b];
+    }
+    SCOPED_TRACE(trial);
+    ExpectTangentJacobiansMatchCentralDifferences(*analytic, pose, point, *manifold);
+  }
+}
+
+TEST(AnalyticReprojectionErrorTest, MatchesAutodiffAndNumericMono) {
+  ExpectAnalyticMatchesAutodiff<2>(Eigen::Vector2d(300, 200));
+}
+
+TEST(AnalyticReprojectionErrorTest, MatchesAutodiffAndNumericStereo) {
+  ExpectAnalyticMatchesAutodiff<3>(Eigen::Vector3d(300, 200, 280));
 }
 
 TEST(Sim3ProjectionErrorTest, ForwardAndInverseZeroAtTruth) {

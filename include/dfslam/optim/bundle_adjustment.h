@@ -9,7 +9,7 @@
 // iterations runs WITHOUT the kernel. Finally every observation is classified (chi-square and
 // positive depth) into `observation_outlier`; the caller erases those observations.
 //
-// Problem set-up: autodiff residuals, a 7-D pose block per camera on the quaternion x R^3
+// Problem set-up: reprojection residuals with analytic (or autodiff) Jacobians, a 7-D pose block per camera on the quaternion x R^3
 // manifold, points in Schur elimination group 0 and poses in group 1, DENSE_SCHUR for few free
 // poses and SPARSE_SCHUR (SuiteSparse) beyond (SolverOptions). Poses flagged fixed are constant
 // blocks and are never written (bit-identical afterwards). Poses and points without any
@@ -41,6 +41,9 @@ struct BundleAdjustmentOptions {
   const std::atomic<bool>* abort = nullptr;
   // Called after every LM iteration with the running iteration count (progress, tests).
   std::function<void(int iteration)> on_iteration;
+  // Hand-written Jacobians for the reprojection residuals (AnalyticReprojectionError); false:
+  // autodiff (ReprojectionError). Same results to rounding; see docs/optimisation.md for speed.
+  bool analytic_jacobians = true;
   SolverOptions solver;  // linear solver choice, threads, tolerances
 
   bool Check(std::string* why) const;

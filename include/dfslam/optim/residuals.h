@@ -1,4 +1,5 @@
-// Residual functors of the back end, all automatically differentiated (ceres::AutoDiffCostFunction).
+// Residual functors of the back end, automatically differentiated (ceres::AutoDiffCostFunction)
+// except AnalyticReprojectionError, the bundle-adjustment hot path.
 // Each has `static ceres::CostFunction* Create(...)`; the caller (usually a ceres::Problem) owns
 // the returned object. Residuals are in pixels multiplied by sqrt(information), so the squared
 // norm of a residual is the chi-square value that the outlier gates test.
@@ -11,6 +12,7 @@
 #include <cmath>
 
 #include <ceres/autodiff_cost_function.h>
+#include <ceres/sized_cost_function.h>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -82,6 +84,75 @@ class ReprojectionError {
                                      const Measurement& measured, double sqrt_information) {
     return new ceres::AutoDiffCostFunction<ReprojectionError, kDim, kPoseBlockSize, 3>(
         new ReprojectionError(intrinsics, measured, sqrt_information));
+  }
+
+ private:
+  PinholeIntrinsics intrinsics_;
+  Measurement measured_;
+  double sqrt_information_;
+};
+
+// The same residual as ReprojectionError<kDim> with hand-written Jacobians: the BA hot path
+// (Jacobian evaluation was ~40% of a 20k-observation solve with autodiff; see
+// docs/optimisation.md). The pose Jacobian is written so that J_ambient * P = J_tangent where
+// P is the PlusJacobian of EigenQuaternionManifold (P^T P = I), so it is exact in the tangent
+// space only: use it ONLY with NewPoseManifold(). Tested against ReprojectionError<kDim> and
+// numeric differentiation.
+template <int kDim>
+class AnalyticReprojectionError final : public ceres::SizedCostFunction<kDim, kPoseBlockSize, 3> {
+ public:
+  using Measurement = Eigen::Matrix<double, kDim, 1>;
+
+  AnalyticReprojectionError(const PinholeIntrinsics& intrinsics, const Measurement& measured,
+                            double sqrt_information)
+      : intrinsics_(intrinsics), measured_(measured), sqrt_information_(sqrt_information) {}
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const Eigen::Map<const Eigen::Quaterniond> rotation(parameters[0]);
+    const Eigen::Map<const Eigen::Vector3d> translation(parameters[0] + 4);
+    const Eigen::Map<const Eigen::Vector3d> point(parameters[1]);
+    const Eigen::Matrix3d r = rotation.toRotationMatrix();
+    const Eigen::Vector3d rotated = r * point;
+    const Eigen::Vector3d x_cam = rotated + translation;
+    optim_internal::ProjectionResidual<kDim, double>(intrinsics_, measured_, sqrt_information_,
+                                                     x_cam, residuals);
+    if (jacobians == nullptr) return true;
+    // d residual / d x_cam.
+    const double s = sqrt_information_, inv_z = 1.0 / x_cam.z(), inv_z2 = inv_z * inv_z;
+    const PinholeIntrinsics& k = intrinsics_;
+    Eigen::Matrix<double, kDim, 3> d_xcam;
+    d_xcam.row(0) << -s * k.fx * inv_z, 0.0, s * k.fx * x_cam.x() * inv_z2;
+    d_xcam.row(1) << 0.0, -s * k.fy * inv_z, s * k.fy * x_cam.y() * inv_z2;
+    if constexpr (kDim == 3) {
+      d_xcam.row(2) << -s * k.fx * inv_z, 0.0, s * (k.fx * x_cam.x() - k.bf) * inv_z2;
+    }
+    if (jacobians[0] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, kDim, kPoseBlockSize, Eigen::RowMajor>> j(jacobians[0]);
+      // Left perturbation exp(delta) * q rotates by 2 |delta|: d x_cam / d delta = -2 [R X]x.
+      Eigen::Matrix3d minus_two_skew;
+      minus_two_skew << 0.0, 2.0 * rotated.z(), -2.0 * rotated.y(),  //
+          -2.0 * rotated.z(), 0.0, 2.0 * rotated.x(),                //
+          2.0 * rotated.y(), -2.0 * rotated.x(), 0.0;
+      // P^T for Eigen's (x, y, z, w) layout: P = [w I - [v]x ; -v^T].
+      const double w = rotation.w(), x = rotation.x(), y = rotation.y(), z = rotation.z();
+      Eigen::Matrix<double, 3, 4> p_transpose;
+      p_transpose << w, -z, y, -x,  //
+          z, w, -x, -y,             //
+          -y, x, w, -z;
+      j.template leftCols<4>() = (d_xcam * minus_two_skew) * p_transpose;
+      j.template rightCols<3>() = d_xcam;
+    }
+    if (jacobians[1] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, kDim, 3, Eigen::RowMajor>> j(jacobians[1]);
+      j = d_xcam * r;
+    }
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const PinholeIntrinsics& intrinsics,
+                                     const Measurement& measured, double sqrt_information) {
+    return new AnalyticReprojectionError(intrinsics, measured, sqrt_information);
   }
 
  private:

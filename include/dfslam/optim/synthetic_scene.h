@@ -1,6 +1,8 @@
 // Synthetic bundle-adjustment scenes with exact ground truth, for the optim tests and the
-// dfslam_bench_ba benchmark: cameras on an arc looking at a box of points, observations with
-// seeded Gaussian pixel noise per pyramid level and optional gross outliers.
+// dfslam_bench_ba benchmark: cameras on an arc looking at a box of points (every camera sees
+// every point: a dense reduced camera system) or along a straight trajectory past a wall of
+// points (each point seen by nearby cameras only: a banded, sparse one, as in a SLAM map);
+// observations with seeded Gaussian pixel noise per pyramid level and optional gross outliers.
 #ifndef DFSLAM_OPTIM_SYNTHETIC_SCENE_H_
 #define DFSLAM_OPTIM_SYNTHETIC_SCENE_H_
 
@@ -15,9 +17,16 @@
 
 namespace dfslam {
 
+enum class SyntheticLayout {
+  kArc,         // cameras on an arc around a cube of points, all looking at its centre
+  kTrajectory,  // cameras along the x axis looking along +z at a slab of points 4-8 m away
+};
+
 struct SyntheticSceneOptions {
-  int num_cameras = 20;    // cameras on an arc of `arc_degrees` around the point box
-  int num_points = 2000;   // points uniform in a cube of side `box_size` at the arc's centre
+  SyntheticLayout layout = SyntheticLayout::kArc;  // scene geometry
+  double trajectory_step = 0.3;  // kTrajectory: metres between consecutive cameras
+  int num_cameras = 20;    // kArc: on an arc of `arc_degrees`; kTrajectory: along x
+  int num_points = 2000;   // kArc: uniform in a cube of side `box_size` at the arc's centre
   int observations_per_point = 10;  // random cameras per point among those that see it
   double arc_degrees = 70.0;   // angular extent of the camera arc
   double distance = 6.0;       // arc radius in metres (camera to box centre)
