@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/features2d.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "dfslam/feature/pyramid.h"
@@ -206,38 +207,60 @@ TEST(IntensityCentroidAngle, RampDirections) {
 
 // Rotating the image by 90 degrees about its centre: the same corners come back (mapped), and
 // their orientation grows by 90 degrees.
-TEST(KeypointDetector, OrientationFollowsImageRotation) {
-  const cv::Mat image = MakeTexturedImage(480, 480, 7);
+struct RotationCheck {
+  int detected = 0, matched = 0, good = 0, level0 = 0, level0_good = 0;
+};
+
+RotationCheck CheckRotation(const cv::Mat& image) {
   cv::Mat rotated;
   cv::rotate(image, rotated, cv::ROTATE_90_CLOCKWISE);  // (x, y) -> (H - 1 - y, x)
   const std::vector<cv::KeyPoint> a = Detect(image);
   const std::vector<cv::KeyPoint> b = Detect(rotated);
-  int matched = 0, level0 = 0, level0_good = 0, good = 0;
+  RotationCheck c;
+  c.detected = static_cast<int>(a.size());
   for (const cv::KeyPoint& ka : a) {
     const cv::Point2f expected(image.rows - 1 - ka.pt.y, ka.pt.x);
     const double tolerance = 1.5 * std::pow(1.2, ka.octave);
     for (const cv::KeyPoint& kb : b) {
       if (kb.octave != ka.octave || cv::norm(kb.pt - expected) > tolerance) continue;
-      ++matched;
+      ++c.matched;
       double diff = std::fmod(kb.angle - ka.angle - 90.0 + 720.0, 360.0);
       if (diff > 180.0) diff -= 360.0;
-      const bool ok = std::abs(diff) < 5.0;
-      good += ok;
+      c.good += std::abs(diff) < 5.0;
       if (ka.octave == 0) {
-        ++level0;
-        level0_good += std::abs(diff) < 1.0;
+        ++c.level0;
+        c.level0_good += std::abs(diff) < 1.0;
       }
       break;
     }
   }
-  RecordProperty("matched", matched);
-  RecordProperty("good", good);
-  RecordProperty("level0", level0);
-  RecordProperty("level0_good", level0_good);
-  RecordProperty("detected", static_cast<int>(a.size()));
-  EXPECT_GE(matched, 0.75 * a.size());
-  EXPECT_GE(good, 0.97 * matched);
-  EXPECT_GE(level0_good, 0.98 * level0);  // level 0 is an exact rotation: angle error < 1 deg
+  return c;
+}
+
+TEST(KeypointDetector, OrientationFollowsImageRotation) {
+  const RotationCheck c = CheckRotation(MakeTexturedImage(480, 480, 7));
+  RecordProperty("matched", c.matched);
+  RecordProperty("good", c.good);
+  RecordProperty("level0", c.level0);
+  RecordProperty("level0_good", c.level0_good);
+  EXPECT_GE(c.matched, 0.75 * c.detected);  // measured 848 of 1000
+  EXPECT_GE(c.good, 0.97 * c.matched);      // measured all
+  EXPECT_GE(c.level0_good, 0.98 * c.level0);  // level 0 is an exact rotation: error < 1 deg
+}
+
+// The same on a real photograph (Debian's opencv-doc examples), when installed.
+TEST(KeypointDetector, OrientationFollowsRotationOnAPhoto) {
+  const std::string path = "/usr/share/doc/opencv-doc/examples/data/building.jpg";
+  const cv::Mat photo = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  if (photo.empty()) GTEST_SKIP() << path << " is not installed (package opencv-doc)";
+  const int side = std::min(photo.cols, photo.rows);
+  const RotationCheck c = CheckRotation(photo(cv::Rect(0, 0, side, side)).clone());
+  RecordProperty("matched", c.matched);
+  RecordProperty("good", c.good);
+  EXPECT_GE(c.detected, 900);
+  EXPECT_GE(c.matched, 0.6 * c.detected);
+  EXPECT_GE(c.good, 0.95 * c.matched);
+  EXPECT_GE(c.level0_good, 0.98 * c.level0);
 }
 
 }  // namespace

@@ -1,7 +1,7 @@
 #include "dfslam/feature/extractor.h"
 
 #include <gtest/gtest.h>
-#include <opencv2/core/utils/filesystem.hpp>
+#include <filesystem>
 
 #include "dfslam/feature/detector.h"
 #include "dfslam/feature/orb.h"
@@ -100,7 +100,7 @@ TEST(FeatureExtractor, TFeatMissingModelIsAModelErrorNamingThePath) {
 TEST(FeatureExtractor, TFeatUsesTheSameKeypointsAsOrb) {
   // The trained model if present, else the committed random-weights model (same shapes).
   std::string model = testing::SourceDir() + "/models/tfeat.onnx";
-  if (!cv::utils::fs::exists(model)) model = testing::SourceDir() + "/models/tfeat_random.onnx";
+  if (!std::filesystem::exists(model)) model = testing::SourceDir() + "/models/tfeat_random.onnx";
   FeatureExtractorOptions o;
   o.descriptor = DescriptorType::kTFeat;
   o.tfeat.model_path = model;
