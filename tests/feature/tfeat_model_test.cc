@@ -104,6 +104,33 @@ TEST(TFeatModelTest, RandomBytesAreModelErrors) {
   EXPECT_THAT(LoadError(text), HasSubstr("text.onnx"));
 }
 
+// Corrupting single bytes of a valid file either still gives a TFeat model (the byte was in the
+// weights) or a ModelError; never a crash, a hang or another exception type.
+TEST(TFeatModelTest, CorruptedBytesNeverCrash) {
+  testing::TestModelSpec spec;
+  spec.weights = testing::RandomTFeatWeights(2);
+  const std::string good = testing::WriteTFeatOnnx(spec);
+  // Where the structure is: the nodes (start) and the inputs/outputs (end); weights in between.
+  const size_t head = 1200, tail = 400;
+  ASSERT_GT(good.size(), head + tail);
+  Random random(8);
+  int errors = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    std::string bytes = good;
+    const size_t pos = trial % 2 ? static_cast<size_t>(random.UniformInt(0, head - 1))
+                                 : bytes.size() - 1 - random.UniformInt(0, tail - 1);
+    bytes[pos] = static_cast<char>(random.UniformInt(0, 255));
+    try {
+      const TFeatWeights w = ParseTFeatOnnx(bytes, "corrupt.onnx");
+      EXPECT_EQ(w.fc_weight.size(), 128u * 4096u);
+    } catch (const ModelError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("corrupt.onnx"));
+      ++errors;
+    }
+  }
+  EXPECT_GT(errors, 40);  // many land in names and doc strings, which may change freely
+}
+
 TEST(TFeatModelTest, WrongInputShapeIsNamed) {
   testing::TempDir dir;
   testing::TestModelSpec spec;
