@@ -60,9 +60,8 @@ int ToInt(const std::string& key, const std::string& value) {
     used = 0;
   }
   if (used != value.size() || v < 0) {
-    throw dfslam::InvalidArgument(
-        dfslam::DescribeProblem("command line", key, "expected a non-negative integer, got '" +
-                                                         value + "'"));
+    throw dfslam::InvalidArgument(dfslam::DescribeProblem(
+        "command line", key, "expected a non-negative integer, got '" + value + "'"));
   }
   return v;
 }
@@ -81,18 +80,30 @@ Args Parse(int argc, char** argv, bool* help) {
           dfslam::DescribeProblem("command line", arg, "expected --option=value (see --help)"));
     }
     const std::string key = arg.substr(2, eq - 2), value = arg.substr(eq + 1);
-    if (key == "cameras") args.cameras = ToInt(key, value);
-    else if (key == "points") args.points = ToInt(key, value);
-    else if (key == "obs_per_point") args.obs_per_point = ToInt(key, value);
-    else if (key == "iterations") args.iterations = ToInt(key, value);
-    else if (key == "runs") args.runs = ToInt(key, value);
-    else if (key == "threads") args.threads = ToInt(key, value);
-    else if (key == "autodiff") args.autodiff = ToInt(key, value);
-    else if (key == "seed") args.seed = static_cast<uint64_t>(ToInt(key, value));
-    else if (key == "noise") args.noise = std::atof(value.c_str());
-    else if (key == "step") args.step = std::atof(value.c_str());
-    else if (key == "solvers") args.solvers = value;
-    else if (key == "layout") args.layout = value;
+    if (key == "cameras")
+      args.cameras = ToInt(key, value);
+    else if (key == "points")
+      args.points = ToInt(key, value);
+    else if (key == "obs_per_point")
+      args.obs_per_point = ToInt(key, value);
+    else if (key == "iterations")
+      args.iterations = ToInt(key, value);
+    else if (key == "runs")
+      args.runs = ToInt(key, value);
+    else if (key == "threads")
+      args.threads = ToInt(key, value);
+    else if (key == "autodiff")
+      args.autodiff = ToInt(key, value);
+    else if (key == "seed")
+      args.seed = static_cast<uint64_t>(ToInt(key, value));
+    else if (key == "noise")
+      args.noise = std::atof(value.c_str());
+    else if (key == "step")
+      args.step = std::atof(value.c_str());
+    else if (key == "solvers")
+      args.solvers = value;
+    else if (key == "layout")
+      args.layout = value;
     else
       throw dfslam::InvalidArgument(
           dfslam::DescribeProblem("command line", "--" + key, "unknown option (see --help)"));
@@ -144,10 +155,11 @@ void RunPoseOnly(const Args& args, const dfslam::SyntheticScene& scene) {
     seconds.push_back(timer.ElapsedSeconds());
   }
   const dfslam::SampleStats stats = dfslam::Summarize(seconds);
-  std::printf("motion-only BA: %zu observations, %d rounds, %d iterations, %d inliers: "
-              "median %.2f ms, min %.2f ms\n",
-              observations.size(), result.num_rounds, result.num_iterations, result.num_inliers,
-              1e3 * stats.median, 1e3 * stats.min);
+  std::printf(
+      "motion-only BA: %zu observations, %d rounds, %d iterations, %d inliers: "
+      "median %.2f ms, min %.2f ms\n",
+      observations.size(), result.num_rounds, result.num_iterations, result.num_inliers,
+      1e3 * stats.median, 1e3 * stats.min);
 }
 
 void Run(const Args& args) {
@@ -158,8 +170,8 @@ void Run(const Args& args) {
   scene_options.pixel_noise = args.noise;
   scene_options.seed = args.seed;
   scene_options.trajectory_step = args.step;
-  scene_options.layout = args.layout == "arc" ? dfslam::SyntheticLayout::kArc
-                                              : dfslam::SyntheticLayout::kTrajectory;
+  scene_options.layout =
+      args.layout == "arc" ? dfslam::SyntheticLayout::kArc : dfslam::SyntheticLayout::kTrajectory;
   const dfslam::SyntheticScene scene = dfslam::MakeSyntheticScene(scene_options);
   dfslam::Random random(args.seed + 1000);
   std::vector<dfslam::Rigid3d> start_poses = scene.cam_from_world;
@@ -170,10 +182,11 @@ void Run(const Args& args) {
   }
   std::vector<Eigen::Vector3d> start_points = scene.points_in_world;
   dfslam::PerturbPoints(0.1, &random, &start_points);
-  std::printf("scene: %s, %d cameras, %d points, %zu observations, noise %.2f px, %d iterations, "
-              "%d threads, %s Jacobians\n",
-              args.layout.c_str(), args.cameras, args.points, scene.observations.size(), args.noise, args.iterations,
-              args.threads, args.autodiff ? "autodiff" : "analytic");
+  std::printf(
+      "scene: %s, %d cameras, %d points, %zu observations, noise %.2f px, %d iterations, "
+      "%d threads, %s Jacobians\n",
+      args.layout.c_str(), args.cameras, args.points, scene.observations.size(), args.noise,
+      args.iterations, args.threads, args.autodiff ? "autodiff" : "analytic");
   std::printf("%-16s %10s %10s %10s %6s %14s %14s\n", "solver", "median_s", "min_s", "total_s",
               "iters", "initial_cost", "final_cost");
   for (const dfslam::LinearSolverChoice choice : ParseSolvers(args.solvers)) {

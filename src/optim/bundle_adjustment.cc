@@ -1,12 +1,12 @@
 #include "dfslam/optim/bundle_adjustment.h"
 
-#include <memory>
-
 #include <ceres/loss_function.h>
 #include <ceres/ordered_groups.h>
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 #include <glog/logging.h>
+
+#include <memory>
 
 #include "ceres_util.h"
 #include "classify.h"
@@ -47,7 +47,9 @@ BundleAdjustmentOptions GlobalBundleAdjustmentOptions(int num_iterations) {
   return options;
 }
 
-BundleAdjustmentOptions TwoViewBundleAdjustmentOptions() { return GlobalBundleAdjustmentOptions(20); }
+BundleAdjustmentOptions TwoViewBundleAdjustmentOptions() {
+  return GlobalBundleAdjustmentOptions(20);
+}
 
 namespace {
 
@@ -209,9 +211,9 @@ BundleAdjustmentResult BundleAdjust(const Camera& camera, const std::vector<doub
     result.aborted = result.first_pass.aborted || optim_internal::IsAborted(options.abort);
     if (!result.aborted && options.second_pass_iterations > 0) {
       ClassifyOutliers(ctx, &outlier);
-      result.second_pass = SolvePass(&ctx, outlier, /*robust=*/false,
-                                     options.second_pass_iterations,
-                                     result.first_pass.num_iterations, &result);
+      result.second_pass =
+          SolvePass(&ctx, outlier, /*robust=*/false, options.second_pass_iterations,
+                    result.first_pass.num_iterations, &result);
       result.aborted = result.second_pass.aborted;
     }
     std::vector<char> observed(poses->size(), 0);

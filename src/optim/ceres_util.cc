@@ -1,8 +1,8 @@
 #include "ceres_util.h"
 
-#include <cmath>
-
 #include <glog/logging.h>
+
+#include <cmath>
 
 #include "dfslam/util/timer.h"
 

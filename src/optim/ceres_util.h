@@ -3,13 +3,13 @@
 #ifndef DFSLAM_SRC_OPTIM_CERES_UTIL_H_
 #define DFSLAM_SRC_OPTIM_CERES_UTIL_H_
 
-#include <atomic>
-#include <functional>
-#include <vector>
-
 #include <ceres/iteration_callback.h>
 #include <ceres/problem.h>
 #include <ceres/solver.h>
+
+#include <atomic>
+#include <functional>
+#include <vector>
 
 #include "dfslam/optim/solver.h"
 

@@ -3,9 +3,8 @@
 #ifndef DFSLAM_SRC_OPTIM_CLASSIFY_H_
 #define DFSLAM_SRC_OPTIM_CLASSIFY_H_
 
-#include <limits>
-
 #include <Eigen/Core>
+#include <limits>
 
 #include "dfslam/optim/residuals.h"
 
@@ -23,8 +22,8 @@ inline double MeasurementChi2(const PinholeIntrinsics& k, const Eigen::Vector2d&
     return r[0] * r[0] + r[1] * r[1];
   }
   double r[3];
-  ProjectionResidual<3, double>(k, Eigen::Vector3d(pixel.x(), pixel.y(), right_x),
-                                sqrt_information, x_cam, r);
+  ProjectionResidual<3, double>(k, Eigen::Vector3d(pixel.x(), pixel.y(), right_x), sqrt_information,
+                                x_cam, r);
   return r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
 }
 

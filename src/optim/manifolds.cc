@@ -1,8 +1,8 @@
 #include "dfslam/optim/manifolds.h"
 
-#include <cmath>
-
 #include <ceres/product_manifold.h>
+
+#include <cmath>
 
 namespace dfslam {
 
@@ -37,8 +37,7 @@ std::unique_ptr<ceres::Manifold> NewSim3Manifold(bool fix_scale) {
   if (fix_scale) {
     using Fixed = ceres::ProductManifold<ceres::EigenQuaternionManifold,
                                          ceres::EuclideanManifold<3>, ceres::SubsetManifold>;
-    return std::make_unique<Fixed>(ceres::EigenQuaternionManifold(),
-                                   ceres::EuclideanManifold<3>(),
+    return std::make_unique<Fixed>(ceres::EigenQuaternionManifold(), ceres::EuclideanManifold<3>(),
                                    ceres::SubsetManifold(1, {0}));
   }
   return std::make_unique<ceres::ProductManifold<

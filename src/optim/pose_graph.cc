@@ -1,10 +1,10 @@
 #include "dfslam/optim/pose_graph.h"
 
-#include <memory>
-
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 #include <glog/logging.h>
+
+#include <memory>
 
 #include "ceres_util.h"
 #include "dfslam/optim/manifolds.h"

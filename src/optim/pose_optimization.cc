@@ -1,11 +1,11 @@
 #include "dfslam/optim/pose_optimization.h"
 
-#include <memory>
-
 #include <ceres/loss_function.h>
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 #include <glog/logging.h>
+
+#include <memory>
 
 #include "ceres_util.h"
 #include "classify.h"
@@ -75,8 +75,7 @@ PoseOptimizationResult OptimizePose(const Camera& camera, const std::vector<doub
 
   PoseBlock pose = ToPoseBlock(*cam_from_world);
   ceres::Solver::Options solver_options;
-  optim_internal::ApplySolverOptions(options.solver, options.iterations_per_round,
-                                     &solver_options);
+  optim_internal::ApplySolverOptions(options.solver, options.iterations_per_round, &solver_options);
   solver_options.linear_solver_type = ceres::DENSE_QR;
   solver_options.num_threads = 1;  // 6 unknowns: threads cost more than they save
 

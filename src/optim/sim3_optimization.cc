@@ -1,11 +1,11 @@
 #include "dfslam/optim/sim3_optimization.h"
 
-#include <memory>
-
 #include <ceres/loss_function.h>
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 #include <glog/logging.h>
+
+#include <memory>
 
 #include "ceres_util.h"
 #include "classify.h"
@@ -49,9 +49,8 @@ bool IsInlier(const PinholeIntrinsics& k, const Sim3Match& m, const MatchTerms& 
 
 int SolveAndCount(const PinholeIntrinsics& k, const std::vector<Sim3Match>& matches,
                   const std::vector<MatchTerms>& terms, ceres::Manifold* manifold,
-                  ceres::LossFunction* loss, const Sim3OptimizationOptions& options,
-                  int iterations, double* block, std::vector<bool>* outlier,
-                  int* num_iterations) {
+                  ceres::LossFunction* loss, const Sim3OptimizationOptions& options, int iterations,
+                  double* block, std::vector<bool>* outlier, int* num_iterations) {
   ceres::Problem problem(optim_internal::BorrowingProblemOptions());
   problem.AddParameterBlock(block, kSim3BlockSize, manifold);
   for (size_t i = 0; i < matches.size(); ++i) {
@@ -104,9 +103,9 @@ Sim3OptimizationResult OptimizeSim3(const Camera& camera, const std::vector<doub
 
   Sim3OptimizationResult result;
   std::vector<bool> outlier(matches.size(), false);
-  const int first_inliers = SolveAndCount(k, matches, terms, manifold.get(), &huber, options,
-                                          options.first_iterations, block.data(), &outlier,
-                                          &result.num_iterations);
+  const int first_inliers =
+      SolveAndCount(k, matches, terms, manifold.get(), &huber, options, options.first_iterations,
+                    block.data(), &outlier, &result.num_iterations);
   if (first_inliers < options.min_inliers) {
     if (outliers != nullptr) *outliers = std::move(outlier);
     return result;

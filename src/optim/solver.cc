@@ -1,10 +1,10 @@
 #include "dfslam/optim/solver.h"
 
+#include <ceres/solver.h>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
-
-#include <ceres/solver.h>
 
 #include "dfslam/optim/types.h"
 

@@ -1,9 +1,9 @@
 #include "dfslam/optim/synthetic_scene.h"
 
+#include <glog/logging.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <glog/logging.h>
 
 namespace dfslam {
 
@@ -105,8 +105,7 @@ void MakeArc(const SyntheticSceneOptions& options, Random* random, SyntheticScen
   }
 }
 
-void MakeTrajectory(const SyntheticSceneOptions& options, Random* random,
-                    SyntheticScene* scene) {
+void MakeTrajectory(const SyntheticSceneOptions& options, Random* random, SyntheticScene* scene) {
   const double length = options.trajectory_step * (options.num_cameras - 1);
   for (int c = 0; c < options.num_cameras; ++c) {
     const double x = options.trajectory_step * c;
@@ -147,8 +146,8 @@ SyntheticScene MakeSyntheticScene(const SyntheticSceneOptions& options) {
   return scene;
 }
 
-std::vector<PoseObservation> SyntheticScene::PoseObservationsOf(int camera_index,
-                                                                std::vector<bool>* is_outlier) const {
+std::vector<PoseObservation> SyntheticScene::PoseObservationsOf(
+    int camera_index, std::vector<bool>* is_outlier) const {
   std::vector<PoseObservation> result;
   if (is_outlier != nullptr) is_outlier->clear();
   for (size_t i = 0; i < observations.size(); ++i) {

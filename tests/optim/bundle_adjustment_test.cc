@@ -1,10 +1,10 @@
 // Bundle adjustment over synthetic scenes with exact ground truth.
 #include "dfslam/optim/bundle_adjustment.h"
 
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <cstring>
-
-#include <gtest/gtest.h>
 
 #include "dfslam/optim/synthetic_scene.h"
 
@@ -101,9 +101,9 @@ TEST(BundleAdjustmentTest, NoisyGlobalBaReducesErrorAndConverges) {
   BundleAdjustmentOptions more = GlobalBundleAdjustmentOptions(20);
   std::vector<Rigid3d> poses2 = p.poses;
   std::vector<Eigen::Vector3d> points2 = p.points;
-  const BundleAdjustmentResult again = BundleAdjust(scene.camera, scene.level_sigma2, &poses2,
-                                                    p.fixed, &points2, scene.observations,
-                                                    nullptr, more);
+  const BundleAdjustmentResult again =
+      BundleAdjust(scene.camera, scene.level_sigma2, &poses2, p.fixed, &points2, scene.observations,
+                   nullptr, more);
   EXPECT_LT(result.first_pass.final_cost - again.first_pass.final_cost,
             1e-4 * result.first_pass.final_cost);
   // About 5% of true inliers exceed the 95% gate.
@@ -142,12 +142,13 @@ TEST(BundleAdjustmentTest, AbortFlagSetBeforeTheCallChangesNothing) {
   std::atomic<bool> abort(true);
   BundleAdjustmentOptions options = LocalBundleAdjustmentOptions();
   options.abort = &abort;
-  const BundleAdjustmentResult result = BundleAdjust(
-      scene.camera, scene.level_sigma2, &p.poses, p.fixed, &p.points, scene.observations,
-      nullptr, options);
+  const BundleAdjustmentResult result =
+      BundleAdjust(scene.camera, scene.level_sigma2, &p.poses, p.fixed, &p.points,
+                   scene.observations, nullptr, options);
   EXPECT_TRUE(result.aborted);
   EXPECT_EQ(result.num_iterations(), 0);
-  for (size_t c = 0; c < p.poses.size(); ++c) EXPECT_TRUE(BitIdentical(p.poses[c], before.poses[c]));
+  for (size_t c = 0; c < p.poses.size(); ++c)
+    EXPECT_TRUE(BitIdentical(p.poses[c], before.poses[c]));
   EXPECT_EQ(p.points, before.points);
 }
 
@@ -167,9 +168,9 @@ TEST(BundleAdjustmentTest, AbortFlagRaisedDuringTheSolveStopsEarly) {
     last_iteration = iteration;
     if (iteration == 2) abort = true;
   };
-  const BundleAdjustmentResult result = BundleAdjust(
-      scene.camera, scene.level_sigma2, &p.poses, p.fixed, &p.points, scene.observations,
-      nullptr, options);
+  const BundleAdjustmentResult result =
+      BundleAdjust(scene.camera, scene.level_sigma2, &p.poses, p.fixed, &p.points,
+                   scene.observations, nullptr, options);
   EXPECT_TRUE(result.aborted);
   EXPECT_EQ(last_iteration, 2);
   EXPECT_EQ(result.first_pass.num_iterations, 2);
@@ -205,8 +206,8 @@ TEST(BundleAdjustmentTest, StereoBaWithOneFixedPose) {
   const SyntheticScene scene = Scene(10, 300, 1.0, 0.0, true, 31);
   Perturbed p = Perturb(scene, 1, 1.0, 0.1, 0.1, 32);
   const double before = PointRms(p.points, scene.points_in_world);
-  BundleAdjust(scene.camera, scene.level_sigma2, &p.poses, p.fixed, &p.points,
-               scene.observations, nullptr, GlobalBundleAdjustmentOptions(20));
+  BundleAdjust(scene.camera, scene.level_sigma2, &p.poses, p.fixed, &p.points, scene.observations,
+               nullptr, GlobalBundleAdjustmentOptions(20));
   EXPECT_LT(PointRms(p.points, scene.points_in_world), 0.1 * before);
   EXPECT_LT(CenterRms(p.poses, scene.cam_from_world), 0.02);
 }
@@ -221,13 +222,13 @@ TEST(BundleAdjustmentTest, TwoViewInitialisationUpToScale) {
   const SyntheticScene scene = MakeSyntheticScene(options);
   Perturbed p = Perturb(scene, 1, 2.0, 0.2, 0.3, 34);
   const double points_before = PointRms(p.points, scene.points_in_world);
-  BundleAdjust(scene.camera, scene.level_sigma2, &p.poses, p.fixed, &p.points,
-               scene.observations, nullptr, TwoViewBundleAdjustmentOptions());
+  BundleAdjust(scene.camera, scene.level_sigma2, &p.poses, p.fixed, &p.points, scene.observations,
+               nullptr, TwoViewBundleAdjustmentOptions());
   // Monocular: the baseline length is free. Compare direction, rotation and scaled points.
   const Rigid3d cam1_from_cam0 = p.poses[1] * p.poses[0].Inverse();
   const Rigid3d true_cam1_from_cam0 = scene.cam_from_world[1] * scene.cam_from_world[0].Inverse();
-  const double angle = std::acos(std::min(
-      1.0, cam1_from_cam0.translation.normalized().dot(true_cam1_from_cam0.translation.normalized())));
+  const double angle = std::acos(std::min(1.0, cam1_from_cam0.translation.normalized().dot(
+                                                   true_cam1_from_cam0.translation.normalized())));
   EXPECT_LT(angle * 180.0 / M_PI, 1.0);
   EXPECT_LT(cam1_from_cam0.rotation.angularDistance(true_cam1_from_cam0.rotation) * 180.0 / M_PI,
             0.05);
@@ -247,9 +248,9 @@ TEST(BundleAdjustmentTest, TwoViewInitialisationUpToScale) {
 TEST(BundleAdjustmentTest, StructureOnlyWithAllPosesFixedIsExact) {
   const SyntheticScene scene = Scene(5, 200, 0.0, 0.0, false, 35);
   Perturbed p = Perturb(scene, 5, 0.0, 0.0, 0.1, 36);
-  const BundleAdjustmentResult result = BundleAdjust(
-      scene.camera, scene.level_sigma2, &p.poses, p.fixed, &p.points, scene.observations,
-      nullptr, GlobalBundleAdjustmentOptions(20));
+  const BundleAdjustmentResult result =
+      BundleAdjust(scene.camera, scene.level_sigma2, &p.poses, p.fixed, &p.points,
+                   scene.observations, nullptr, GlobalBundleAdjustmentOptions(20));
   EXPECT_EQ(result.num_free_poses, 0);
   EXPECT_LT(PointRms(p.points, scene.points_in_world), 1e-6);
 }
@@ -282,8 +283,8 @@ TEST(BundleAdjustmentTest, DenseSparseAndIterativeSchurAgree) {
   const SyntheticScene scene = Scene(15, 300, 1.0, 0.0, false, 37);
   const Perturbed start = Perturb(scene, 2, 1.0, 0.1, 0.1, 38);
   std::vector<double> costs;
-  for (LinearSolverChoice choice : {LinearSolverChoice::kDense, LinearSolverChoice::kSparse,
-                                    LinearSolverChoice::kIterative}) {
+  for (LinearSolverChoice choice :
+       {LinearSolverChoice::kDense, LinearSolverChoice::kSparse, LinearSolverChoice::kIterative}) {
     Perturbed p = start;
     BundleAdjustmentOptions options = GlobalBundleAdjustmentOptions(30);
     options.solver.linear_solver = choice;

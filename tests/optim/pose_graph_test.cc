@@ -1,9 +1,9 @@
 // Essential-graph optimisation closes a synthetic loop with accumulated drift.
 #include "dfslam/optim/pose_graph.h"
 
-#include <cstring>
-
 #include <gtest/gtest.h>
+
+#include <cstring>
 
 #include "dfslam/util/random.h"
 

@@ -2,13 +2,13 @@
 // against numeric differentiation through ceres::GradientChecker, manifold invariants.
 #include "dfslam/optim/residuals.h"
 
-#include <memory>
-#include <vector>
-
 #include <ceres/gradient_checker.h>
 #include <ceres/manifold_test_utils.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <memory>
+#include <vector>
 
 #include "dfslam/optim/manifolds.h"
 #include "dfslam/util/random.h"
@@ -24,7 +24,8 @@ Rigid3d TestPose() {
 }
 
 Sim3d TestSim3() {
-  return Sim3d(1.7, Eigen::Quaterniond(Eigen::AngleAxisd(-0.4, Eigen::Vector3d(0, 1, 1).normalized())),
+  return Sim3d(1.7,
+               Eigen::Quaterniond(Eigen::AngleAxisd(-0.4, Eigen::Vector3d(0, 1, 1).normalized())),
                Eigen::Vector3d(0.3, 0.1, -0.2));
 }
 
@@ -69,13 +70,13 @@ TEST(ReprojectionErrorTest, ZeroAtTruthAndWeighted) {
 
   std::unique_ptr<ceres::CostFunction> mono(ReprojectionError<2>::Create(k, uv, 0.5));
   EXPECT_LT(Evaluate(*mono, {pose.data(), point.data()}).norm(), 1e-9);
-  std::unique_ptr<ceres::CostFunction> stereo(ReprojectionError<3>::Create(
-      k, Eigen::Vector3d(uv.x(), uv.y(), uv.x() - k.bf / x.z()), 0.5));
+  std::unique_ptr<ceres::CostFunction> stereo(
+      ReprojectionError<3>::Create(k, Eigen::Vector3d(uv.x(), uv.y(), uv.x() - k.bf / x.z()), 0.5));
   EXPECT_LT(Evaluate(*stereo, {pose.data(), point.data()}).norm(), 1e-9);
 
   // One pixel off in u, weight 0.5: residual 0.5 (and the same in u_right for stereo).
-  std::unique_ptr<ceres::CostFunction> off(
-      ReprojectionError<3>::Create(k, Eigen::Vector3d(uv.x() + 1, uv.y(), uv.x() + 1 - k.bf / x.z()), 0.5));
+  std::unique_ptr<ceres::CostFunction> off(ReprojectionError<3>::Create(
+      k, Eigen::Vector3d(uv.x() + 1, uv.y(), uv.x() + 1 - k.bf / x.z()), 0.5));
   const Eigen::VectorXd r = Evaluate(*off, {pose.data(), point.data()});
   EXPECT_NEAR(r(0), 0.5, 1e-9);
   EXPECT_NEAR(r(1), 0.0, 1e-9);
@@ -101,8 +102,8 @@ TEST(ReprojectionErrorTest, JacobiansMatchNumericDifferentiation) {
       AnalyticReprojectionError<3>::Create(k, Eigen::Vector3d(300, 200, 290), 0.8));
   ExpectJacobiansMatchNumeric(*analytic_stereo, {manifold.get(), nullptr},
                               {pose.data(), point.data()});
-  std::unique_ptr<ceres::CostFunction> pose_only(PoseOnlyReprojectionError<3>::Create(
-      k, Eigen::Vector3d(300, 200, 290), 0.8, point));
+  std::unique_ptr<ceres::CostFunction> pose_only(
+      PoseOnlyReprojectionError<3>::Create(k, Eigen::Vector3d(300, 200, 290), 0.8, point));
   ExpectJacobiansMatchNumeric(*pose_only, {manifold.get()}, {pose.data()});
 }
 
@@ -173,15 +174,16 @@ void ExpectAnalyticMatchesAutodiff(const Eigen::Matrix<double, kDim, 1>& measure
   for (int trial = 0; trial < 20; ++trial) {
     const Eigen::Quaterniond q(random.Gaussian(), random.Gaussian(), random.Gaussian(),
                                random.Gaussian());
-    PoseBlock pose = ToPoseBlock(Rigid3d(q.normalized(), Eigen::Vector3d(random.Uniform(-1, 1),
-                                                                         random.Uniform(-1, 1),
-                                                                         random.Uniform(-1, 1))));
+    PoseBlock pose = ToPoseBlock(Rigid3d(
+        q.normalized(),
+        Eigen::Vector3d(random.Uniform(-1, 1), random.Uniform(-1, 1), random.Uniform(-1, 1))));
     // A point 2-6 m in front of the camera.
     const Rigid3d cam_from_world = FromPoseBlock(pose.data());
-    Eigen::Vector3d point = cam_from_world.Inverse() *
-                            Eigen::Vector3d(random.Uniform(-1, 1), random.Uniform(-1, 1),
-                                            random.Uniform(2, 6));
-    std::unique_ptr<ceres::CostFunction> autodiff(ReprojectionError<kDim>::Create(k, measured, 0.7));
+    Eigen::Vector3d point =
+        cam_from_world.Inverse() *
+        Eigen::Vector3d(random.Uniform(-1, 1), random.Uniform(-1, 1), random.Uniform(2, 6));
+    std::unique_ptr<ceres::CostFunction> autodiff(
+        ReprojectionError<kDim>::Create(k, measured, 0.7));
     std::unique_ptr<ceres::CostFunction> analytic(
         AnalyticReprojectionError<kDim>::Create(k, measured, 0.7));
     Eigen::VectorXd r_auto, r_analytic;
@@ -191,7 +193,9 @@ void ExpectAnalyticMatchesAutodiff(const Eigen::Matrix<double, kDim, 1>& measure
     for (int b = 0; b < 2; ++b) {
       const double scale = std::max(1.0, j_auto[b].cwiseAbs().maxCoeff());
       EXPECT_LT((j_auto[b] - j_analytic[b]).cwiseAbs().maxCoeff(), 1e-10 * scale)
-          << "block " << b << "\nautodiff\n" << j_auto[b] << "\nanalytic\n" << j_analytic[b];
+          << "block " << b << "\nautodiff\n"
+          << j_auto[b] << "\nanalytic\n"
+          << j_analytic[b];
     }
     SCOPED_TRACE(trial);
     ExpectTangentJacobiansMatchCentralDifferences(*analytic, pose, point, *manifold);
@@ -230,7 +234,8 @@ TEST(Sim3ProjectionErrorTest, ForwardAndInverseZeroAtTruth) {
 
 TEST(Sim3EdgeErrorTest, ZeroForConsistentPosesAndSensitiveToEachPart) {
   const Sim3d i_from_world = TestSim3();
-  const Sim3d j_from_world(0.6, Eigen::Quaterniond(Eigen::AngleAxisd(1.1, Eigen::Vector3d::UnitY())),
+  const Sim3d j_from_world(0.6,
+                           Eigen::Quaterniond(Eigen::AngleAxisd(1.1, Eigen::Vector3d::UnitY())),
                            Eigen::Vector3d(-1, 0.5, 2));
   const Sim3d j_from_i = j_from_world * i_from_world.Inverse();
   Sim3Block bi = ToSim3Block(i_from_world);

@@ -46,14 +46,16 @@ std::vector<Sim3Match> MakeMatches(const Camera& camera, const Sim3d& cam2_from_
 }
 
 Sim3d TrueCam2FromCam1(double scale) {
-  return Sim3d(scale, Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.2, 1, 0.1).normalized())),
-               Eigen::Vector3d(0.8, -0.1, 0.4));
+  return Sim3d(
+      scale, Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.2, 1, 0.1).normalized())),
+      Eigen::Vector3d(0.8, -0.1, 0.4));
 }
 
 Sim3d Perturb(const Sim3d& s, bool keep_scale) {
-  const Sim3d delta(keep_scale ? 1.0 : 1.1,
-                    Eigen::Quaterniond(Eigen::AngleAxisd(0.03, Eigen::Vector3d(1, 0, 1).normalized())),
-                    Eigen::Vector3d(0.05, 0.03, -0.04));
+  const Sim3d delta(
+      keep_scale ? 1.0 : 1.1,
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.03, Eigen::Vector3d(1, 0, 1).normalized())),
+      Eigen::Vector3d(0.05, 0.03, -0.04));
   return delta * s;
 }
 

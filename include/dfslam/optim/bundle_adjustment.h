@@ -9,11 +9,11 @@
 // iterations runs WITHOUT the kernel. Finally every observation is classified (chi-square and
 // positive depth) into `observation_outlier`; the caller erases those observations.
 //
-// Problem set-up: reprojection residuals with analytic (or autodiff) Jacobians, a 7-D pose block per camera on the quaternion x R^3
-// manifold, points in Schur elimination group 0 and poses in group 1, DENSE_SCHUR for few free
-// poses and SPARSE_SCHUR (SuiteSparse) beyond (SolverOptions). Poses flagged fixed are constant
-// blocks and are never written (bit-identical afterwards). Poses and points without any
-// observation are left untouched. Stateless; safe to call from any thread.
+// Problem set-up: reprojection residuals with analytic (or autodiff) Jacobians, a 7-D pose block
+// per camera on the quaternion x R^3 manifold, points in Schur elimination group 0 and poses in
+// group 1, DENSE_SCHUR for few free poses and SPARSE_SCHUR (SuiteSparse) beyond (SolverOptions).
+// Poses flagged fixed are constant blocks and are never written (bit-identical afterwards). Poses
+// and points without any observation are left untouched. Stateless; safe to call from any thread.
 #ifndef DFSLAM_OPTIM_BUNDLE_ADJUSTMENT_H_
 #define DFSLAM_OPTIM_BUNDLE_ADJUSTMENT_H_
 
@@ -57,14 +57,14 @@ BundleAdjustmentOptions GlobalBundleAdjustmentOptions(int num_iterations = 10);
 BundleAdjustmentOptions TwoViewBundleAdjustmentOptions();
 
 struct BundleAdjustmentResult {
-  SolveSummary first_pass;    // the first solve
-  SolveSummary second_pass;   // the solve without outliers (num_iterations 0 when not run)
-  bool aborted = false;       // the abort flag stopped (or prevented) a solve
-  int num_free_poses = 0;     // poses optimised (observed and not fixed)
-  int num_free_points = 0;    // points optimised (observed at least once)
-  int num_residuals = 0;      // observations in the first pass
-  int num_outliers = 0;       // observations classified outlier at the end
-  double seconds = 0.0;       // wall time of the whole call
+  SolveSummary first_pass;   // the first solve
+  SolveSummary second_pass;  // the solve without outliers (num_iterations 0 when not run)
+  bool aborted = false;      // the abort flag stopped (or prevented) a solve
+  int num_free_poses = 0;    // poses optimised (observed and not fixed)
+  int num_free_points = 0;   // points optimised (observed at least once)
+  int num_residuals = 0;     // observations in the first pass
+  int num_outliers = 0;      // observations classified outlier at the end
+  double seconds = 0.0;      // wall time of the whole call
 
   int num_iterations() const { return first_pass.num_iterations + second_pass.num_iterations; }
 };

@@ -11,10 +11,10 @@
 #ifndef DFSLAM_OPTIM_MANIFOLDS_H_
 #define DFSLAM_OPTIM_MANIFOLDS_H_
 
+#include <ceres/manifold.h>
+
 #include <array>
 #include <memory>
-
-#include <ceres/manifold.h>
 
 #include "dfslam/geometry/rigid3.h"
 

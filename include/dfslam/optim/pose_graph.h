@@ -24,9 +24,9 @@ namespace dfslam {
 inline constexpr int kEssentialGraphMinCovisibility = 100;
 
 struct PoseGraphEdge {
-  int i = -1;        // vertex index
-  int j = -1;        // vertex index
-  Sim3d j_from_i;    // measured similarity from keyframe i to keyframe j
+  int i = -1;           // vertex index
+  int j = -1;           // vertex index
+  Sim3d j_from_i;       // measured similarity from keyframe i to keyframe j
   double weight = 1.0;  // multiplies the residual (sqrt of a scalar information)
 };
 

@@ -21,11 +21,11 @@
 namespace dfslam {
 
 struct PoseOptimizationOptions {
-  int num_rounds = 4;             // optimise / classify rounds (ORB-SLAM2: 4)
-  int iterations_per_round = 10;  // LM iterations per round (ORB-SLAM2: 10)
+  int num_rounds = 4;                // optimise / classify rounds (ORB-SLAM2: 4)
+  int iterations_per_round = 10;     // LM iterations per round (ORB-SLAM2: 10)
   double chi2_mono = kChi2Mono;      // outlier gate and Huber delta^2 for 2-D residuals
   double chi2_stereo = kChi2Stereo;  // outlier gate and Huber delta^2 for 3-D residuals
-  bool robust_last_round = false;  // keep the Huber kernel in the last round (ORB-SLAM2: no)
+  bool robust_last_round = false;    // keep the Huber kernel in the last round (ORB-SLAM2: no)
   // Fewer correspondences than this: no optimisation, num_inliers 0, outliers all false
   // (ORB-SLAM2: 3).
   int min_correspondences = 3;
@@ -37,10 +37,10 @@ struct PoseOptimizationOptions {
 };
 
 struct PoseOptimizationResult {
-  int num_inliers = 0;    // correspondences classified inlier after the last round
-  int num_outliers = 0;   // ... and outlier
-  int num_rounds = 0;     // rounds actually run
-  int num_iterations = 0;  // LM iterations over all rounds
+  int num_inliers = 0;      // correspondences classified inlier after the last round
+  int num_outliers = 0;     // ... and outlier
+  int num_rounds = 0;       // rounds actually run
+  int num_iterations = 0;   // LM iterations over all rounds
   double final_cost = 0.0;  // Ceres cost of the last round
   bool optimized = false;   // false when there were too few correspondences
 };

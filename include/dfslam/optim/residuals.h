@@ -9,13 +9,12 @@
 #ifndef DFSLAM_OPTIM_RESIDUALS_H_
 #define DFSLAM_OPTIM_RESIDUALS_H_
 
-#include <cmath>
-
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/sized_cost_function.h>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
 
 #include "dfslam/geometry/camera.h"
 #include "dfslam/optim/manifolds.h"
@@ -45,8 +44,7 @@ Eigen::Matrix<T, 3, 1> TransformByPose(const T* b_from_a, const Eigen::Matrix<T,
 // Writes measurement - projection for kDim = 2 (u, v) or 3 (u, v, u_right = u - bf / z).
 template <int kDim, typename T>
 void ProjectionResidual(const PinholeIntrinsics& k, const Eigen::Matrix<double, kDim, 1>& measured,
-                        double sqrt_information, const Eigen::Matrix<T, 3, 1>& x_cam,
-                        T* residual) {
+                        double sqrt_information, const Eigen::Matrix<T, 3, 1>& x_cam, T* residual) {
   static_assert(kDim == 2 || kDim == 3, "mono (2) or stereo (3) residuals only");
   const T inv_z = T(1.0) / x_cam.z();
   const T u = k.fx * x_cam.x() * inv_z + k.cx;

@@ -12,10 +12,9 @@
 #ifndef DFSLAM_OPTIM_SIM3_OPTIMIZATION_H_
 #define DFSLAM_OPTIM_SIM3_OPTIMIZATION_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "dfslam/geometry/camera.h"
 #include "dfslam/geometry/rigid3.h"
@@ -37,17 +36,17 @@ struct Sim3OptimizationOptions {
   double chi2_threshold = 10.0;  // per-direction gate and Huber delta^2 (ORB-SLAM2 passes 10)
   bool fix_scale = false;        // true for stereo / RGB-D: optimise a rigid transform only
   int first_iterations = 5;      // LM iterations of the first pass
-  int second_iterations_with_outliers = 10;  // second pass when the first found outliers
+  int second_iterations_with_outliers = 10;    // second pass when the first found outliers
   int second_iterations_without_outliers = 5;  // second pass otherwise
-  int min_inliers = 10;  // fewer inliers after the first pass: failure
+  int min_inliers = 10;                        // fewer inliers after the first pass: failure
   SolverOptions solver;  // tolerances and threads (the 7x7 system is always dense)
 
   bool Check(std::string* why) const;
 };
 
 struct Sim3OptimizationResult {
-  int num_inliers = 0;  // final inlier matches (0 on failure)
-  bool success = false;  // false: too few inliers, *cam1_from_cam2 unchanged
+  int num_inliers = 0;     // final inlier matches (0 on failure)
+  bool success = false;    // false: too few inliers, *cam1_from_cam2 unchanged
   int num_iterations = 0;  // LM iterations of both passes
 };
 

@@ -3,9 +3,9 @@
 #ifndef DFSLAM_OPTIM_SOLVER_H_
 #define DFSLAM_OPTIM_SOLVER_H_
 
-#include <string>
-
 #include <ceres/types.h>
+
+#include <string>
 
 namespace dfslam {
 
@@ -43,7 +43,7 @@ bool HasSparseSolver();
 
 // What one Ceres solve did (one pass / round of an optimiser).
 struct SolveSummary {
-  int num_iterations = 0;  // LM iterations run (successful and unsuccessful)
+  int num_iterations = 0;     // LM iterations run (successful and unsuccessful)
   double initial_cost = 0.0;  // 0.5 * sum of (robustified) squared residuals before
   double final_cost = 0.0;    // ... and after
   double seconds = 0.0;       // wall time of ceres::Solve

@@ -25,30 +25,30 @@ enum class SyntheticLayout {
 struct SyntheticSceneOptions {
   SyntheticLayout layout = SyntheticLayout::kArc;  // scene geometry
   double trajectory_step = 0.3;  // kTrajectory: metres between consecutive cameras
-  int num_cameras = 20;    // kArc: on an arc of `arc_degrees`; kTrajectory: along x
-  int num_points = 2000;   // kArc: uniform in a cube of side `box_size` at the arc's centre
+  int num_cameras = 20;          // kArc: on an arc of `arc_degrees`; kTrajectory: along x
+  int num_points = 2000;         // kArc: uniform in a cube of side `box_size` at the arc's centre
   int observations_per_point = 10;  // random cameras per point among those that see it
-  double arc_degrees = 70.0;   // angular extent of the camera arc
-  double distance = 6.0;       // arc radius in metres (camera to box centre)
-  double box_size = 4.0;       // side of the point cube in metres
-  double pixel_noise = 0.0;    // Gaussian sigma in pixels at octave 0 (x scale_factor^octave)
-  int num_levels = 8;          // pyramid levels of level_sigma2
-  double scale_factor = 1.2;   // pyramid scale factor
-  int max_octave = 3;          // octaves drawn uniformly in [0, max_octave]
-  bool stereo = false;         // every observation also gets right_x (camera.bf = 40)
-  double outlier_fraction = 0.0;  // fraction of observations moved 20-60 px (gross outliers)
-  uint64_t seed = 1;           // seed of all random draws
+  double arc_degrees = 70.0;        // angular extent of the camera arc
+  double distance = 6.0;            // arc radius in metres (camera to box centre)
+  double box_size = 4.0;            // side of the point cube in metres
+  double pixel_noise = 0.0;         // Gaussian sigma in pixels at octave 0 (x scale_factor^octave)
+  int num_levels = 8;               // pyramid levels of level_sigma2
+  double scale_factor = 1.2;        // pyramid scale factor
+  int max_octave = 3;               // octaves drawn uniformly in [0, max_octave]
+  bool stereo = false;              // every observation also gets right_x (camera.bf = 40)
+  double outlier_fraction = 0.0;    // fraction of observations moved 20-60 px (gross outliers)
+  uint64_t seed = 1;                // seed of all random draws
 
   bool Check(std::string* why) const;
 };
 
 struct SyntheticScene {
-  Camera camera;                     // 640 x 480, f = 500, no distortion (bf = 40 if stereo)
-  std::vector<double> level_sigma2;  // MakeLevelSigma2(scale_factor, num_levels)
-  std::vector<Rigid3d> cam_from_world;          // ground truth poses
-  std::vector<Eigen::Vector3d> points_in_world;  // ground truth points
+  Camera camera;                        // 640 x 480, f = 500, no distortion (bf = 40 if stereo)
+  std::vector<double> level_sigma2;     // MakeLevelSigma2(scale_factor, num_levels)
+  std::vector<Rigid3d> cam_from_world;  // ground truth poses
+  std::vector<Eigen::Vector3d> points_in_world;       // ground truth points
   std::vector<ReprojectionObservation> observations;  // noisy measurements
-  std::vector<bool> observation_is_outlier;            // true for injected gross outliers
+  std::vector<bool> observation_is_outlier;           // true for injected gross outliers
 
   // The observations of one camera as motion-only BA input; *is_outlier (optional) receives
   // the injected-outlier flags in the same order.

@@ -10,9 +10,8 @@
 #ifndef DFSLAM_OPTIM_TYPES_H_
 #define DFSLAM_OPTIM_TYPES_H_
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 namespace dfslam {
 
@@ -37,9 +36,9 @@ struct ReprojectionObservation {
 
 // One 2-D/3-D correspondence for motion-only BA: the map point is held fixed.
 struct PoseObservation {
-  Eigen::Vector2d pixel{0, 0};           // undistorted keypoint (u, v)
-  double right_x = -1.0;                 // as in ReprojectionObservation; < 0: monocular
-  int octave = 0;                        // pyramid level (weight 1 / level_sigma2[octave])
+  Eigen::Vector2d pixel{0, 0};              // undistorted keypoint (u, v)
+  double right_x = -1.0;                    // as in ReprojectionObservation; < 0: monocular
+  int octave = 0;                           // pyramid level (weight 1 / level_sigma2[octave])
   Eigen::Vector3d point_in_world{0, 0, 0};  // the matched map point
 
   bool IsStereo() const { return right_x >= 0.0; }
