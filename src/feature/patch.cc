@@ -4,6 +4,8 @@
 #include <cmath>
 #include <string>
 
+#include <opencv2/core/utility.hpp>
+
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
 
@@ -51,6 +53,20 @@ inline double SampleInside(const cv::Mat& img, double x, double y) {
   return top + fy * (bottom - top);
 }
 
+// Calls f(i) for i in [0, n), on OpenCV's worker threads for large n. Every patch is computed
+// independently, so the result does not depend on the split.
+template <class F>
+void ForEachPatch(int n, const F& f) {
+  constexpr int kMinParallel = 128;
+  if (n < kMinParallel) {
+    for (int i = 0; i < n; ++i) f(i);
+    return;
+  }
+  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) f(i);
+  }, n / 64.0);
+}
+
 inline uint8_t RoundToByte(double v) {
   return static_cast<uint8_t>(std::clamp(v + 0.5, 0.0, 255.0));
 }
@@ -95,34 +111,39 @@ void CutPatch(const cv::Mat& gray, double x, double y, double angle_deg, double 
 }
 
 cv::Mat CutPatches(const ImagePyramid& pyramid, const std::vector<cv::KeyPoint>& keypoints) {
-  cv::Mat patches(static_cast<int>(keypoints.size()), kPatchPixels, CV_8UC1);
-  const double step = kPatchSupport / kPatchSize;
   for (size_t i = 0; i < keypoints.size(); ++i) {
-    const cv::KeyPoint& kp = keypoints[i];
-    if (kp.octave < 0 || kp.octave >= pyramid.num_levels()) {
+    const int octave = keypoints[i].octave;
+    if (octave < 0 || octave >= pyramid.num_levels()) {
       throw InvalidArgument("CutPatches: keypoint " + std::to_string(i) + " has octave " +
-                            std::to_string(kp.octave) + ", the pyramid has " +
+                            std::to_string(octave) + ", the pyramid has " +
                             std::to_string(pyramid.num_levels()) + " levels");
     }
+  }
+  cv::Mat patches(static_cast<int>(keypoints.size()), kPatchPixels, CV_8UC1);
+  const double step = kPatchSupport / kPatchSize;
+  ForEachPatch(patches.rows, [&](int i) {
+    const cv::KeyPoint& kp = keypoints[i];
     const double inv_scale = 1.0 / pyramid.ScaleOfLevel(kp.octave);
     CutPatch(pyramid.level(kp.octave), kp.pt.x * inv_scale, kp.pt.y * inv_scale, kp.angle, step,
-             patches.ptr<uint8_t>(static_cast<int>(i)));
-  }
+             patches.ptr<uint8_t>(i));
+  });
   return patches;
 }
 
 cv::Mat CutPatches(const cv::Mat& gray, const std::vector<PatchSpec>& specs) {
   RequireGray(gray, "CutPatches");
-  cv::Mat patches(static_cast<int>(specs.size()), kPatchPixels, CV_8UC1);
   for (size_t i = 0; i < specs.size(); ++i) {
-    const PatchSpec& s = specs[i];
-    if (!(s.scale > 0.0)) {
+    if (!(specs[i].scale > 0.0)) {
       throw InvalidArgument("CutPatches: spec " + std::to_string(i) + " has scale " +
-                            std::to_string(s.scale) + ", expected > 0");
+                            std::to_string(specs[i].scale) + ", expected > 0");
     }
-    CutPatch(gray, s.x, s.y, s.angle_deg, s.scale * kPatchSupport / kPatchSize,
-             patches.ptr<uint8_t>(static_cast<int>(i)));
   }
+  cv::Mat patches(static_cast<int>(specs.size()), kPatchPixels, CV_8UC1);
+  ForEachPatch(patches.rows, [&](int i) {
+    const PatchSpec& s = specs[i];
+    CutPatch(gray, s.x, s.y, s.angle_deg, s.scale * kPatchSupport / kPatchSize,
+             patches.ptr<uint8_t>(i));
+  });
   return patches;
 }
 
@@ -145,9 +166,9 @@ cv::Mat NormalizePatches(const cv::Mat& patches) {
     throw InvalidArgument("NormalizePatches: expected N x 1024 CV_8UC1 patches");
   }
   cv::Mat input(patches.rows, kPatchPixels, CV_32FC1);
-  for (int i = 0; i < patches.rows; ++i) {
+  ForEachPatch(patches.rows, [&](int i) {
     NormalizePatch(patches.ptr<uint8_t>(i), input.ptr<float>(i));
-  }
+  });
   return input;
 }
 

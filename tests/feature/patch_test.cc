@@ -163,6 +163,27 @@ TEST(PatchTest, KeypointOctaveSelectsThePyramidLevel) {
   EXPECT_THROW(CutPatches(pyramid, {bad}), InvalidArgument);
 }
 
+TEST(PatchTest, LargeBatchesEqualPatchByPatchCutting) {
+  const cv::Mat img = SmoothTexture(256, 9);
+  Random random(10);
+  std::vector<PatchSpec> specs(700);  // large enough for the parallel path
+  for (PatchSpec& s : specs) {
+    s = PatchSpec{random.Uniform(-10, 266), random.Uniform(-10, 266), random.Uniform(0, 360),
+                  random.Uniform(0.5, 4.0)};
+  }
+  const cv::Mat patches = CutPatches(img, specs);
+  const cv::Mat input = NormalizePatches(patches);
+  uint8_t one[kPatchPixels];
+  float x[kPatchPixels];
+  for (size_t i = 0; i < specs.size(); ++i) {
+    const PatchSpec& s = specs[i];
+    CutPatch(img, s.x, s.y, s.angle_deg, s.scale * kPatchSupport / kPatchSize, one);
+    ASSERT_EQ(0, std::memcmp(one, patches.ptr<uint8_t>(static_cast<int>(i)), kPatchPixels)) << i;
+    NormalizePatch(one, x);
+    ASSERT_EQ(0, std::memcmp(x, input.ptr<float>(static_cast<int>(i)), sizeof(x))) << i;
+  }
+}
+
 TEST(PatchTest, BordersAreReplicated) {
   cv::Mat img(40, 50, CV_8UC1, cv::Scalar(77));
   img.col(0).setTo(200);

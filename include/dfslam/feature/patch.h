@@ -60,6 +60,8 @@ struct PatchSpec {
 void CutPatch(const cv::Mat& gray, double x, double y, double angle_deg, double step,
               uint8_t* out);
 
+// Large batches are cut on OpenCV's worker threads (cv::parallel_for_); every patch is independent,
+// so the result is the same for any thread count.
 // One patch per keypoint, from the keypoint's level of `pyramid` (octave = level; an octave
 // outside the pyramid throws InvalidArgument). Returns N x kPatchPixels CV_8UC1, continuous,
 // row i = keypoint i (an empty N = 0 matrix with kPatchPixels columns for no keypoints).
