@@ -92,9 +92,8 @@ int ParseInt(const std::string& flag, const std::string& text, int min_value) {
   char* end = nullptr;
   const long value = std::strtol(text.c_str(), &end, 10);
   if (text.empty() || *end != '\0' || value < min_value || value > 1000000) {
-    throw SettingsError(DescribeProblem("", flag, "expected an integer >= " +
-                                                      std::to_string(min_value) + ", got '" +
-                                                      text + "'"));
+    throw SettingsError(DescribeProblem(
+        "", flag, "expected an integer >= " + std::to_string(min_value) + ", got '" + text + "'"));
   }
   return static_cast<int>(value);
 }
@@ -145,14 +144,19 @@ Args ParseArgs(int argc, char** argv) {
       args.match_threads = ParseIntList(flag, value, 1);
     } else if (flag == "--skip") {
       for (const std::string& part : SplitList(value)) {
-        if (part == "detection") args.detection = false;
-        else if (part == "tfeat") args.tfeat = false;
-        else if (part == "matching") args.matching = false;
-        else throw SettingsError(DescribeProblem("", "--skip", "unknown part '" + part + "'"));
+        if (part == "detection")
+          args.detection = false;
+        else if (part == "tfeat")
+          args.tfeat = false;
+        else if (part == "matching")
+          args.matching = false;
+        else
+          throw SettingsError(DescribeProblem("", "--skip", "unknown part '" + part + "'"));
       }
     } else if (flag == "--clock") {
       if (value != "wall" && value != "cpu") {
-        throw SettingsError(DescribeProblem("", "--clock", "expected wall or cpu, got '" + value + "'"));
+        throw SettingsError(
+            DescribeProblem("", "--clock", "expected wall or cpu, got '" + value + "'"));
       }
       args.cpu_clock = value == "cpu";
     } else if (flag == "--json") {
@@ -171,9 +175,10 @@ cv::Mat CoverAndCrop(const cv::Mat& image, cv::Size size) {
   const double scale = std::max(static_cast<double>(size.width) / image.cols,
                                 static_cast<double>(size.height) / image.rows);
   cv::Mat resized;
-  cv::resize(image, resized, cv::Size(), scale, scale, scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
-  const cv::Rect crop((resized.cols - size.width) / 2, (resized.rows - size.height) / 2,
-                      size.width, size.height);
+  cv::resize(image, resized, cv::Size(), scale, scale,
+             scale < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  const cv::Rect crop((resized.cols - size.width) / 2, (resized.rows - size.height) / 2, size.width,
+                      size.height);
   return resized(crop).clone();
 }
 
@@ -193,8 +198,8 @@ cv::Mat GeneratedTexture(cv::Size size, uint64_t seed) {
 
 // Up to four photos from a fixed list (all in opencv-doc's examples/data), else a texture.
 std::vector<cv::Mat> LoadImages(const std::string& folder, cv::Size size, std::string* source) {
-  static const char* kNames[] = {"graf1.png", "building.jpg", "home.jpg", "box_in_scene.png",
-                                 "aero1.jpg", "left01.jpg"};
+  static const char* kNames[] = {"graf1.png",        "building.jpg", "home.jpg",
+                                 "box_in_scene.png", "aero1.jpg",    "left01.jpg"};
   std::vector<cv::Mat> images;
   std::vector<std::string> used;
   for (const char* name : kNames) {
@@ -261,8 +266,8 @@ std::vector<TFeatVariant> MakeTFeatVariants(const Args& args) {
       options.executor = executor;
       options.num_threads = threads;
       const std::string name = executor == TFeatExecutor::kNative ? "native" : "dnn";
-      variants.push_back({"tfeat " + name + " " + std::to_string(threads) + "t",
-                          CreateTFeatDescriptor(options)});
+      variants.push_back(
+          {"tfeat " + name + " " + std::to_string(threads) + "t", CreateTFeatDescriptor(options)});
     }
   }
   return variants;
@@ -280,7 +285,8 @@ std::vector<Row> BenchDetection(const Args& args) {
   std::vector<TFeatVariant> tfeat = MakeTFeatVariants(args);
   if (args.tfeat && tfeat.empty()) {
     std::fprintf(stderr, "TFeat skipped: %s\n",
-                 std::filesystem::exists(args.model) ? "not built in" : ("no model at " + args.model).c_str());
+                 std::filesystem::exists(args.model) ? "not built in"
+                                                     : ("no model at " + args.model).c_str());
   }
   for (const cv::Size& size : args.sizes) {
     std::string source;
@@ -299,8 +305,8 @@ std::vector<Row> BenchDetection(const Args& args) {
       const size_t k = images.size();
       Row row;
       row.section = "extraction";
-      row.name = std::to_string(size.width) + "x" + std::to_string(size.height) + " " +
-                 std::to_string(n);
+      row.name =
+          std::to_string(size.width) + "x" + std::to_string(size.height) + " " + std::to_string(n);
       double mean_kps = 0;
       for (const auto& kps : keypoints) mean_kps += static_cast<double>(kps.size()) / k;
       row.values.push_back({"keypoints", mean_kps});
@@ -310,9 +316,8 @@ std::vector<Row> BenchDetection(const Args& args) {
                               detector.Detect(pyramid);
                             })});
       OrbDescriptorComputer orb;
-      row.values.push_back({"orb", MedianMs(args, [&](int i) {
-                              orb.Compute(pyramids[i % k], keypoints[i % k]);
-                            })});
+      row.values.push_back(
+          {"orb", MedianMs(args, [&](int i) { orb.Compute(pyramids[i % k], keypoints[i % k]); })});
       for (TFeatVariant& v : tfeat) {
         Progress(row.name + " " + v.column);
         row.values.push_back({v.column, MedianMs(args, [&](int i) {
@@ -393,10 +398,10 @@ std::vector<Row> BenchMatching(const Args& args) {
         MatcherOptions options;
         options.simd = level;
         options.num_threads = threads;
-        row.values.push_back({"knn2", MedianMs(args, [&](int) { KnnMatch(query, train, options); })});
-        row.values.push_back({"filtered", MedianMs(args, [&](int) {
-                                MatchDescriptors(query, train, options);
-                              })});
+        row.values.push_back(
+            {"knn2", MedianMs(args, [&](int) { KnnMatch(query, train, options); })});
+        row.values.push_back(
+            {"filtered", MedianMs(args, [&](int) { MatchDescriptors(query, train, options); })});
         rows.push_back(std::move(row));
       }
       Row row;
@@ -481,8 +486,7 @@ void WriteJson(const std::string& path, const Args& args, const std::vector<Row>
       << (args.cpu_clock ? "process cpu" : "wall") << "\",\n  \"unit\": \"ms (median)\",\n"
       << "  \"rows\": [\n";
   for (size_t i = 0; i < rows.size(); ++i) {
-    out << "    {\"section\": \"" << rows[i].section << "\", \"name\": \"" << rows[i].name
-        << "\"";
+    out << "    {\"section\": \"" << rows[i].section << "\", \"name\": \"" << rows[i].name << "\"";
     for (const auto& [column, value] : rows[i].values) out << ", \"" << column << "\": " << value;
     out << "}" << (i + 1 < rows.size() ? "," : "") << "\n";
   }
@@ -499,11 +503,12 @@ int Main(int argc, char** argv) {
   if (args.matching) {
     for (Row& r : BenchMatching(args)) rows.push_back(std::move(r));
   }
-  std::printf("CPU: %s, %u hardware threads, load average %s; matcher SIMD: %s\n"
-              "Medians of %d runs (%s time), ms per frame / per call\n",
-              CpuModel().c_str(), std::thread::hardware_concurrency(), LoadAverage().c_str(),
-              SimdLevelName(SupportedSimdLevel()), args.runs,
-              args.cpu_clock ? "process CPU" : "wall-clock");
+  std::printf(
+      "CPU: %s, %u hardware threads, load average %s; matcher SIMD: %s\n"
+      "Medians of %d runs (%s time), ms per frame / per call\n",
+      CpuModel().c_str(), std::thread::hardware_concurrency(), LoadAverage().c_str(),
+      SimdLevelName(SupportedSimdLevel()), args.runs,
+      args.cpu_clock ? "process CPU" : "wall-clock");
   PrintTable(rows, "extraction", "image features");
   PrintTable(rows, "matching",
              (std::to_string(args.match_size) + "x" + std::to_string(args.match_size)).c_str());

@@ -33,7 +33,9 @@ float SquaredL2Distance128(const float* a, const float* b) {
          ((partial[2] + partial[6]) + (partial[3] + partial[7]));
 }
 
-float L2Distance128(const float* a, const float* b) { return std::sqrt(SquaredL2Distance128(a, b)); }
+float L2Distance128(const float* a, const float* b) {
+  return std::sqrt(SquaredL2Distance128(a, b));
+}
 
 float DescriptorDistance(const cv::Mat& a, const cv::Mat& b) {
   CHECK_EQ(a.type(), b.type());

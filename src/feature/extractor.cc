@@ -32,8 +32,9 @@ class DetectAndDescribe : public FeatureExtractor {
 
   Features Extract(const cv::Mat& gray) override {
     if (gray.empty() || gray.type() != CV_8UC1) {
-      throw InvalidArgument("FeatureExtractor::Extract: the image must be a non-empty CV_8UC1 "
-                            "(grayscale) image");
+      throw InvalidArgument(
+          "FeatureExtractor::Extract: the image must be a non-empty CV_8UC1 "
+          "(grayscale) image");
     }
     const ImagePyramid pyramid(gray, detector_.options().pyramid);
     Features features;

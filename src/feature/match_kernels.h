@@ -18,15 +18,15 @@
 
 namespace dfslam::internal {
 
-constexpr int kStripRows = 8;    // queries per strip
-constexpr int kMaxLanes = 16;    // widest kernel (AVX-512, 32-bit lanes)
+constexpr int kStripRows = 8;                          // queries per strip
+constexpr int kMaxLanes = 16;                          // widest kernel (AVX-512, 32-bit lanes)
 constexpr int kBinaryWords = kOrbDescriptorBytes / 4;  // 8 x uint32
 
 struct PackedTrain {
   DescriptorType type = DescriptorType::kOrb;
   int lanes = 1;
-  int size = 0;        // real descriptors
-  int num_blocks = 0;  // ceil(size / lanes)
+  int size = 0;                 // real descriptors
+  int num_blocks = 0;           // ceil(size / lanes)
   std::vector<uint32_t> words;  // binary
   std::vector<float> values;    // float
   std::vector<float> norms;     // float: squared norms, num_blocks * lanes (+inf padding)
@@ -54,12 +54,12 @@ struct LaneTop2 {
 
 // dist[r * stride + (j - block_begin * lanes)] for the strip's rows r and train descriptors j
 // of blocks [block_begin, block_end): Hamming bits or squared L2, as float; +inf for padding.
-using StripKernel = void (*)(const StripQueries& queries, const PackedTrain& train,
-                             int block_begin, int block_end, float* dist, int stride);
+using StripKernel = void (*)(const StripQueries& queries, const PackedTrain& train, int block_begin,
+                             int block_end, float* dist, int stride);
 // Folds dist[0, count) (train indices first_train ...) into `top` and, if col_d is not null,
 // into the per-train nearest query (col_d[j], col_q[j]) with query index `query`.
-using ScanKernel = void (*)(const float* dist, int count, int first_train, int query,
-                            LaneTop2* top, float* col_d, int32_t* col_q);
+using ScanKernel = void (*)(const float* dist, int count, int first_train, int query, LaneTop2* top,
+                            float* col_d, int32_t* col_q);
 
 struct KernelSet {
   SimdLevel level = SimdLevel::kScalar;

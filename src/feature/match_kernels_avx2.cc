@@ -111,8 +111,8 @@ void ScanRow(const float* dist, int count, int first_train, int query, float* d1
   __m256 d1 = _mm256_loadu_ps(d1p), d2 = _mm256_loadu_ps(d2p);
   __m256i i1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(i1p));
   __m256i i2 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(i2p));
-  __m256i j = _mm256_add_epi32(_mm256_set1_epi32(first_train),
-                               _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  __m256i j =
+      _mm256_add_epi32(_mm256_set1_epi32(first_train), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
   const __m256i step = _mm256_set1_epi32(kLanes);
   const __m256i qv = _mm256_set1_epi32(query);
   for (int k = 0; k < count; k += kLanes) {
@@ -149,10 +149,18 @@ void BinaryStrip(const StripQueries& queries, const PackedTrain& train, int bloc
   const uint32_t* const* q = queries.binary;
   for (int r = 0; r < queries.rows; r += 4) {
     switch (queries.rows - r < 4 ? queries.rows - r : 4) {
-      case 1: BinaryRows<1>(q + r, words, block_begin, block_end, out + r); break;
-      case 2: BinaryRows<2>(q + r, words, block_begin, block_end, out + r); break;
-      case 3: BinaryRows<3>(q + r, words, block_begin, block_end, out + r); break;
-      default: BinaryRows<4>(q + r, words, block_begin, block_end, out + r); break;
+      case 1:
+        BinaryRows<1>(q + r, words, block_begin, block_end, out + r);
+        break;
+      case 2:
+        BinaryRows<2>(q + r, words, block_begin, block_end, out + r);
+        break;
+      case 3:
+        BinaryRows<3>(q + r, words, block_begin, block_end, out + r);
+        break;
+      default:
+        BinaryRows<4>(q + r, words, block_begin, block_end, out + r);
+        break;
     }
   }
   const int valid = train.size - block_begin * kLanes;
@@ -172,10 +180,18 @@ void FloatStrip(const StripQueries& queries, const PackedTrain& train, int block
   const float* qn = queries.norms;
   for (int r = 0; r < queries.rows; r += 4) {
     switch (queries.rows - r < 4 ? queries.rows - r : 4) {
-      case 1: FloatRows<1>(q + r, qn + r, values, norms, block_begin, block_end, out + r); break;
-      case 2: FloatRows<2>(q + r, qn + r, values, norms, block_begin, block_end, out + r); break;
-      case 3: FloatRows<3>(q + r, qn + r, values, norms, block_begin, block_end, out + r); break;
-      default: FloatRows<4>(q + r, qn + r, values, norms, block_begin, block_end, out + r); break;
+      case 1:
+        FloatRows<1>(q + r, qn + r, values, norms, block_begin, block_end, out + r);
+        break;
+      case 2:
+        FloatRows<2>(q + r, qn + r, values, norms, block_begin, block_end, out + r);
+        break;
+      case 3:
+        FloatRows<3>(q + r, qn + r, values, norms, block_begin, block_end, out + r);
+        break;
+      default:
+        FloatRows<4>(q + r, qn + r, values, norms, block_begin, block_end, out + r);
+        break;
     }
   }
 }

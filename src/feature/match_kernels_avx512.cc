@@ -96,9 +96,9 @@ void ScanRow(const float* dist, int count, int first_train, int query, float* d1
              int32_t* i1p, int32_t* i2p, float* col_d, int32_t* col_q) {
   __m512 d1 = _mm512_loadu_ps(d1p), d2 = _mm512_loadu_ps(d2p);
   __m512i i1 = _mm512_loadu_si512(i1p), i2 = _mm512_loadu_si512(i2p);
-  __m512i j = _mm512_add_epi32(_mm512_set1_epi32(first_train),
-                               _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13,
-                                                 14, 15));
+  __m512i j =
+      _mm512_add_epi32(_mm512_set1_epi32(first_train),
+                       _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15));
   const __m512i step = _mm512_set1_epi32(kLanes);
   const __m512i qv = _mm512_set1_epi32(query);
   for (int k = 0; k < count; k += kLanes) {
@@ -141,10 +141,18 @@ void BinaryStrip(const StripQueries& queries, const PackedTrain& train, int bloc
   const uint32_t* words = train.words.data();
   for (int r = 0; r < queries.rows; r += 4) {
     switch (queries.rows - r < 4 ? queries.rows - r : 4) {
-      case 1: BinaryRows<1>(q + r, words, block_begin, block_end, out + r); break;
-      case 2: BinaryRows<2>(q + r, words, block_begin, block_end, out + r); break;
-      case 3: BinaryRows<3>(q + r, words, block_begin, block_end, out + r); break;
-      default: BinaryRows<4>(q + r, words, block_begin, block_end, out + r); break;
+      case 1:
+        BinaryRows<1>(q + r, words, block_begin, block_end, out + r);
+        break;
+      case 2:
+        BinaryRows<2>(q + r, words, block_begin, block_end, out + r);
+        break;
+      case 3:
+        BinaryRows<3>(q + r, words, block_begin, block_end, out + r);
+        break;
+      default:
+        BinaryRows<4>(q + r, words, block_begin, block_end, out + r);
+        break;
     }
   }
   // Padding of the last block: never a neighbour.
@@ -164,14 +172,30 @@ void FloatStrip(const StripQueries& queries, const PackedTrain& train, int block
   const float* const* q = queries.values;
   const float* qn = queries.norms;
   switch (queries.rows) {
-    case 1: FloatRows<1>(q, qn, values, norms, block_begin, block_end, out); break;
-    case 2: FloatRows<2>(q, qn, values, norms, block_begin, block_end, out); break;
-    case 3: FloatRows<3>(q, qn, values, norms, block_begin, block_end, out); break;
-    case 4: FloatRows<4>(q, qn, values, norms, block_begin, block_end, out); break;
-    case 5: FloatRows<5>(q, qn, values, norms, block_begin, block_end, out); break;
-    case 6: FloatRows<6>(q, qn, values, norms, block_begin, block_end, out); break;
-    case 7: FloatRows<7>(q, qn, values, norms, block_begin, block_end, out); break;
-    default: FloatRows<8>(q, qn, values, norms, block_begin, block_end, out); break;
+    case 1:
+      FloatRows<1>(q, qn, values, norms, block_begin, block_end, out);
+      break;
+    case 2:
+      FloatRows<2>(q, qn, values, norms, block_begin, block_end, out);
+      break;
+    case 3:
+      FloatRows<3>(q, qn, values, norms, block_begin, block_end, out);
+      break;
+    case 4:
+      FloatRows<4>(q, qn, values, norms, block_begin, block_end, out);
+      break;
+    case 5:
+      FloatRows<5>(q, qn, values, norms, block_begin, block_end, out);
+      break;
+    case 6:
+      FloatRows<6>(q, qn, values, norms, block_begin, block_end, out);
+      break;
+    case 7:
+      FloatRows<7>(q, qn, values, norms, block_begin, block_end, out);
+      break;
+    default:
+      FloatRows<8>(q, qn, values, norms, block_begin, block_end, out);
+      break;
   }
 }
 

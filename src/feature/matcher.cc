@@ -18,7 +18,7 @@ using internal::LaneTop2;
 using internal::PackedTrain;
 using internal::StripQueries;
 
-constexpr int kChunkTrain = 1024;              // train descriptors per strip (multiple of 16)
+constexpr int kChunkTrain = 1024;                // train descriptors per strip (multiple of 16)
 constexpr int64_t kMinPairsPerThread = 1 << 16;  // below this a thread costs more than it saves
 
 void Validate(const Descriptors& d, const char* name) {
@@ -43,7 +43,7 @@ struct ColumnBest {
 struct Problem {
   const Descriptors* query = nullptr;
   PackedTrain train;
-  PackedTrain query_words;        // binary queries as row-major words
+  PackedTrain query_words;         // binary queries as row-major words
   std::vector<float> query_norms;  // float queries
   KernelSet kernels;
   bool need_columns = false;
@@ -69,7 +69,8 @@ void RunRows(const Problem& p, int begin, int end, std::vector<KnnMatch2>* rows,
     strip.rows = std::min(kStripRows, end - q0);
     for (int r = 0; r < strip.rows; ++r) {
       if (binary) {
-        strip.binary[r] = &p.query_words.words[static_cast<size_t>(q0 + r) * internal::kBinaryWords];
+        strip.binary[r] =
+            &p.query_words.words[static_cast<size_t>(q0 + r) * internal::kBinaryWords];
       } else {
         strip.values[r] = p.query->data.ptr<float>(q0 + r);
         strip.norms[r] = p.query_norms[q0 + r];
@@ -92,15 +93,15 @@ void RunRows(const Problem& p, int begin, int end, std::vector<KnnMatch2>* rows,
 int ResolveThreads(int requested, int64_t pairs, int query_rows) {
   int threads = requested > 0 ? requested
                               : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  threads = static_cast<int>(std::min<int64_t>(threads, std::max<int64_t>(1, pairs / kMinPairsPerThread)));
+  threads = static_cast<int>(
+      std::min<int64_t>(threads, std::max<int64_t>(1, pairs / kMinPairsPerThread)));
   threads = std::min(threads, std::max(1, query_rows / kStripRows));
   return std::max(threads, 1);
 }
 
 // Runs the whole query set, splitting rows over threads; fills `columns` (merged) if needed.
 std::vector<KnnMatch2> Run(const Descriptors& query, const Descriptors& train,
-                           const MatcherOptions& options, bool need_columns,
-                           ColumnBest* columns) {
+                           const MatcherOptions& options, bool need_columns, ColumnBest* columns) {
   std::string why;
   if (!options.Check(&why)) throw SettingsError("matcher." + why);
   Validate(query, "query");
@@ -130,9 +131,8 @@ std::vector<KnnMatch2> Run(const Descriptors& query, const Descriptors& train,
     }
   }
 
-  const int threads = ResolveThreads(options.num_threads,
-                                     static_cast<int64_t>(query.size()) * train.size(),
-                                     query.size());
+  const int threads = ResolveThreads(
+      options.num_threads, static_cast<int64_t>(query.size()) * train.size(), query.size());
   std::vector<ColumnBest> partial(threads);
   if (threads == 1) {
     RunRows(p, 0, query.size(), &rows, &partial[0]);

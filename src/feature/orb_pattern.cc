@@ -9,6 +9,7 @@
 namespace dfslam {
 
 const std::array<BriefPair, kOrbPatternPairs>& OrbPattern() {
+  // clang-format off
   static constexpr std::array<BriefPair, kOrbPatternPairs> kPattern = {{
     {7, -10, 11, 5}, {1, -9, -2, 5}, {-3, -1, -1, 1}, {-5, 9, 5, -10}, {2, 5, 5, 2},
     {2, -5, 3, -1}, {-4, 12, -5, 8}, {-1, -5, 1, 7}, {-1, 2, -14, 4}, {-5, -6, 3, -3},
@@ -63,6 +64,7 @@ const std::array<BriefPair, kOrbPatternPairs>& OrbPattern() {
     {-4, 0, 14, -5}, {3, -4, -2, 9}, {5, 3, 0, -1}, {3, 7, 7, 6}, {7, 4, -4, -4},
     {-6, 0, 2, -7},
   }};
+  // clang-format on
   return kPattern;
 }
 

@@ -19,8 +19,7 @@ std::vector<double> ImagePyramid::LevelScales(const PyramidOptions& options) {
   return scales;
 }
 
-ImagePyramid::ImagePyramid(const cv::Mat& gray, const PyramidOptions& options)
-    : options_(options) {
+ImagePyramid::ImagePyramid(const cv::Mat& gray, const PyramidOptions& options) : options_(options) {
   std::string why;
   if (!options.Check(&why)) throw SettingsError("pyramid." + why);
   if (gray.empty() || gray.type() != CV_8UC1) {

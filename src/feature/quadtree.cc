@@ -20,8 +20,7 @@ struct Node {
 
 class Quadtree {
  public:
-  Quadtree(const std::vector<cv::KeyPoint>& corners, const cv::Rect2f& bounds)
-      : corners_(corners) {
+  Quadtree(const std::vector<cv::KeyPoint>& corners, const cv::Rect2f& bounds) : corners_(corners) {
     order_.resize(corners.size());
     for (size_t i = 0; i < order_.size(); ++i) order_[i] = static_cast<int>(i);
     MakeRoots(bounds);
@@ -59,8 +58,8 @@ void Quadtree::MakeRoots(const cv::Rect2f& bounds) {
   for (int r = 0; r < num_roots; ++r) {
     if (counts[r] == 0) continue;
     const float x0 = bounds.x + r * root_width;
-    nodes_.push_back({x0, bounds.y, x0 + root_width, bounds.y + bounds.height, begin,
-                      begin + counts[r]});
+    nodes_.push_back(
+        {x0, bounds.y, x0 + root_width, bounds.y + bounds.height, begin, begin + counts[r]});
     begin += counts[r];
   }
 }
@@ -80,11 +79,10 @@ void Quadtree::Split(int i, std::vector<int>* splittable) {
   auto offset = [&](std::vector<int>::iterator it) {
     return static_cast<int>(it - order_.begin());
   };
-  const Node children[4] = {
-      {parent.x0, parent.y0, xm, ym, parent.begin, offset(top_left_end)},
-      {xm, parent.y0, parent.x1, ym, offset(x_split), offset(top_right_end)},
-      {parent.x0, ym, xm, parent.y1, offset(top_left_end), offset(x_split)},
-      {xm, ym, parent.x1, parent.y1, offset(top_right_end), parent.end}};
+  const Node children[4] = {{parent.x0, parent.y0, xm, ym, parent.begin, offset(top_left_end)},
+                            {xm, parent.y0, parent.x1, ym, offset(x_split), offset(top_right_end)},
+                            {parent.x0, ym, xm, parent.y1, offset(top_left_end), offset(x_split)},
+                            {xm, ym, parent.x1, parent.y1, offset(top_right_end), parent.end}};
   bool replaced = false;
   for (const Node& child : children) {
     if (child.size() == 0) continue;

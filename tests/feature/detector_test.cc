@@ -243,8 +243,8 @@ TEST(KeypointDetector, OrientationFollowsImageRotation) {
   RecordProperty("good", c.good);
   RecordProperty("level0", c.level0);
   RecordProperty("level0_good", c.level0_good);
-  EXPECT_GE(c.matched, 0.75 * c.detected);  // measured 848 of 1000
-  EXPECT_GE(c.good, 0.97 * c.matched);      // measured all
+  EXPECT_GE(c.matched, 0.75 * c.detected);    // measured 848 of 1000
+  EXPECT_GE(c.good, 0.97 * c.matched);        // measured all
   EXPECT_GE(c.level0_good, 0.98 * c.level0);  // level 0 is an exact rotation: error < 1 deg
 }
 

@@ -55,8 +55,7 @@ TEST(FeatureExtractor, BlackImageGivesNoFeatures) {
 TEST(FeatureExtractor, BadImagesAreInvalidArguments) {
   auto extractor = FeatureExtractor::Create(FeatureExtractorOptions{});
   EXPECT_THROW(extractor->Extract(cv::Mat()), InvalidArgument);
-  EXPECT_THROW(extractor->Extract(cv::Mat(480, 640, CV_8UC3, cv::Scalar::all(0))),
-               InvalidArgument);
+  EXPECT_THROW(extractor->Extract(cv::Mat(480, 640, CV_8UC3, cv::Scalar::all(0))), InvalidArgument);
 }
 
 TEST(FeatureExtractor, BadOptionsAreSettingsErrorsNamingTheField) {
@@ -118,7 +117,8 @@ TEST(FeatureExtractor, TFeatUsesTheSameKeypointsAsOrb) {
   o.descriptor = DescriptorType::kOrb;
   const Features fo = FeatureExtractor::Create(o)->Extract(image);
   ASSERT_EQ(ft.keypoints.size(), fo.keypoints.size());
-  for (size_t i = 0; i < ft.keypoints.size(); ++i) EXPECT_EQ(ft.keypoints[i].pt, fo.keypoints[i].pt);
+  for (size_t i = 0; i < ft.keypoints.size(); ++i)
+    EXPECT_EQ(ft.keypoints[i].pt, fo.keypoints[i].pt);
   ASSERT_EQ(ft.descriptors.size(), static_cast<int>(ft.keypoints.size()));
   EXPECT_EQ(ft.descriptors.data.type(), CV_32FC1);
   EXPECT_EQ(ft.descriptors.data.cols, kTFeatDescriptorDims);

@@ -24,8 +24,8 @@ struct BriefPair {
   int8_t x1, y1, x2, y2;
 };
 
-constexpr int kOrbPatternPairs = 256;          // 256 tests = 32 bytes
-constexpr int kOrbPatternRadius = 15;          // every point lies in the disc of this radius
+constexpr int kOrbPatternPairs = 256;           // 256 tests = 32 bytes
+constexpr int kOrbPatternRadius = 15;           // every point lies in the disc of this radius
 constexpr uint64_t kOrbPatternSeed = 20240611;  // the seed that produced OrbPattern()
 
 // The committed table (see GenerateBriefPattern for how it was made).
