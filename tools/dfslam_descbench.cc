@@ -71,7 +71,11 @@ speed (TFeat executors side by side on the same batch):
                         first --model, else models/tfeat_random.onnx (speed does not depend on
                         the weights); patches come from the first image pair if data is given,
                         else from a synthetic texture. Runs after the matching benchmark if data
-                        is given too.
+                        is given too. Columns: median and minimum wall time per patch, median
+                        process CPU time per patch (all threads summed), CPU / threads (the wall
+                        time an idle machine would show with perfect scaling: on a shared,
+                        loaded machine the wall clock measures the scheduler, not the code),
+                        and the speed-ups over OpenCV DNN at the same thread count.
   --speed-patches N     batch size (default 1000)
   --speed-runs R        timed runs per configuration (default 7)
   --speed-isa all       also time the AVX2 and scalar kernels (default: the best ISA only)
@@ -418,20 +422,23 @@ void RunSpeed(const Args& args, Bench& bench, const std::vector<ImagePair>& pair
             << "; load average before " << load_before << ", after " << LoadAverage()
             << "; cv::getNumThreads after the runs: " << cv::getNumThreads() << "\n\n"
             << "| executor | threads | wall us/patch | wall ms/batch | min wall us/patch | CPU "
-               "us/patch | speed-up vs OpenCV (wall) |\n|---|---:|---:|---:|---:|---:|---:|\n";
+               "us/patch | CPU / threads | speed-up vs OpenCV (wall) | speed-up (CPU) |\n"
+            << "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   *json << "  \"speed\": {\"model\": " << JsonString(model) << ", \"patches\": " << n
         << ", \"runs\": " << args.speed_runs << ", \"self_check_max_abs_diff\": " << JsonNumber(diff)
         << ", \"load_average\": " << JsonString(load_before) << ", \"configs\": [";
-  double reference_us = 0.0;
+  double reference_us = 0.0, reference_cpu_us = 0.0;
   for (size_t k = 0; k < configs.size(); ++k) {
     const SpeedConfig& c = configs[k];
     const double wall_us = 1e3 * Median(c.wall_ms) / n;
     const double min_us = 1e3 * *std::min_element(c.wall_ms.begin(), c.wall_ms.end()) / n;
     const double cpu_us = 1e3 * Median(c.cpu_ms) / n;
-    if (c.name == "opencv-dnn") reference_us = wall_us;
+    if (c.name == "opencv-dnn") reference_us = wall_us, reference_cpu_us = cpu_us;
     std::cout << "| " << c.name << " | " << c.threads << " | " << Fixed(wall_us, 1) << " | "
               << Fixed(wall_us * n / 1e3, 1) << " | " << Fixed(min_us, 1) << " | "
-              << Fixed(cpu_us, 1) << " | " << Fixed(reference_us / wall_us, 2) << "x |\n";
+              << Fixed(cpu_us, 1) << " | " << Fixed(cpu_us / c.threads, 1) << " | "
+              << Fixed(reference_us / wall_us, 2) << "x | "
+              << Fixed(reference_cpu_us / cpu_us, 2) << "x |\n";
     *json << (k ? ", " : "") << "{\"executor\": " << JsonString(c.name)
           << ", \"threads\": " << c.threads << ", \"wall_us_per_patch\": " << JsonNumber(wall_us)
           << ", \"min_wall_us_per_patch\": " << JsonNumber(min_us)
