@@ -1,5 +1,6 @@
 // The reference TFeat executor: OpenCV DNN on the CPU, one forward pass per batch.
 #include <cstring>
+#include <utility>
 
 #include <opencv2/core/utility.hpp>
 #include <opencv2/dnn.hpp>
