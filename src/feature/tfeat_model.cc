@@ -36,14 +36,18 @@ class TFeatChecker {
                        [&](const onnx::Tensor& t) { return t.name == name; });
   }
 
-  void CheckValue(const onnx::ValueInfo& v, const char* what,
-                  const std::vector<int64_t>& expected) const {
+  // `allow_unknown`: a symbolic or unknown non-batch dimension passes (torch leaves the output
+  // shape unknown after F.normalize; the fc bias shape pins it to 128 then).
+  void CheckValue(const onnx::ValueInfo& v, const char* what, const std::vector<int64_t>& expected,
+                  bool allow_unknown) const {
     const std::string field = std::string(what) + " '" + v.name + "'";
     if (v.elem_type != onnx::kFloat) {
       Fail(field, "element type " + std::to_string(v.elem_type) + ", expected 1 (float)");
     }
     bool ok = v.has_shape && v.dims.size() == expected.size();
-    for (size_t k = 1; ok && k < expected.size(); ++k) ok = v.dims[k] == expected[k];
+    for (size_t k = 1; ok && k < expected.size(); ++k) {
+      ok = v.dims[k] == expected[k] || (allow_unknown && v.dims[k] < 0);
+    }
     if (!ok) {
       std::vector<int64_t> shown = expected;
       shown[0] = -1;
@@ -61,12 +65,12 @@ class TFeatChecker {
       Fail("graph.input", "found " + std::to_string(inputs.size()) +
                               " inputs, expected one (the N x 1 x 32 x 32 patches)");
     }
-    CheckValue(*inputs[0], "input", {-1, 1, 32, 32});
+    CheckValue(*inputs[0], "input", {-1, 1, 32, 32}, /*allow_unknown=*/false);
     if (g_.outputs.size() != 1) {
       Fail("graph.output", "found " + std::to_string(g_.outputs.size()) +
                                " outputs, expected one (the N x 128 descriptors)");
     }
-    CheckValue(g_.outputs[0], "output", {-1, kTFeatOutputs});
+    CheckValue(g_.outputs[0], "output", {-1, kTFeatOutputs}, /*allow_unknown=*/true);
   }
 
   // Integer-list attribute, or `fallback` when absent.

@@ -111,6 +111,23 @@ TEST_P(TFeatExecutorTest, AgreesWithOpenCvWhenTanhSaturates) {
   EXPECT_LT(cv::norm(RunTFeat(*reference, input), RunTFeat(*native, input), cv::NORM_INF), 1e-4);
 }
 
+// A graph that L2-normalises in the graph (F.normalize's export) gives the same descriptors.
+TEST_P(TFeatExecutorTest, AgreesWithOpenCvOnAGraphWithAnL2Tail) {
+  testing::TempDir dir;
+  testing::TestModelSpec spec;
+  spec.weights = testing::RandomTFeatWeights(12);
+  spec.l2_tail = true;
+  spec.output_dims = {-1, -1};
+  const std::string path = dir.File("normalised.onnx");
+  WriteFileAtomically(path, testing::WriteTFeatOnnx(spec));
+  const auto reference = CreateOpenCvTFeatNetwork(path, 0);
+  const auto native = Native(LoadTFeatOnnx(path), GetParam(), 1);
+  const cv::Mat input = RealishInput(40, 8);
+  const cv::Mat expected = RunTFeat(*reference, input);
+  EXPECT_LT(cv::norm(expected, RunTFeat(*native, input), cv::NORM_INF), 1e-4);
+  EXPECT_LT(MaxRowNormError(expected), 1e-5);
+}
+
 TEST_P(TFeatExecutorTest, BatchOfOneEqualsBatchOfN) {
   const TFeatWeights w = LoadTFeatOnnx(RandomModelPath());
   const auto native = Native(w, GetParam(), 2);

@@ -171,6 +171,24 @@ TEST(TFeatModelTest, WrongWeightShapeIsNamed) {
                            HasSubstr("[4096,128]")));
 }
 
+TEST(TFeatModelTest, AcceptsAnL2NormalisationTailButNoOtherOps) {
+  testing::TempDir dir;
+  testing::TestModelSpec spec;
+  spec.weights = testing::RandomTFeatWeights(5);
+  spec.l2_tail = true;
+  spec.output_dims = {-1, -1};  // what torch exports after F.normalize
+  const TFeatWeights w =
+      LoadTFeatOnnx(WriteModel(dir, "normalised.onnx", testing::WriteTFeatOnnx(spec)));
+  EXPECT_EQ(w.fc_weight, spec.weights.fc_weight);
+
+  spec.l2_tail = false;
+  spec.tail_op = "Relu";
+  spec.output_dims = {-1, 128};
+  EXPECT_THAT(LoadError(WriteModel(dir, "relu_tail.onnx", testing::WriteTFeatOnnx(spec))),
+              AllOf(HasSubstr("relu_tail.onnx"), HasSubstr("Relu"),
+                    HasSubstr("after the fully connected layer")));
+}
+
 TEST(TFeatModelTest, WrongOpsAreNamed) {
   testing::TempDir dir;
   testing::TestModelSpec spec;

@@ -42,6 +42,8 @@ struct TestModelSpec {
   bool float_data = false;  // store weights in float_data instead of raw_data
   bool matmul_add = false;  // MatMul + Add instead of Gemm (fc weight stored [4096][128])
   bool fc_shape_128_by_4096_for_matmul = false;  // a deliberately wrong fc weight shape
+  bool l2_tail = false;       // end with F.normalize's export: ReduceL2, Clip, Shape, Expand, Div
+  std::string tail_op;        // if set: one extra op of this type after the fc layer
 };
 
 class ProtoWriter {
@@ -154,11 +156,14 @@ inline std::string WriteTFeatOnnx(const TestModelSpec& spec) {
   g.Bytes(1, NodeProto("Conv", {"x3", "c2.w", "c2.b"}, "x4", conv_attrs2));
   g.Bytes(1, NodeProto(spec.activation, {"x4"}, "x5"));
   g.Bytes(1, NodeProto("Flatten", {"x5"}, "x6", {IntAttribute("axis", 1)}));
+  // The fc layer writes `fc_out`; an optional tail turns it into "descriptors".
+  const bool has_tail = spec.l2_tail || !spec.tail_op.empty();
+  const std::string fc_out = has_tail ? "fc_out" : "descriptors";
   std::vector<float> fc = w.fc_weight;
   std::vector<int64_t> fc_dims = {128, 4096};
   if (spec.matmul_add) {
     g.Bytes(1, NodeProto("MatMul", {"x6", "fc.w"}, "x7"));
-    g.Bytes(1, NodeProto("Add", {"x7", "fc.b"}, "descriptors"));
+    g.Bytes(1, NodeProto("Add", {"x7", "fc.b"}, fc_out));
     if (!spec.fc_shape_128_by_4096_for_matmul) {
       fc_dims = {4096, 128};
       for (int o = 0; o < 128; ++o) {
@@ -166,8 +171,22 @@ inline std::string WriteTFeatOnnx(const TestModelSpec& spec) {
       }
     }
   } else {
-    g.Bytes(1, NodeProto("Gemm", {"x6", "fc.w", "fc.b"}, "descriptors",
-                         {IntAttribute("transB", 1)}));
+    g.Bytes(1, NodeProto("Gemm", {"x6", "fc.w", "fc.b"}, fc_out, {IntAttribute("transB", 1)}));
+  }
+  if (spec.l2_tail) {
+    ProtoWriter eps;  // Constant's `value` attribute: a scalar float tensor
+    eps.Bytes(1, "value");
+    eps.Bytes(5, TensorProto("", {}, {1e-12f}, false));
+    eps.Varint(20, 4);  // AttributeType.TENSOR
+    g.Bytes(1, NodeProto("ReduceL2", {fc_out}, "norm",
+                         {IntsAttribute("axes", {1}), IntAttribute("keepdims", 1)}));
+    g.Bytes(1, NodeProto("Constant", {}, "eps", {eps.str()}));
+    g.Bytes(1, NodeProto("Clip", {"norm", "eps", ""}, "norm_clipped"));  // as torch writes it
+    g.Bytes(1, NodeProto("Shape", {fc_out}, "shape"));
+    g.Bytes(1, NodeProto("Expand", {"norm_clipped", "shape"}, "norm_expanded"));
+    g.Bytes(1, NodeProto("Div", {fc_out, "norm_expanded"}, "descriptors"));
+  } else if (!spec.tail_op.empty()) {
+    g.Bytes(1, NodeProto(spec.tail_op, {fc_out}, "descriptors"));
   }
   g.Bytes(2, "tfeat");
   const int out_channels = static_cast<int>(w.fc_bias.size());

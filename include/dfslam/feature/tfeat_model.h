@@ -11,7 +11,8 @@
 //
 // What is accepted, checked at load time (otherwise ModelError naming the file and the problem):
 //   - exactly one graph input that is not an initializer, float, shape [N, 1, 32, 32] with N
-//     symbolic or any value; exactly one graph output, shape [N, 128];
+//     symbolic or any value; exactly one graph output, shape [N, 128] (or [N, ?]: torch leaves
+//     the dimension unknown after F.normalize; the fc weights then fix it at 128);
 //   - nodes, in order and ignoring Identity/Constant/Flatten/Reshape/Dropout: Conv, Tanh,
 //     MaxPool, Conv, Tanh, then Gemm or MatMul + Add, then optionally the normalisation tail;
 //     Conv with stride 1, no padding, dilation 1, group 1; MaxPool 2x2 stride 2, no padding;
