@@ -30,7 +30,7 @@ build="${DFSLAM_BUILD_DIR:-$root/build}"
 generator=()
 if command -v ninja >/dev/null 2>&1 && [ ! -f "$build/Makefile" ]; then generator=(-G Ninja); fi
 cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$build" --parallel "$(nproc)" --target dfslam_synth dfslam_eval rgbd_odometry_tum
+cmake --build "$build" --parallel "$(nproc)" --target dfslam_synth_cli dfslam_eval_cli rgbd_odometry_tum
 
 seq_dir="$root/data/quickstart/$sequence"
 out="$root/results/quickstart"
