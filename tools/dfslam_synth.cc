@@ -36,9 +36,10 @@ what to render:
   --out DIR               output folder; created if missing. An existing non-empty folder is
                           refused unless --overwrite (nothing is ever deleted)
   --overwrite             write into an existing non-empty folder (same-named files replaced)
-  --frames N              number of frames (default: the sequence's own, a few hundred). The
-                          trajectory is stretched to the new length for the loop and corridor
-                          and keeps its speed otherwise
+  --frames N              number of frames (default: the sequence's own, a few hundred).
+                          Fewer frames render the beginning of the same trajectory; more frames
+                          stretch the loop and the corridor (slower) so that the loop still
+                          closes and the corridor is not left, and extend the others
   --seed S                seed (default: the sequence's own); same seed -> identical bytes
   --layout tum|euroc      folder layout (default: the sequence's own). TUM: rgb/ depth/ rgb.txt
                           depth.txt associations.txt groundtruth.txt. EuRoC: mav0/cam0 (cam1 for

@@ -181,7 +181,9 @@ std::string SuiteSequenceDescription(const std::string& name) {
 SequenceSpec GetSuiteSequence(const std::string& name) {
   const SuiteEntry* e = FindEntry(name);
   if (e == nullptr) throw InvalidArgument("unknown synthetic sequence '" + name + "' (known: " + JoinNames() + ")");
-  return e->make();
+  SequenceSpec spec = e->make();
+  spec.motion_duration = spec.Duration();  // fewer frames: a prefix at the same speed
+  return spec;
 }
 
 bool SequenceSpec::Check(std::string* why) const {
@@ -196,6 +198,7 @@ bool SequenceSpec::Check(std::string* why) const {
   if (!(rate_hz > 0.0 && rate_hz <= 1000.0)) return fail("rate_hz must be in (0, 1000]");
   if (stereo && !(camera.bf > 0.0)) return fail("stereo needs camera.bf > 0 (baseline * fx)");
   if (start_timestamp_ns < 0) return fail("start_timestamp_ns must be >= 0");
+  if (!(motion_duration >= 0.0)) return fail("motion_duration must be >= 0");
   if (!scene.Check(&sub)) return fail("scene: " + sub);
   if (!motion.Check(&sub)) return fail("motion: " + sub);
   if (!photometric.Check(&sub)) return fail("photometric: " + sub);
@@ -212,7 +215,7 @@ SyntheticSequence::SyntheticSequence(const SequenceSpec& spec) : spec_(spec) {
   std::string why;
   if (!spec.Check(&why)) throw InvalidArgument("synthetic sequence '" + spec.name + "': " + why);
   scene_ = std::make_unique<Scene>(BuildScene(spec.scene, spec.seed, spec.render.num_threads));
-  motion_ = std::make_unique<CameraMotion>(spec.motion, scene_->free_space, spec.Duration(), spec.seed);
+  motion_ = std::make_unique<CameraMotion>(spec.motion, scene_->free_space, spec.MotionDuration(), spec.seed);
   photometric_ = std::make_unique<PhotometricModel>(spec.photometric, spec.Duration(),
                                                     internal::MixSeed(spec.seed, internal::kStreamIllumination));
   renderer_ = std::make_unique<Renderer>(*scene_, spec.render);

@@ -4,6 +4,8 @@
 #include <cstdarg>
 #include <cstdio>
 #include <filesystem>
+#include <future>
+#include <memory>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -27,6 +29,14 @@ std::string Format(const char* fmt, ...) {
   std::vsnprintf(buffer, sizeof(buffer), fmt, args);
   va_end(args);
   return buffer;
+}
+
+// A real number as YAML readers expect it: always with a decimal point ("525.0", not "525"), so
+// that cv::FileNode::isReal() holds.
+std::string Real(double v) {
+  std::string s = Format("%.10g", v);
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
 }
 
 void PrepareFolder(const std::string& folder, bool overwrite) {
@@ -64,7 +74,7 @@ Eigen::Quaterniond Continuous(const Eigen::Quaterniond& q, Eigen::Quaterniond* p
 
 std::string Matrix(const char* name, int rows, int cols, const std::vector<double>& data) {
   std::string s = Format("%s: !!opencv-matrix\n   rows: %d\n   cols: %d\n   dt: d\n   data: [", name, rows, cols);
-  for (size_t i = 0; i < data.size(); ++i) s += Format("%s%.9g", i == 0 ? "" : ", ", data[i]);
+  for (size_t i = 0; i < data.size(); ++i) s += (i == 0 ? "" : ", ") + Real(data[i]);
   return s + "]\n";
 }
 
@@ -193,12 +203,13 @@ std::string MakeEurocSensorYaml(const Camera& camera, const Rigid3d& body_from_s
                   "\n\n# Sensor extrinsics wrt. the body-frame.\nT_BS:\n  cols: 4\n  rows: 4\n  data: [";
   for (int r = 0; r < 4; ++r) {
     for (int c = 0; c < 4; ++c) {
-      s += Format("%.12g%s", t(r, c), r == 3 && c == 3 ? "]\n" : (c == 3 ? ",\n         " : ", "));
+      s += Real(t(r, c)) + (r == 3 && c == 3 ? "]\n" : (c == 3 ? ",\n         " : ", "));
     }
   }
   s += Format("\n# Camera specific definitions.\nrate_hz: %g\nresolution: [%d, %d]\ncamera_model: pinhole\n", rate_hz,
               camera.width, camera.height);
-  s += Format("intrinsics: [%.9g, %.9g, %.9g, %.9g] #fu, fv, cu, cv\n", camera.fx, camera.fy, camera.cx, camera.cy);
+  s += "intrinsics: [" + Real(camera.fx) + ", " + Real(camera.fy) + ", " + Real(camera.cx) + ", " + Real(camera.cy) +
+       "] #fu, fv, cu, cv\n";
   s += "distortion_model: radial-tangential\ndistortion_coefficients: [0.0, 0.0, 0.0, 0.0]\n";
   return s;
 }
@@ -208,11 +219,12 @@ std::string MakeOrbSlamSettings(const SequenceSpec& spec) {
   const bool stereo = spec.stereo;
   std::string s = "%YAML:1.0\n\n" + Header(spec) +
                   "# ORB-SLAM2 settings for the rendered camera (rectified pinhole, no distortion).\n\n";
-  s += Format("Camera.fx: %.9g\nCamera.fy: %.9g\nCamera.cx: %.9g\nCamera.cy: %.9g\n\n", c.fx, c.fy, c.cx, c.cy);
+  s += "Camera.fx: " + Real(c.fx) + "\nCamera.fy: " + Real(c.fy) + "\nCamera.cx: " + Real(c.cx) +
+       "\nCamera.cy: " + Real(c.cy) + "\n\n";
   s += "Camera.k1: 0.0\nCamera.k2: 0.0\nCamera.p1: 0.0\nCamera.p2: 0.0\nCamera.k3: 0.0\n\n";
-  s += Format("Camera.width: %d\nCamera.height: %d\n\n# Camera frames per second\nCamera.fps: %.9g\n\n", c.width,
-              c.height, spec.rate_hz);
-  s += Format("# stereo baseline times fx\nCamera.bf: %.9g\n\n", c.bf);
+  s += Format("Camera.width: %d\nCamera.height: %d\n\n", c.width, c.height);
+  s += "# Camera frames per second\nCamera.fps: " + Real(spec.rate_hz) + "\n\n";
+  s += "# stereo baseline times fx\nCamera.bf: " + Real(c.bf) + "\n\n";
   s += "# Color order of the images (0: BGR, 1: RGB. It is ignored if images are grayscale)\nCamera.RGB: 1\n\n";
   s += Format("# Close/Far threshold. Baseline times.\nThDepth: %.1f\n\n", stereo ? 35.0 : 40.0);
   if (spec.layout == DatasetLayout::kTum || spec.write_depth) {
@@ -261,14 +273,26 @@ void RenderSequenceToFolder(const SequenceSpec& spec, const std::string& folder,
   }
   Listings listings;
   Eigen::Quaterniond previous = Eigen::Quaterniond::Identity();
+  // Frame i is written (PNG encoding) while frame i + 1 renders; at most one write is pending,
+  // so the listings are still appended in frame order.
+  std::future<void> pending;
   for (int i = 0; i < spec.num_frames; ++i) {
-    const SyntheticFrame frame = sequence.RenderFrame(i);
-    if (tum) {
-      WriteTumFrame(sequence, frame, folder, options, listings, &previous);
-    } else {
-      WriteEurocFrame(sequence, frame, folder, options, listings, &previous);
+    auto frame = std::make_shared<const SyntheticFrame>(sequence.RenderFrame(i));
+    if (pending.valid()) {
+      pending.get();  // rethrows a write error
+      if (progress) progress(i, spec.num_frames);
     }
-    if (progress) progress(i + 1, spec.num_frames);
+    pending = std::async(std::launch::async, [&, frame] {
+      if (tum) {
+        WriteTumFrame(sequence, *frame, folder, options, listings, &previous);
+      } else {
+        WriteEurocFrame(sequence, *frame, folder, options, listings, &previous);
+      }
+    });
+  }
+  if (pending.valid()) {
+    pending.get();
+    if (progress) progress(spec.num_frames, spec.num_frames);
   }
   WriteListings(spec, folder, listings);
   WriteFileAtomically(JoinPath(folder, "settings.yaml"), MakeOrbSlamSettings(spec));

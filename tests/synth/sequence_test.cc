@@ -133,6 +133,21 @@ TEST(SyntheticSequence, StereoRightImageFollowsTheBaseline) {
   EXPECT_GE(matched, 0.9 * checked);
 }
 
+// The loop revisits its start: the frame where the ellipse closes shows the same view as frame 0
+// (only the small shake differs), while the half-way frame shows something else.
+TEST(SyntheticSequence, LoopRevisitsTheFirstView) {
+  const SyntheticSequence& seq = testing::CachedSequence("tum_loop");
+  const int back = static_cast<int>(std::lround(seq.spec().motion.loop_fraction * seq.spec().MotionDuration() *
+                                                seq.spec().rate_hz));
+  ASSERT_LT(back, seq.num_frames());
+  cv::Mat first, again, half;
+  cv::cvtColor(seq.RenderFrame(0).image, first, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(seq.RenderFrame(back).image, again, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(seq.RenderFrame(back / 2).image, half, cv::COLOR_BGR2GRAY);
+  EXPECT_GT(Ncc(first, again), 0.6);
+  EXPECT_LT(Ncc(first, half), 0.3);
+}
+
 // Exposure steps change the brightness of the whole image between two consecutive frames.
 TEST(SyntheticSequence, IlluminationStepsAndRamps) {
   const SyntheticSequence& seq = testing::CachedSequence("tum_illumination");

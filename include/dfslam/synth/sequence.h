@@ -12,6 +12,7 @@
 #ifndef DFSLAM_SYNTH_SEQUENCE_H_
 #define DFSLAM_SYNTH_SEQUENCE_H_
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -54,6 +55,10 @@ struct SequenceSpec {
   PhotometricOptions photometric;
   RenderOptions render;
   int64_t start_timestamp_ns = 1305031102175304000;  // timestamp of frame 0 in nanoseconds
+  // Length in seconds the trajectory is laid out for (the loop closes at loop_fraction of it, the
+  // corridor is traversed in it). 0: the sequence's own duration. The suite sets it to its nominal
+  // length, so rendering fewer frames gives a prefix at the same speed; more frames stretch it.
+  double motion_duration = 0.0;
   // EuRoC layout: pose of cam0 in the body frame (sensor.yaml T_BS). Identity: body = cam0, so the
   // ground truth is the camera's trajectory.
   Rigid3d body_from_cam0;
@@ -66,6 +71,8 @@ struct SequenceSpec {
   double FrameTime(int i) const { return 1e-9 * static_cast<double>(i * FramePeriodNs()); }
   // Time span covered by the trajectory (frame count over the rate).
   double Duration() const { return num_frames / rate_hz; }
+  // The trajectory's time span: max(motion_duration, Duration()).
+  double MotionDuration() const { return std::max(motion_duration, Duration()); }
 };
 
 // The camera models of the suite (exact values in docs/synth.md).
