@@ -1,0 +1,8 @@
+# SLAM map: Frame, KeyFrame, MapPoint, Map (covisibility graph, spanning tree, id issuing).
+dfslam_add_library(map
+  SRCS map/frame_features.cc
+       map/frame.cc
+       map/keyframe.cc
+       map/map_point.cc
+       map/map.cc
+  PUBLIC_DEPS dfslam::feature dfslam::vocabulary dfslam::geometry)
