@@ -2,6 +2,8 @@
 // OpenCV SIFT with its own detector for reference) on image pairs with a known homography, and
 // times the two TFeat executors side by side (--speed). Thin main() over dfslam::feature and
 // tools/dfslam_descbench.h; see --help and docs/features.md.
+#include "dfslam_descbench.h"
+
 #include <time.h>
 
 #include <cstdio>
@@ -11,14 +13,13 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <opencv2/core/utility.hpp>
-#include <opencv2/features2d.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "dfslam/feature/detector.h"
 #include "dfslam/feature/orb.h"
@@ -29,7 +30,6 @@
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
 #include "dfslam/util/timer.h"
-#include "dfslam_descbench.h"
 
 namespace {
 
@@ -38,7 +38,8 @@ using namespace dfslam::descbench;  // NOLINT(build/namespaces)
 
 constexpr const char* kGrafDir = "/usr/share/doc/opencv-doc/examples/data";
 
-constexpr const char* kUsage = R"(dfslam_descbench: local descriptors on image pairs with a known homography.
+constexpr const char* kUsage =
+    R"(dfslam_descbench: local descriptors on image pairs with a known homography.
 
 usage:
   dfslam_descbench [--hpatches DIR ...] [--graf [DIR]] [--model [LABEL=]FILE ...] [options]
@@ -194,7 +195,7 @@ struct Detection {
 // One descriptor under test.
 struct Method {
   std::string name;
-  std::string detail;  // model file and executor, for the JSON
+  std::string detail;                            // model file and executor, for the JSON
   std::unique_ptr<DescriptorComputer> computer;  // ORB / TFeat; null for SIFT
   std::vector<PairMetrics> metrics;
 };
@@ -225,7 +226,8 @@ class Bench {
                << check.max_abs_diff << ")";
       }
       std::cerr << "TFeat " << m.label << ": " << detail.str() << "\n";
-      methods_.push_back({"TFeat " + m.label, detail.str(), CreateTFeatDescriptor(std::move(network)), {}});
+      methods_.push_back(
+          {"TFeat " + m.label, detail.str(), CreateTFeatDescriptor(std::move(network)), {}});
     }
     if (args_.sift) methods_.push_back({"SIFT", "OpenCV SIFT, own detector", nullptr, {}});
   }
@@ -234,8 +236,8 @@ class Bench {
     for (size_t i = 0; i < pairs.size(); ++i) {
       std::cerr << "[" << i + 1 << "/" << pairs.size() << "] " << pairs[i].name << "\n";
       for (Method& m : methods_) {
-        m.metrics.push_back(Evaluate(pairs[i], Describe(m, pairs[i].gray1),
-                                     Describe(m, pairs[i].gray2)));
+        m.metrics.push_back(
+            Evaluate(pairs[i], Describe(m, pairs[i].gray1), Describe(m, pairs[i].gray2)));
       }
     }
   }
@@ -396,15 +398,19 @@ void RunSpeed(const Args& args, Bench& bench, const std::vector<ImagePair>& pair
       NativeTFeatOptions options;
       options.isa = isa;
       options.num_threads = threads;
-      configs.push_back({std::string("native ") + TFeatIsaName(isa), threads,
-                         CreateNativeTFeatNetwork(weights, options), {}, {}});
+      configs.push_back({std::string("native ") + TFeatIsaName(isa),
+                         threads,
+                         CreateNativeTFeatNetwork(weights, options),
+                         {},
+                         {}});
     }
   }
   const cv::Mat check_input = TFeatSelfCheckInput();
   const double diff = MaxAbsDifference(*configs[1].network, *configs[0].network, check_input);
   const std::string load_before = LoadAverage();
   cv::Mat output(input.rows, kTFeatOutputs, CV_32FC1);
-  for (SpeedConfig& c : configs) c.network->Run(input.ptr<float>(), input.rows, output.ptr<float>());
+  for (SpeedConfig& c : configs)
+    c.network->Run(input.ptr<float>(), input.rows, output.ptr<float>());
   for (int run = 0; run < args.speed_runs; ++run) {  // interleaved: load changes hit all alike
     std::cerr << "speed run " << run + 1 << "/" << args.speed_runs << "\n";
     for (SpeedConfig& c : configs) {
@@ -425,7 +431,8 @@ void RunSpeed(const Args& args, Bench& bench, const std::vector<ImagePair>& pair
                "us/patch | CPU / threads | speed-up vs OpenCV (wall) | speed-up (CPU) |\n"
             << "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   *json << "  \"speed\": {\"model\": " << JsonString(model) << ", \"patches\": " << n
-        << ", \"runs\": " << args.speed_runs << ", \"self_check_max_abs_diff\": " << JsonNumber(diff)
+        << ", \"runs\": " << args.speed_runs
+        << ", \"self_check_max_abs_diff\": " << JsonNumber(diff)
         << ", \"load_average\": " << JsonString(load_before) << ", \"configs\": [";
   double reference_us = 0.0, reference_cpu_us = 0.0;
   for (size_t k = 0; k < configs.size(); ++k) {
@@ -437,8 +444,8 @@ void RunSpeed(const Args& args, Bench& bench, const std::vector<ImagePair>& pair
     std::cout << "| " << c.name << " | " << c.threads << " | " << Fixed(wall_us, 1) << " | "
               << Fixed(wall_us * n / 1e3, 1) << " | " << Fixed(min_us, 1) << " | "
               << Fixed(cpu_us, 1) << " | " << Fixed(cpu_us / c.threads, 1) << " | "
-              << Fixed(reference_us / wall_us, 2) << "x | "
-              << Fixed(reference_cpu_us / cpu_us, 2) << "x |\n";
+              << Fixed(reference_us / wall_us, 2) << "x | " << Fixed(reference_cpu_us / cpu_us, 2)
+              << "x |\n";
     *json << (k ? ", " : "") << "{\"executor\": " << JsonString(c.name)
           << ", \"threads\": " << c.threads << ", \"wall_us_per_patch\": " << JsonNumber(wall_us)
           << ", \"min_wall_us_per_patch\": " << JsonNumber(min_us)

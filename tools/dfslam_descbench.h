@@ -9,22 +9,21 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <sstream>
-#include <string>
-#include <vector>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "dfslam/util/error.h"
 
 namespace dfslam::descbench {
 
-constexpr double kCorrectThresholdPx = 3.0;     // reprojection error of a correct match
+constexpr double kCorrectThresholdPx = 3.0;       // reprojection error of a correct match
 constexpr double kHomographyCornerErrorPx = 5.0;  // mean corner error of a good estimate
-constexpr double kRansacThresholdPx = 3.0;      // cv::findHomography inlier threshold
+constexpr double kRansacThresholdPx = 3.0;        // cv::findHomography inlier threshold
 
 // Two grey images and the homography that maps image-1 pixels to image-2 pixels.
 struct ImagePair {
@@ -52,7 +51,8 @@ inline cv::Matx33d ReadHomographyText(const std::string& path) {
   }
   std::string extra;
   if (in >> extra) {
-    throw DatasetError(DescribeProblem(path, "", "more than 9 values (unexpected '" + extra + "')"));
+    throw DatasetError(
+        DescribeProblem(path, "", "more than 9 values (unexpected '" + extra + "')"));
   }
   return h;
 }
@@ -83,8 +83,9 @@ inline std::vector<ImagePair> LoadHPatchesSequence(const std::string& dir) {
   const std::string name = normal.filename().string();
   const std::string first = (fs::path(dir) / "1.ppm").string();
   if (!fs::exists(first)) {
-    throw DatasetError(DescribeProblem(first, "", "missing: not an HPatches sequence folder "
-                                                  "(1.ppm .. 6.ppm, H_1_2 .. H_1_6)"));
+    throw DatasetError(DescribeProblem(first, "",
+                                       "missing: not an HPatches sequence folder "
+                                       "(1.ppm .. 6.ppm, H_1_2 .. H_1_6)"));
   }
   const cv::Mat gray1 = ReadGray(first);
   std::vector<ImagePair> pairs;
@@ -141,9 +142,9 @@ struct DescribedImage {
 struct PairMetrics {
   int keypoints1 = 0;
   int keypoints2 = 0;
-  int overlap = 0;       // min(keypoints of 1 that H maps into 2, keypoints of 2 that H^-1 maps into 1)
-  int matches = 0;       // mutual nearest neighbours
-  int correct = 0;       // matches with |H p1 - p2| < kCorrectThresholdPx
+  int overlap = 0;  // min(keypoints of 1 that H maps into 2, keypoints of 2 that H^-1 maps into 1)
+  int matches = 0;  // mutual nearest neighbours
+  int correct = 0;  // matches with |H p1 - p2| < kCorrectThresholdPx
   double precision = 0.0;       // correct / matches
   double matching_score = 0.0;  // correct / overlap
   bool homography_ok = false;   // RANSAC estimate with mean corner error < kHomographyCornerErrorPx
@@ -170,8 +171,8 @@ inline std::vector<cv::DMatch> MutualNearestNeighbours(const cv::Mat& d1, const 
 
 // Mean distance of the four image-1 corners mapped by `estimate` and by the truth.
 inline double CornerError(const cv::Matx33d& estimate, const cv::Matx33d& truth, cv::Size size) {
-  const cv::Point2d corners[4] = {{0, 0}, {size.width - 1.0, 0}, {size.width - 1.0, size.height - 1.0},
-                                  {0, size.height - 1.0}};
+  const cv::Point2d corners[4] = {
+      {0, 0}, {size.width - 1.0, 0}, {size.width - 1.0, size.height - 1.0}, {0, size.height - 1.0}};
   double sum = 0.0;
   for (const cv::Point2d& c : corners) sum += cv::norm(Apply(estimate, c) - Apply(truth, c));
   return sum / 4.0;
@@ -184,11 +185,14 @@ inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
   m.keypoints2 = static_cast<int>(b.keypoints.size());
   const cv::Matx33d h_1_from_2 = pair.h_2_from_1.inv();
   int in2 = 0, in1 = 0;
-  for (const cv::KeyPoint& k : a.keypoints) in2 += Inside(Apply(pair.h_2_from_1, k.pt), pair.gray2.size());
-  for (const cv::KeyPoint& k : b.keypoints) in1 += Inside(Apply(h_1_from_2, k.pt), pair.gray1.size());
+  for (const cv::KeyPoint& k : a.keypoints)
+    in2 += Inside(Apply(pair.h_2_from_1, k.pt), pair.gray2.size());
+  for (const cv::KeyPoint& k : b.keypoints)
+    in1 += Inside(Apply(h_1_from_2, k.pt), pair.gray1.size());
   m.overlap = std::min(in1, in2);
 
-  const std::vector<cv::DMatch> matches = MutualNearestNeighbours(a.descriptors, b.descriptors, a.norm);
+  const std::vector<cv::DMatch> matches =
+      MutualNearestNeighbours(a.descriptors, b.descriptors, a.norm);
   m.matches = static_cast<int>(matches.size());
   std::vector<cv::Point2f> p1, p2;
   for (const cv::DMatch& match : matches) {
@@ -201,10 +205,11 @@ inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
   m.precision = m.matches > 0 ? static_cast<double>(m.correct) / m.matches : 0.0;
   m.matching_score = m.overlap > 0 ? static_cast<double>(m.correct) / m.overlap : 0.0;
   if (p1.size() >= 4) {
-    const cv::Mat h = cv::findHomography(p1, p2, cv::RANSAC, kRansacThresholdPx, cv::noArray(),
-                                         2000, 0.995);
+    const cv::Mat h =
+        cv::findHomography(p1, p2, cv::RANSAC, kRansacThresholdPx, cv::noArray(), 2000, 0.995);
     if (!h.empty()) {
-      m.corner_error = CornerError(cv::Matx33d(h.ptr<double>()), pair.h_2_from_1, pair.gray1.size());
+      m.corner_error =
+          CornerError(cv::Matx33d(h.ptr<double>()), pair.h_2_from_1, pair.gray1.size());
       m.homography_ok = m.corner_error < kHomographyCornerErrorPx;
     }
   }

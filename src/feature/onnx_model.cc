@@ -88,12 +88,16 @@ class WireReader {
 
   void Skip(int wire_type) {
     switch (wire_type) {
-      case kVarint: ReadVarint(); break;
+      case kVarint:
+        ReadVarint();
+        break;
       case kFixed64:
         if (end_ - p_ < 8) Fail("truncated 64-bit field");
         p_ += 8;
         break;
-      case kFixed32: ReadFixed32(); break;
+      case kFixed32:
+        ReadFixed32();
+        break;
       default: {
         const char* b;
         const char* e;
@@ -134,8 +138,9 @@ class WireReader {
     }
   }
 
-  void Expect(bool ok, int wire_type, int expected, const char* field) {
-    if (!ok || wire_type != expected) {
+  // Throws unless a field has the wire type its declaration implies.
+  void Expect(int wire_type, int expected, const char* field) {
+    if (wire_type != expected) {
       Fail(std::string("field '") + field + "' has wire type " + std::to_string(wire_type) +
            ", expected " + std::to_string(expected));
     }
@@ -158,16 +163,16 @@ Attribute ParseAttribute(WireReader r) {
   while (!r.done()) {
     r.ReadTag(&field, &wt);
     if (field == 1) {
-      r.Expect(true, wt, kLengthDelimited, "name");
+      r.Expect(wt, kLengthDelimited, "name");
       a.name = r.ReadString();
     } else if (field == 2) {
-      r.Expect(true, wt, kFixed32, "f");
+      r.Expect(wt, kFixed32, "f");
       const uint32_t bits = r.ReadFixed32();
       float f;
       std::memcpy(&f, &bits, 4);
       a.f = f;
     } else if (field == 3) {
-      r.Expect(true, wt, kVarint, "i");
+      r.Expect(wt, kVarint, "i");
       a.i = static_cast<int64_t>(r.ReadVarint());
     } else if (field == 8) {
       r.ReadInt64s(wt, &a.ints);
@@ -184,17 +189,28 @@ Node ParseNode(WireReader r) {
   while (!r.done()) {
     r.ReadTag(&field, &wt);
     switch (field) {
-      case 1: r.Expect(true, wt, kLengthDelimited, "input"); n.inputs.push_back(r.ReadString());
+      case 1:
+        r.Expect(wt, kLengthDelimited, "input");
+        n.inputs.push_back(r.ReadString());
         break;
-      case 2: r.Expect(true, wt, kLengthDelimited, "output"); n.outputs.push_back(r.ReadString());
+      case 2:
+        r.Expect(wt, kLengthDelimited, "output");
+        n.outputs.push_back(r.ReadString());
         break;
-      case 3: r.Expect(true, wt, kLengthDelimited, "name"); n.name = r.ReadString(); break;
-      case 4: r.Expect(true, wt, kLengthDelimited, "op_type"); n.op_type = r.ReadString(); break;
+      case 3:
+        r.Expect(wt, kLengthDelimited, "name");
+        n.name = r.ReadString();
+        break;
+      case 4:
+        r.Expect(wt, kLengthDelimited, "op_type");
+        n.op_type = r.ReadString();
+        break;
       case 5:
-        r.Expect(true, wt, kLengthDelimited, "attribute");
+        r.Expect(wt, kLengthDelimited, "attribute");
         n.attributes.push_back(ParseAttribute(r.ReadMessage("attribute")));
         break;
-      default: r.Skip(wt);
+      default:
+        r.Skip(wt);
     }
   }
   return n;
@@ -211,21 +227,21 @@ Tensor ParseTensor(WireReader r) {
     if (field == 1) {
       r.ReadInt64s(wt, &t.dims);
     } else if (field == 2) {
-      r.Expect(true, wt, kVarint, "data_type");
+      r.Expect(wt, kVarint, "data_type");
       t.data_type = static_cast<int>(r.ReadVarint());
     } else if (field == 4) {
       r.ReadFloats(wt, &t.floats);
     } else if (field == 8) {
-      r.Expect(true, wt, kLengthDelimited, "name");
+      r.Expect(wt, kLengthDelimited, "name");
       t.name = r.ReadString();
     } else if (field == 9) {
-      r.Expect(true, wt, kLengthDelimited, "raw_data");
+      r.Expect(wt, kLengthDelimited, "raw_data");
       r.ReadBytes(&raw_begin, &raw_end);
     } else if (field == 13) {
       external = true;
       r.Skip(wt);
     } else if (field == 14) {
-      r.Expect(true, wt, kVarint, "data_location");
+      r.Expect(wt, kVarint, "data_location");
       external = external || r.ReadVarint() == 1;  // DataLocation.EXTERNAL
     } else {
       r.Skip(wt);
@@ -264,7 +280,7 @@ void ParseShape(WireReader r, ValueInfo* v) {
       r.Skip(wt);
       continue;
     }
-    r.Expect(true, wt, kLengthDelimited, "dim");
+    r.Expect(wt, kLengthDelimited, "dim");
     WireReader dim = r.ReadMessage("dim");
     int64_t value = -1;
     int dfield, dwt;
@@ -286,10 +302,10 @@ ValueInfo ParseValueInfo(WireReader r) {
   while (!r.done()) {
     r.ReadTag(&field, &wt);
     if (field == 1) {
-      r.Expect(true, wt, kLengthDelimited, "name");
+      r.Expect(wt, kLengthDelimited, "name");
       v.name = r.ReadString();
     } else if (field == 2) {
-      r.Expect(true, wt, kLengthDelimited, "type");
+      r.Expect(wt, kLengthDelimited, "type");
       WireReader type = r.ReadMessage("type");
       while (!type.done()) {
         type.ReadTag(&field, &wt);
@@ -297,7 +313,7 @@ ValueInfo ParseValueInfo(WireReader r) {
           type.Skip(wt);
           continue;
         }
-        type.Expect(true, wt, kLengthDelimited, "tensor_type");
+        type.Expect(wt, kLengthDelimited, "tensor_type");
         WireReader tensor = type.ReadMessage("tensor_type");
         while (!tensor.done()) {
           tensor.ReadTag(&field, &wt);
@@ -351,7 +367,7 @@ Graph ParseModel(const std::string& bytes, const std::string& path) {
   while (!r.done()) {
     r.ReadTag(&field, &wt);
     if (field == 7) {
-      r.Expect(true, wt, kLengthDelimited, "graph");
+      r.Expect(wt, kLengthDelimited, "graph");
       if (graph) r.Fail("more than one graph");
       graph = ParseGraph(r.ReadMessage("graph"));
     } else {

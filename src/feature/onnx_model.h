@@ -61,7 +61,7 @@ struct ValueInfo {
 struct Graph {
   std::vector<Node> nodes;  // in file order (ONNX requires a topological order)
   std::vector<Tensor> initializers;
-  std::vector<ValueInfo> inputs;   // may include initializers (older exporters list them)
+  std::vector<ValueInfo> inputs;  // may include initializers (older exporters list them)
   std::vector<ValueInfo> outputs;
 };
 

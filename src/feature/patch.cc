@@ -2,9 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <string>
-
 #include <opencv2/core/utility.hpp>
+#include <string>
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
@@ -62,9 +61,12 @@ void ForEachPatch(int n, const F& f) {
     for (int i = 0; i < n; ++i) f(i);
     return;
   }
-  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
-    for (int i = range.start; i < range.end; ++i) f(i);
-  }, n / 64.0);
+  cv::parallel_for_(
+      cv::Range(0, n),
+      [&](const cv::Range& range) {
+        for (int i = range.start; i < range.end; ++i) f(i);
+      },
+      n / 64.0);
 }
 
 inline uint8_t RoundToByte(double v) {
@@ -92,8 +94,8 @@ void CutPatch(const cv::Mat& gray, double x, double y, double angle_deg, double 
     min_x = std::min(min_x, px), max_x = std::max(max_x, px);
     min_y = std::min(min_y, py), max_y = std::max(max_y, py);
   }
-  const bool inside = min_x >= 0.0 && min_y >= 0.0 && max_x < gray.cols - 1 &&
-                      max_y < gray.rows - 1;
+  const bool inside =
+      min_x >= 0.0 && min_y >= 0.0 && max_x < gray.cols - 1 && max_y < gray.rows - 1;
   for (int i = 0; i < kPatchSize; ++i) {
     double px = origin_x + i * dv_x;
     double py = origin_y + i * dv_y;
@@ -166,9 +168,8 @@ cv::Mat NormalizePatches(const cv::Mat& patches) {
     throw InvalidArgument("NormalizePatches: expected N x 1024 CV_8UC1 patches");
   }
   cv::Mat input(patches.rows, kPatchPixels, CV_32FC1);
-  ForEachPatch(patches.rows, [&](int i) {
-    NormalizePatch(patches.ptr<uint8_t>(i), input.ptr<float>(i));
-  });
+  ForEachPatch(patches.rows,
+               [&](int i) { NormalizePatch(patches.ptr<uint8_t>(i), input.ptr<float>(i)); });
   return input;
 }
 

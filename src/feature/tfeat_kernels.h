@@ -18,11 +18,11 @@ namespace dfslam::tfeat_internal {
 
 constexpr int kInputSide = 32;
 constexpr int kConv1Taps = 49;
-constexpr int kC1 = 32;       // conv1 channels
+constexpr int kC1 = 32;  // conv1 channels
 constexpr int kPool1Side = 13;
 constexpr int kPool1Pixels = kPool1Side * kPool1Side;  // 169
-constexpr int kC2 = 64;       // conv2 channels
-constexpr int kConv2K = 6 * 6 * kC1;  // 1152
+constexpr int kC2 = 64;                                // conv2 channels
+constexpr int kConv2K = 6 * 6 * kC1;                   // 1152
 constexpr int kConv2Side = 8;
 constexpr int kConv2Pixels = 64;
 constexpr int kFcIn = 4096;
@@ -43,8 +43,8 @@ struct PackedWeights {
 // One ISA's kernels.
 struct KernelTable {
   const char* name;
-  int fc_block;    // B of the fc_w layout these kernels expect
-  int max_chunk;   // most patches per RunChunk call
+  int fc_block;   // B of the fc_w layout these kernels expect
+  int max_chunk;  // most patches per RunChunk call
   // Floats of scratch RunChunk needs for `chunk` patches.
   size_t (*scratch_floats)(int chunk);
   // The network without the final L2 normalisation: n <= max_chunk normalised patches

@@ -43,12 +43,12 @@ struct V {
     p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(2.4022650695910071e-1f));
     p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(6.9314718055994531e-1f));
     p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(1.0f));
-    const __m256i bits = _mm256_slli_epi32(
-        _mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)), 23);
+    const __m256i bits =
+        _mm256_slli_epi32(_mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)), 23);
     const R e = _mm256_mul_ps(p, _mm256_castsi256_ps(bits));
-    const R r = _mm256_sub_ps(_mm256_set1_ps(1.0f),
-                              _mm256_div_ps(_mm256_set1_ps(2.0f),
-                                            _mm256_add_ps(e, _mm256_set1_ps(1.0f))));
+    const R r =
+        _mm256_sub_ps(_mm256_set1_ps(1.0f),
+                      _mm256_div_ps(_mm256_set1_ps(2.0f), _mm256_add_ps(e, _mm256_set1_ps(1.0f))));
     return _mm256_or_ps(r, _mm256_and_ps(sign_mask, x));
   }
 };

@@ -51,9 +51,9 @@ struct V {
     p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(6.9314718055994531e-1f));
     p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(1.0f));
     const R e = _mm512_scalef_ps(p, n);
-    const R r = _mm512_sub_ps(_mm512_set1_ps(1.0f),
-                              _mm512_div_ps(_mm512_set1_ps(2.0f),
-                                            _mm512_add_ps(e, _mm512_set1_ps(1.0f))));
+    const R r =
+        _mm512_sub_ps(_mm512_set1_ps(1.0f),
+                      _mm512_div_ps(_mm512_set1_ps(2.0f), _mm512_add_ps(e, _mm512_set1_ps(1.0f))));
     const __m512i s = _mm512_and_si512(_mm512_castps_si512(x), sign_mask);
     return _mm512_castsi512_ps(_mm512_or_si512(_mm512_castps_si512(r), s));
   }

@@ -147,7 +147,8 @@ inline void Conv2Tanh(const float* pool1, const PackedWeights& w, float* partial
   for (int b = 0; b < kConv2Blocks; ++b) {
     for (int c0 = 0; c0 < kC2; c0 += kConv2Ncv * V::kWidth) {
       int p = 0;
-      for (; p + Rows <= kConv2Pixels; p += Rows) Conv2Block<Rows>(pool1, w, b, p, c0, partial, act);
+      for (; p + Rows <= kConv2Pixels; p += Rows)
+        Conv2Block<Rows>(pool1, w, b, p, c0, partial, act);
       ForStaticCount<Rows - 1>(kConv2Pixels - p, [&](auto count) {
         Conv2Block<decltype(count)::value>(pool1, w, b, p, c0, partial, act);
       });
@@ -195,9 +196,8 @@ inline void FullyConnected(const float* act, int n, const PackedWeights& w, floa
   for (int ob = 0; ob < kOut / B; ++ob) {
     int r = 0;
     for (; r + Rows <= n; r += Rows) FcBlock<Rows>(act, w, r, ob, out);
-    ForStaticCount<Rows - 1>(n - r, [&](auto count) {
-      FcBlock<decltype(count)::value>(act, w, r, ob, out);
-    });
+    ForStaticCount<Rows - 1>(
+        n - r, [&](auto count) { FcBlock<decltype(count)::value>(act, w, r, ob, out); });
   }
 }
 
@@ -206,8 +206,7 @@ size_t ScratchFloats(int chunk) {
          static_cast<size_t>(chunk) * kFcIn;
 }
 
-void RunChunk(const PackedWeights& w, const float* input, int n, float* output,
-              float* scratch) {
+void RunChunk(const PackedWeights& w, const float* input, int n, float* output, float* scratch) {
   float* pool1 = scratch;
   float* partial = pool1 + kPool1Pixels * kC1;
   float* act = partial + kConv2Pixels * kC2;

@@ -112,15 +112,15 @@ class TFeatChecker {
     static const std::set<std::string> kIgnored = {"Identity", "Constant", "Flatten", "Reshape",
                                                    "Dropout"};
     static const std::set<std::string> kNormalisationTail = {
-        "ReduceL2", "Clip", "Expand", "Shape", "Div", "Unsqueeze", "Max", "Identity",
-        "Constant", "Sqrt", "ReduceSumSquare"};
+        "ReduceL2", "Clip",     "Expand", "Shape",          "Div", "Unsqueeze", "Max",
+        "Identity", "Constant", "Sqrt",   "ReduceSumSquare"};
     const std::vector<std::string> expected = {"Conv", "Tanh", "MaxPool", "Conv", "Tanh"};
     size_t matched = 0;
     bool fc_done = false;
     for (size_t i = 0; i < g_.nodes.size(); ++i) {
       const onnx::Node& n = g_.nodes[i];
-      const std::string where = "node " + std::to_string(i) + " (" + n.op_type + " '" +
-                                n.name + "')";
+      const std::string where =
+          "node " + std::to_string(i) + " (" + n.op_type + " '" + n.name + "')";
       if (fc_done) {
         if (!kNormalisationTail.count(n.op_type)) {
           Fail(where, "unexpected op after the fully connected layer; " +
@@ -145,8 +145,8 @@ class TFeatChecker {
       fc_done = CheckFullyConnected(n, i, where);
     }
     if (!fc_done) {
-      Fail("graph", "the graph ends after " + std::to_string(matched) + " of the layers; " +
-                        kArchitecture);
+      Fail("graph",
+           "the graph ends after " + std::to_string(matched) + " of the layers; " + kArchitecture);
     }
   }
 
@@ -190,9 +190,8 @@ class TFeatChecker {
              "data type " + std::to_string(t.data_type) + ", expected 1 (float)");
       }
       if (t.dims != dims) {
-        Fail(std::string(what) + " '" + name + "'",
-             "shape " + ShapeString(t.dims) + ", expected " + ShapeString(dims) + "; " +
-                 kArchitecture);
+        Fail(std::string(what) + " '" + name + "'", "shape " + ShapeString(t.dims) + ", expected " +
+                                                        ShapeString(dims) + "; " + kArchitecture);
       }
       return t.floats;
     }

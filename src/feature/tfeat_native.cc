@@ -42,10 +42,14 @@ using namespace tfeat_internal;  // NOLINT(build/namespaces): the private kernel
 
 const KernelTable* KernelsFor(TFeatIsa isa) {
   switch (isa) {
-    case TFeatIsa::kScalar: return ScalarKernels();
-    case TFeatIsa::kAvx2: return Avx2Kernels();
-    case TFeatIsa::kAvx512: return Avx512Kernels();
-    case TFeatIsa::kAuto: break;
+    case TFeatIsa::kScalar:
+      return ScalarKernels();
+    case TFeatIsa::kAvx2:
+      return Avx2Kernels();
+    case TFeatIsa::kAvx512:
+      return Avx512Kernels();
+    case TFeatIsa::kAuto:
+      break;
   }
   return nullptr;
 }
@@ -66,7 +70,8 @@ PackedWeights Pack(const TFeatWeights& w, int fc_block) {
   p.fc_block = fc_block;
   p.conv1_w = AllocateAligned(kConv1Taps * kC1);
   for (int c = 0; c < kC1; ++c) {
-    for (int k = 0; k < kConv1Taps; ++k) p.conv1_w[k * kC1 + c] = w.conv1_weight[c * kConv1Taps + k];
+    for (int k = 0; k < kConv1Taps; ++k)
+      p.conv1_w[k * kC1 + c] = w.conv1_weight[c * kConv1Taps + k];
   }
   p.conv1_b = AllocateAligned(kC1);
   std::copy(w.conv1_bias.begin(), w.conv1_bias.end(), p.conv1_b.get());
@@ -98,11 +103,10 @@ PackedWeights Pack(const TFeatWeights& w, int fc_block) {
 }
 
 void CheckWeightSizes(const TFeatWeights& w) {
-  const bool ok = w.conv1_weight.size() == kConv1Taps * kC1 && w.conv1_bias.size() == kC1 &&
-                  w.conv2_weight.size() == static_cast<size_t>(kConv2K) * kC2 &&
-                  w.conv2_bias.size() == kC2 &&
-                  w.fc_weight.size() == static_cast<size_t>(kFcIn) * kOut &&
-                  w.fc_bias.size() == kOut;
+  const bool ok =
+      w.conv1_weight.size() == kConv1Taps * kC1 && w.conv1_bias.size() == kC1 &&
+      w.conv2_weight.size() == static_cast<size_t>(kConv2K) * kC2 && w.conv2_bias.size() == kC2 &&
+      w.fc_weight.size() == static_cast<size_t>(kFcIn) * kOut && w.fc_bias.size() == kOut;
   if (!ok) {
     throw ModelError(DescribeProblem(w.source, "", "TFeat weight arrays have the wrong sizes"));
   }
@@ -164,10 +168,14 @@ class NativeTFeatNetwork final : public TFeatNetwork {
 
 const char* TFeatIsaName(TFeatIsa isa) {
   switch (isa) {
-    case TFeatIsa::kAuto: return "auto";
-    case TFeatIsa::kScalar: return "scalar";
-    case TFeatIsa::kAvx2: return "avx2";
-    case TFeatIsa::kAvx512: return "avx512";
+    case TFeatIsa::kAuto:
+      return "auto";
+    case TFeatIsa::kScalar:
+      return "scalar";
+    case TFeatIsa::kAvx2:
+      return "avx2";
+    case TFeatIsa::kAvx512:
+      return "avx512";
   }
   return "?";
 }
@@ -190,8 +198,8 @@ bool NativeTFeatOptions::Check(std::string* why) const {
     return false;
   }
   if (!TFeatIsaSupported(isa)) {
-    if (why) *why = std::string("this CPU or build cannot run the ") + TFeatIsaName(isa) +
-                    " kernels";
+    if (why)
+      *why = std::string("this CPU or build cannot run the ") + TFeatIsaName(isa) + " kernels";
     return false;
   }
   return true;

@@ -1,9 +1,8 @@
 // The reference TFeat executor: OpenCV DNN on the CPU, one forward pass per batch.
 #include <cstring>
-#include <utility>
-
 #include <opencv2/core/utility.hpp>
 #include <opencv2/dnn.hpp>
+#include <utility>
 
 #include "dfslam/feature/patch.h"
 #include "dfslam/feature/tfeat.h"
@@ -30,10 +29,10 @@ class OpenCvTFeatNetwork final : public TFeatNetwork {
     const cv::Mat out = net_.forward();
     if (out.total() != static_cast<size_t>(n) * kTFeatOutputs || out.type() != CV_32F ||
         !out.isContinuous()) {
-      throw ModelError(DescribeProblem(path_, "", "OpenCV DNN returned " +
-                                                      std::to_string(out.total()) +
-                                                      " values for " + std::to_string(n) +
-                                                      " patches, expected 128 each"));
+      throw ModelError(DescribeProblem(path_, "",
+                                       "OpenCV DNN returned " + std::to_string(out.total()) +
+                                           " values for " + std::to_string(n) +
+                                           " patches, expected 128 each"));
     }
     std::memcpy(output, out.ptr<float>(), sizeof(float) * n * kTFeatOutputs);
     tfeat_internal::NormalizeRows(output, n, kTFeatOutputs);
@@ -71,8 +70,8 @@ std::unique_ptr<TFeatNetwork> CreateOpenCvTFeatNetwork(const std::string& model_
   try {
     net = cv::dnn::readNetFromONNX(bytes.data(), bytes.size());
   } catch (const cv::Exception& e) {
-    throw ModelError(DescribeProblem(model_path, "", std::string("OpenCV DNN cannot load it: ") +
-                                                         e.what()));
+    throw ModelError(
+        DescribeProblem(model_path, "", std::string("OpenCV DNN cannot load it: ") + e.what()));
   }
   if (net.empty()) {
     throw ModelError(DescribeProblem(model_path, "", "OpenCV DNN loaded an empty network"));

@@ -2,9 +2,9 @@
 // and the network-input normalisation.
 #include "dfslam/feature/patch.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 #include <opencv2/imgproc.hpp>
 
 #include "dfslam/feature/pyramid.h"
@@ -102,8 +102,8 @@ TEST(PatchTest, RotatingTheImageAndTheAngleGivesTheSamePatch) {
     m(1, 2) = centre.y + shift.y - (m(1, 0) * centre.x + m(1, 1) * centre.y);
     cv::Mat rotated;
     cv::warpAffine(img, rotated, cv::Mat(m), img.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-    for (const auto& [x, y, angle] : {std::tuple{100.0, 100.0, 0.0}, {85.3, 110.7, 40.0},
-                                      {118.2, 92.4, 300.0}}) {
+    for (const auto& [x, y, angle] :
+         {std::tuple{100.0, 100.0, 0.0}, {85.3, 110.7, 40.0}, {118.2, 92.4, 300.0}}) {
       const double rx = m(0, 0) * x + m(0, 1) * y + m(0, 2);
       const double ry = m(1, 0) * x + m(1, 1) * y + m(1, 2);
       uint8_t a[kPatchPixels], b[kPatchPixels];

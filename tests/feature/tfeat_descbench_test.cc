@@ -1,17 +1,16 @@
 // The metrics of dfslam_descbench (tools/dfslam_descbench.h) on pairs with exact answers, and
 // its readers of the HPatches and OpenCV-sample layouts.
-#include "tools/dfslam_descbench.h"
-
-#include <filesystem>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/random.h"
 #include "testing/test_support.h"
+#include "tools/dfslam_descbench.h"
 
 namespace dfslam::descbench {
 namespace {
@@ -78,8 +77,8 @@ TEST(DescbenchTest, MostlyWrongMatchesFailTheHomography) {
   // 100 points consistently 10 px off: RANSAC finds that (wrong) homography.
   EXPECT_FALSE(m.homography_ok);
   EXPECT_GT(m.corner_error, 5.0);
-  const Summary summary = Summarise({m, Evaluate(s.pair, MakeSynthetic(150, 50, 30).a,
-                                                 MakeSynthetic(150, 50, 30).b)});
+  const Summary summary =
+      Summarise({m, Evaluate(s.pair, MakeSynthetic(150, 50, 30).a, MakeSynthetic(150, 50, 30).b)});
   EXPECT_EQ(summary.pairs, 2);
   EXPECT_DOUBLE_EQ(summary.homography_rate, 0.5);
   EXPECT_NEAR(summary.correct, (3 + 150) / 2.0, 1e-12);

@@ -1,16 +1,15 @@
 // The two TFeat executors: agreement on every ISA path, unit norm, batch and thread
 // independence, the vectorised tanh, the load-time self-check and its fallback, and the
 // DescriptorComputer.
-#include "dfslam/feature/tfeat.h"
-
-#include <cmath>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <cmath>
 #include <opencv2/imgproc.hpp>
 
 #include "dfslam/feature/detector.h"
 #include "dfslam/feature/patch.h"
+#include "dfslam/feature/tfeat.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
 #include "dfslam/util/random.h"
@@ -167,7 +166,8 @@ TEST(TFeatTanhTest, VectorisedTanhIsAccurate) {
   std::vector<float> y(x.size());
   for (TFeatIsa isa : {TFeatIsa::kAvx2, TFeatIsa::kAvx512}) {
     if (!TFeatIsaSupported(isa)) continue;
-    if (isa == TFeatIsa::kAvx2) tfeat_internal::TanhAvx2(x.data(), static_cast<int>(x.size()), y.data());
+    if (isa == TFeatIsa::kAvx2)
+      tfeat_internal::TanhAvx2(x.data(), static_cast<int>(x.size()), y.data());
     if (isa == TFeatIsa::kAvx512) {
       tfeat_internal::TanhAvx512(x.data(), static_cast<int>(x.size()), y.data());
     }

@@ -69,8 +69,8 @@ TEST(TFeatModelTest, WrittenModelRoundTripsInAllEncodings) {
       EXPECT_EQ(w.conv1_weight, spec.weights.conv1_weight);
       EXPECT_EQ(w.conv2_weight, spec.weights.conv2_weight);
       EXPECT_EQ(w.conv2_bias, spec.weights.conv2_bias);
-      EXPECT_EQ(w.fc_weight, spec.weights.fc_weight) << "float_data " << float_data
-                                                     << " matmul " << matmul;
+      EXPECT_EQ(w.fc_weight, spec.weights.fc_weight)
+          << "float_data " << float_data << " matmul " << matmul;
       EXPECT_EQ(w.fc_bias, spec.weights.fc_bias);
     }
   }
@@ -84,8 +84,8 @@ TEST(TFeatModelTest, MissingFileNamesThePath) {
 TEST(TFeatModelTest, TruncatedFilesAreModelErrors) {
   const std::string bytes = ReadFileToString(RandomModelPath());
   testing::TempDir dir;
-  for (size_t length : {size_t{0}, size_t{1}, size_t{100}, size_t{5000}, bytes.size() / 2,
-                        bytes.size() - 1}) {
+  for (size_t length :
+       {size_t{0}, size_t{1}, size_t{100}, size_t{5000}, bytes.size() / 2, bytes.size() - 1}) {
     const std::string path = WriteModel(dir, "truncated.onnx", bytes.substr(0, length));
     EXPECT_THAT(LoadError(path), HasSubstr("truncated.onnx")) << "length " << length;
   }
@@ -137,9 +137,8 @@ TEST(TFeatModelTest, WrongInputShapeIsNamed) {
   spec.weights = testing::RandomTFeatWeights(1);
   spec.input_dims = {-1, 1, 48, 48};
   const std::string path = WriteModel(dir, "wrong_input.onnx", testing::WriteTFeatOnnx(spec));
-  EXPECT_THAT(LoadError(path),
-              AllOf(HasSubstr("wrong_input.onnx"), HasSubstr("input 'patches'"),
-                    HasSubstr("[?,1,48,48]"), HasSubstr("[?,1,32,32]")));
+  EXPECT_THAT(LoadError(path), AllOf(HasSubstr("wrong_input.onnx"), HasSubstr("input 'patches'"),
+                                     HasSubstr("[?,1,48,48]"), HasSubstr("[?,1,32,32]")));
   spec.input_dims = {-1, 3, 32, 32};
   EXPECT_THAT(LoadError(WriteModel(dir, "rgb.onnx", testing::WriteTFeatOnnx(spec))),
               HasSubstr("[?,3,32,32]"));
@@ -167,8 +166,8 @@ TEST(TFeatModelTest, WrongWeightShapeIsNamed) {
   spec.matmul_add = true;
   spec.fc_shape_128_by_4096_for_matmul = true;
   error = LoadError(WriteModel(dir, "matmul.onnx", testing::WriteTFeatOnnx(spec)));
-  EXPECT_THAT(error, AllOf(HasSubstr("fc weight"), HasSubstr("[128,4096]"),
-                           HasSubstr("[4096,128]")));
+  EXPECT_THAT(error,
+              AllOf(HasSubstr("fc weight"), HasSubstr("[128,4096]"), HasSubstr("[4096,128]")));
 }
 
 TEST(TFeatModelTest, AcceptsAnL2NormalisationTailButNoOtherOps) {

@@ -42,8 +42,8 @@ struct TestModelSpec {
   bool float_data = false;  // store weights in float_data instead of raw_data
   bool matmul_add = false;  // MatMul + Add instead of Gemm (fc weight stored [4096][128])
   bool fc_shape_128_by_4096_for_matmul = false;  // a deliberately wrong fc weight shape
-  bool l2_tail = false;       // end with F.normalize's export: ReduceL2, Clip, Shape, Expand, Div
-  std::string tail_op;        // if set: one extra op of this type after the fc layer
+  bool l2_tail = false;  // end with F.normalize's export: ReduceL2, Clip, Shape, Expand, Div
+  std::string tail_op;   // if set: one extra op of this type after the fc layer
 };
 
 class ProtoWriter {

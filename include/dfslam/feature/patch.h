@@ -30,9 +30,8 @@
 #define DFSLAM_FEATURE_PATCH_H_
 
 #include <cstdint>
-#include <vector>
-
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "dfslam/feature/pyramid.h"
 
@@ -40,7 +39,7 @@ namespace dfslam {
 
 constexpr int kPatchSize = 32;                         // patch edge in patch pixels
 constexpr int kPatchPixels = kPatchSize * kPatchSize;  // 1024 values per patch
-constexpr double kPatchSupport = 32.0;   // patch edge in pixels of the keypoint's level
+constexpr double kPatchSupport = 32.0;    // patch edge in pixels of the keypoint's level
 constexpr double kPatchStdEpsilon = 1.0;  // added to the patch std (grey levels)
 
 // Where to cut one patch from a plain image: centre (x, y) in image pixels, orientation in
@@ -57,8 +56,7 @@ struct PatchSpec {
 
 // Cuts one patch into out[0..1023] from a CV_8UC1 image, sampling at `step` image pixels per
 // patch pixel around (x, y) in image pixels. The primitive behind the functions below.
-void CutPatch(const cv::Mat& gray, double x, double y, double angle_deg, double step,
-              uint8_t* out);
+void CutPatch(const cv::Mat& gray, double x, double y, double angle_deg, double step, uint8_t* out);
 
 // Large batches are cut on OpenCV's worker threads (cv::parallel_for_); every patch is independent,
 // so the result is the same for any thread count.

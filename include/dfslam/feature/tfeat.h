@@ -15,9 +15,8 @@
 #define DFSLAM_FEATURE_TFEAT_H_
 
 #include <memory>
-#include <string>
-
 #include <opencv2/core.hpp>
+#include <string>
 
 #include "dfslam/feature/descriptor_computer.h"
 #include "dfslam/feature/extractor.h"
