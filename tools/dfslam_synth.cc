@@ -6,10 +6,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <map>
+#include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/imgcodecs.hpp>
 
 #include "dfslam/synth/realism.h"
 #include "dfslam/synth/sequence.h"
@@ -45,7 +45,7 @@ what to render:
                           depth.txt associations.txt groundtruth.txt. EuRoC: mav0/cam0 (cam1 for
                           stereo) with data.csv and sensor.yaml, mav0/state_groundtruth_estimate0
   --depth / --no-depth    EuRoC layout: also write mav0/depth0 (16-bit, depth * 5000) or not
-                          (default: not). The TUM layout always has depth
+                          (default: yes for tum_*, no for euroc_*). The TUM layout always has depth
   --rate HZ               frame rate (default: 30 for tum_*, 20 for euroc_*)
   --colour / --gray       RGB or gray textures and images (default: colour for tum_*, gray
                           for euroc_*)
@@ -110,55 +110,101 @@ double ParseNumber(const std::string& option, const std::string& value) {
 
 int ParseInt(const std::string& option, const std::string& value) {
   const double v = ParseNumber(option, value);
-  if (v != static_cast<int>(v)) Fail("option " + option + ": expected an integer, got '" + value + "'");
+  if (v != static_cast<int>(v))
+    Fail("option " + option + ": expected an integer, got '" + value + "'");
   return static_cast<int>(v);
 }
 
 // Options that modify the spec are applied in order after --sequence has chosen the base.
 using Modifier = std::function<void(SequenceSpec&)>;
+using NumberSetter = void (*)(SequenceSpec&, double);
+using FlagSetter = void (*)(SequenceSpec&);
 
-Modifier ParseModifier(const std::string& a, const std::function<std::string()>& next, WriteOptions& write) {
-  if (a == "--frames") { const int n = ParseInt(a, next()); return [n](SequenceSpec& s) { s.num_frames = n; }; }
+// Options without a value.
+const std::map<std::string, FlagSetter>& Flags() {
+  static const std::map<std::string, FlagSetter> flags = {
+      {"--depth", [](SequenceSpec& s) { s.write_depth = true; }},
+      {"--no-depth", [](SequenceSpec& s) { s.write_depth = false; }},
+      {"--colour", [](SequenceSpec& s) { s.scene.colour = true; }},
+      {"--color", [](SequenceSpec& s) { s.scene.colour = true; }},
+      {"--gray", [](SequenceSpec& s) { s.scene.colour = false; }},
+      {"--grey", [](SequenceSpec& s) { s.scene.colour = false; }},
+      {"--no-noise", [](SequenceSpec& s) { s.photometric.noise_strength = 0.0; }},
+  };
+  return flags;
+}
+
+// Options with a number; integer ones are listed in IntegerOptions().
+const std::map<std::string, NumberSetter>& NumberOptions() {
+  static const std::map<std::string, NumberSetter> options = {
+      {"--frames", [](SequenceSpec& s, double v) { s.num_frames = static_cast<int>(v); }},
+      {"--rate", [](SequenceSpec& s, double v) { s.rate_hz = v; }},
+      {"--noise", [](SequenceSpec& s, double v) { s.photometric.noise_strength = v; }},
+      {"--illumination",
+       [](SequenceSpec& s, double v) {
+         s.photometric.illumination_strength = v;
+         s.photometric.gradient_strength = 0.3 * v;
+       }},
+      {"--gradient", [](SequenceSpec& s, double v) { s.photometric.gradient_strength = v; }},
+      {"--blur", [](SequenceSpec& s, double v) { s.photometric.motion_blur = v; }},
+      {"--vignetting", [](SequenceSpec& s, double v) { s.photometric.vignetting = v; }},
+      {"--optics-blur", [](SequenceSpec& s, double v) { s.photometric.optics_blur_sigma = v; }},
+      {"--gain", [](SequenceSpec& s, double v) { s.photometric.gain = v; }},
+      {"--speed", [](SequenceSpec& s, double v) { s.motion.speed_scale = v; }},
+      {"--shake",
+       [](SequenceSpec& s, double v) {
+         s.motion.shake_translation *= v;
+         s.motion.shake_rotation *= v;
+       }},
+      {"--texel-size", [](SequenceSpec& s, double v) { s.scene.texel_size = v; }},
+      {"--contrast", [](SequenceSpec& s, double v) { s.scene.contrast_scale = v; }},
+      {"--supersample",
+       [](SequenceSpec& s, double v) { s.render.supersample = static_cast<int>(v); }},
+      {"--anisotropy",
+       [](SequenceSpec& s, double v) { s.render.max_anisotropy = static_cast<int>(v); }},
+      {"--threads", [](SequenceSpec& s, double v) { s.render.num_threads = static_cast<int>(v); }},
+  };
+  return options;
+}
+
+bool IsIntegerOption(const std::string& a) {
+  return a == "--frames" || a == "--supersample" || a == "--anisotropy" || a == "--threads";
+}
+
+Modifier ParseModifier(const std::string& a, const std::function<std::string()>& next,
+                       WriteOptions& write) {
+  if (const auto f = Flags().find(a); f != Flags().end()) {
+    const FlagSetter set = f->second;
+    return [set](SequenceSpec& s) { set(s); };
+  }
+  if (const auto n = NumberOptions().find(a); n != NumberOptions().end()) {
+    const std::string text = next();
+    const double v = IsIntegerOption(a) ? ParseInt(a, text) : ParseNumber(a, text);
+    const NumberSetter set = n->second;
+    return [set, v](SequenceSpec& s) { set(s, v); };
+  }
   if (a == "--seed") {
     const std::string v = next();
     uint64_t seed = 0;
-    try { seed = std::stoull(v); } catch (const std::exception&) { Fail("option --seed: expected an integer, got '" + v + "'"); }
+    try {
+      size_t used = 0;
+      seed = std::stoull(v, &used);
+      if (used != v.size() || v[0] == '-') throw std::invalid_argument(v);
+    } catch (const std::exception&) {
+      Fail("option --seed: expected a non-negative integer, got '" + v + "'");
+    }
     return [seed](SequenceSpec& s) { s.seed = seed; };
   }
   if (a == "--layout") {
     const std::string v = next();
     if (v != "tum" && v != "euroc") Fail("option --layout: expected tum or euroc, got '" + v + "'");
-    return [v](SequenceSpec& s) { s.layout = v == "tum" ? DatasetLayout::kTum : DatasetLayout::kEuroc; };
+    return [v](SequenceSpec& s) {
+      s.layout = v == "tum" ? DatasetLayout::kTum : DatasetLayout::kEuroc;
+    };
   }
-  if (a == "--depth") return [](SequenceSpec& s) { s.write_depth = true; };
-  if (a == "--no-depth") return [](SequenceSpec& s) { s.write_depth = false; };
-  if (a == "--rate") { const double v = ParseNumber(a, next()); return [v](SequenceSpec& s) { s.rate_hz = v; }; }
-  if (a == "--colour" || a == "--color") return [](SequenceSpec& s) { s.scene.colour = true; };
-  if (a == "--gray" || a == "--grey") return [](SequenceSpec& s) { s.scene.colour = false; };
-  if (a == "--no-noise") return [](SequenceSpec& s) { s.photometric.noise_strength = 0.0; };
-  if (a == "--noise") { const double v = ParseNumber(a, next()); return [v](SequenceSpec& s) { s.photometric.noise_strength = v; }; }
-  if (a == "--illumination") {
-    const double v = ParseNumber(a, next());
-    return [v](SequenceSpec& s) { s.photometric.illumination_strength = v; s.photometric.gradient_strength = 0.3 * v; };
-  }
-  if (a == "--gradient") { const double v = ParseNumber(a, next()); return [v](SequenceSpec& s) { s.photometric.gradient_strength = v; }; }
-  if (a == "--blur") { const double v = ParseNumber(a, next()); return [v](SequenceSpec& s) { s.photometric.motion_blur = v; }; }
-  if (a == "--vignetting") { const double v = ParseNumber(a, next()); return [v](SequenceSpec& s) { s.photometric.vignetting = v; }; }
-  if (a == "--optics-blur") { const double v = ParseNumber(a, next()); return [v](SequenceSpec& s) { s.photometric.optics_blur_sigma = v; }; }
-  if (a == "--gain") { const double v = ParseNumber(a, next()); return [v](SequenceSpec& s) { s.photometric.gain = v; }; }
-  if (a == "--speed") { const double v = ParseNumber(a, next()); return [v](SequenceSpec& s) { s.motion.speed_scale = v; }; }
-  if (a == "--shake") {
-    const double v = ParseNumber(a, next());
-    return [v](SequenceSpec& s) { s.motion.shake_translation *= v; s.motion.shake_rotation *= v; };
-  }
-  if (a == "--texel-size") { const double v = ParseNumber(a, next()); return [v](SequenceSpec& s) { s.scene.texel_size = v; }; }
-  if (a == "--contrast") { const double v = ParseNumber(a, next()); return [v](SequenceSpec& s) { s.scene.contrast_scale = v; }; }
-  if (a == "--texture-image") { const std::string v = next(); return [v](SequenceSpec& s) { s.scene.texture_images.push_back(v); }; }
-  if (a == "--supersample") { const int v = ParseInt(a, next()); return [v](SequenceSpec& s) { s.render.supersample = v; }; }
-  if (a == "--anisotropy") { const int v = ParseInt(a, next()); return [v](SequenceSpec& s) { s.render.max_anisotropy = v; }; }
-  if (a == "--threads") {
-    const int v = ParseInt(a, next());
-    return [v](SequenceSpec& s) { s.render.num_threads = v; };
+  if (a == "--texture-image") {
+    const std::string v = next();
+    return [v](SequenceSpec& s) { s.scene.texture_images.push_back(v); };
   }
   if (a == "--png-compression") {
     write.png_compression = ParseInt(a, next());
@@ -174,7 +220,8 @@ std::vector<std::string> CollectPngs(const std::vector<std::string>& paths) {
     if (fs::is_directory(p, ec)) {
       std::vector<std::string> in_dir;
       for (const auto& e : fs::directory_iterator(p)) {
-        if (e.is_regular_file() && e.path().extension() == ".png") in_dir.push_back(e.path().string());
+        if (e.is_regular_file() && e.path().extension() == ".png")
+          in_dir.push_back(e.path().string());
       }
       std::sort(in_dir.begin(), in_dir.end());
       files.insert(files.end(), in_dir.begin(), in_dir.end());
@@ -199,15 +246,19 @@ int PrintStats(const std::vector<std::string>& paths) {
     if (all.empty()) lo = hi = s;
     lo.fast20 = std::min(lo.fast20, s.fast20), hi.fast20 = std::max(hi.fast20, s.fast20);
     lo.fast7 = std::min(lo.fast7, s.fast7), hi.fast7 = std::max(hi.fast7, s.fast7);
-    lo.gradient_p50 = std::min(lo.gradient_p50, s.gradient_p50), hi.gradient_p50 = std::max(hi.gradient_p50, s.gradient_p50);
-    lo.gradient_p90 = std::min(lo.gradient_p90, s.gradient_p90), hi.gradient_p90 = std::max(hi.gradient_p90, s.gradient_p90);
-    lo.gradient_p99 = std::min(lo.gradient_p99, s.gradient_p99), hi.gradient_p99 = std::max(hi.gradient_p99, s.gradient_p99);
+    lo.gradient_p50 = std::min(lo.gradient_p50, s.gradient_p50),
+    hi.gradient_p50 = std::max(hi.gradient_p50, s.gradient_p50);
+    lo.gradient_p90 = std::min(lo.gradient_p90, s.gradient_p90),
+    hi.gradient_p90 = std::max(hi.gradient_p90, s.gradient_p90);
+    lo.gradient_p99 = std::min(lo.gradient_p99, s.gradient_p99),
+    hi.gradient_p99 = std::max(hi.gradient_p99, s.gradient_p99);
     lo.mean = std::min(lo.mean, s.mean), hi.mean = std::max(hi.mean, s.mean);
     lo.stddev = std::min(lo.stddev, s.stddev), hi.stddev = std::max(hi.stddev, s.stddev);
     all.push_back(s);
   }
-  std::printf("images %zu\nmean %s\nmin  %s\nmax  %s\n", all.size(), FormatStatistics(MeanStatistics(all)).c_str(),
-              FormatStatistics(lo).c_str(), FormatStatistics(hi).c_str());
+  std::printf("images %zu\nmean %s\nmin  %s\nmax  %s\n", all.size(),
+              FormatStatistics(MeanStatistics(all)).c_str(), FormatStatistics(lo).c_str(),
+              FormatStatistics(hi).c_str());
   return 0;
 }
 
@@ -235,14 +286,16 @@ int Run(int argc, char** argv) {
     } else if (a == "--quiet") {
       args.quiet = true;
     } else if (a == "--stats") {
-      while (i + 1 < argc && std::string(argv[i + 1]).rfind("--", 0) != 0) args.stats.push_back(argv[++i]);
+      while (i + 1 < argc && std::string(argv[i + 1]).rfind("--", 0) != 0)
+        args.stats.push_back(argv[++i]);
       if (args.stats.empty()) Fail("option --stats needs at least one image file or folder");
     } else {
       modifiers.push_back(ParseModifier(a, next, write));
     }
   }
   if (args.list) {
-    for (const std::string& n : SuiteSequenceNames()) std::printf("%-18s %s\n", n.c_str(), SuiteSequenceDescription(n).c_str());
+    for (const std::string& n : SuiteSequenceNames())
+      std::printf("%-18s %s\n", n.c_str(), SuiteSequenceDescription(n).c_str());
     return 0;
   }
   if (!args.stats.empty()) return PrintStats(args.stats);
@@ -260,9 +313,10 @@ int Run(int argc, char** argv) {
     if (done == total) std::fputc('\n', stderr);
   });
   if (!quiet) {
-    std::fprintf(stderr, "wrote %d frames of '%s' (%s layout, seed %llu) to %s in %.1f s\n", spec.num_frames,
-                 spec.name.c_str(), DatasetLayoutName(spec.layout), static_cast<unsigned long long>(spec.seed),
-                 args.out.c_str(), timer.ElapsedSeconds());
+    std::fprintf(stderr, "wrote %d frames of '%s' (%s layout, seed %llu) to %s in %.1f s\n",
+                 spec.num_frames, spec.name.c_str(), DatasetLayoutName(spec.layout),
+                 static_cast<unsigned long long>(spec.seed), args.out.c_str(),
+                 timer.ElapsedSeconds());
   }
   return 0;
 }

@@ -1,9 +1,8 @@
 #include "dfslam/synth/motion.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/Geometry>
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/random.h"
@@ -17,14 +16,17 @@ constexpr int kShakeTerms = 10;
 
 // Adds `count` terms with periods uniform in [min_period, max_period]; the sum of their
 // amplitudes is `amplitude`, so the added wander never exceeds it.
-void AddWander(SineSum& s, double amplitude, double min_period, double max_period, int count, Random& rng) {
+void AddWander(SineSum& s, double amplitude, double min_period, double max_period, int count,
+               Random& rng) {
   for (int k = 0; k < count; ++k) {
-    s.terms.push_back({amplitude / count, kTwoPi / rng.Uniform(min_period, max_period), rng.Uniform(0.0, kTwoPi)});
+    s.terms.push_back({amplitude / count, kTwoPi / rng.Uniform(min_period, max_period),
+                       rng.Uniform(0.0, kTwoPi)});
   }
 }
 
 // Adds terms at integer multiples of a base angular frequency (keeps the sum periodic).
-void AddHarmonics(SineSum& s, double amplitude, double omega, const std::vector<int>& multiples, Random& rng) {
+void AddHarmonics(SineSum& s, double amplitude, double omega, const std::vector<int>& multiples,
+                  Random& rng) {
   for (int m : multiples) {
     s.terms.push_back({amplitude / multiples.size(), m * omega, rng.Uniform(0.0, kTwoPi)});
   }
@@ -51,11 +53,16 @@ void AddShake(SineSum& s, double rms, double f_min, double f_max, Random& rng) {
 
 const char* MotionTypeName(MotionType type) {
   switch (type) {
-    case MotionType::kHandheld: return "handheld";
-    case MotionType::kLoop: return "loop";
-    case MotionType::kCorridor: return "corridor";
-    case MotionType::kRotation: return "rotation";
-    case MotionType::kFast: return "fast";
+    case MotionType::kHandheld:
+      return "handheld";
+    case MotionType::kLoop:
+      return "loop";
+    case MotionType::kCorridor:
+      return "corridor";
+    case MotionType::kRotation:
+      return "rotation";
+    case MotionType::kFast:
+      return "fast";
   }
   return "?";
 }
@@ -66,12 +73,15 @@ bool MotionOptions::Check(std::string* why) const {
     return false;
   };
   if (!(speed_scale > 0.0 && speed_scale <= 10.0)) return fail("speed_scale must be in (0, 10]");
-  if (!(shake_translation >= 0.0 && shake_translation <= 0.05)) return fail("shake_translation must be in [0, 0.05] m");
-  if (!(shake_rotation >= 0.0 && shake_rotation <= 0.1)) return fail("shake_rotation must be in [0, 0.1] rad");
+  if (!(shake_translation >= 0.0 && shake_translation <= 0.05))
+    return fail("shake_translation must be in [0, 0.05] m");
+  if (!(shake_rotation >= 0.0 && shake_rotation <= 0.1))
+    return fail("shake_rotation must be in [0, 0.1] rad");
   if (!(shake_min_hz > 0.0 && shake_max_hz >= shake_min_hz && shake_max_hz <= 100.0)) {
     return fail("shake band must satisfy 0 < shake_min_hz <= shake_max_hz <= 100");
   }
-  if (!(loop_fraction > 0.2 && loop_fraction <= 1.0)) return fail("loop_fraction must be in (0.2, 1]");
+  if (!(loop_fraction > 0.2 && loop_fraction <= 1.0))
+    return fail("loop_fraction must be in (0.2, 1]");
   if (!(eye_height > 0.0)) return fail("eye_height must be > 0");
   return true;
 }
@@ -90,11 +100,13 @@ double SineSum::Derivative(double t) const {
 
 double SineSum::SecondDerivative(double t) const {
   double v = 0.0;
-  for (const Term& k : terms) v -= k.amplitude * k.omega * k.omega * std::sin(k.omega * t + k.phase);
+  for (const Term& k : terms)
+    v -= k.amplitude * k.omega * k.omega * std::sin(k.omega * t + k.phase);
   return v;
 }
 
-CameraMotion::CameraMotion(const MotionOptions& o, const AlignedBox& free_space, double duration, uint64_t seed)
+CameraMotion::CameraMotion(const MotionOptions& o, const AlignedBox& free_space, double duration,
+                           uint64_t seed)
     : duration_(duration) {
   std::string why;
   if (!o.Check(&why)) throw InvalidArgument("MotionOptions: " + why);
@@ -104,7 +116,8 @@ CameraMotion::CameraMotion(const MotionOptions& o, const AlignedBox& free_space,
   Random rng(internal::MixSeed(seed, internal::kStreamMotion));
   const Eigen::Vector3d centre = free_space.Centre();
   const double z_amp = std::min(0.15, 0.8 * half.z());
-  const double eye = std::clamp(o.eye_height, free_space.min.z() + z_amp, free_space.max.z() - z_amp);
+  const double eye =
+      std::clamp(o.eye_height, free_space.min.z() + z_amp, free_space.max.z() - z_amp);
   for (int a = 0; a < 3; ++a) path_[a].offset = centre[a];
   path_[2].offset = eye;
   const double s = o.speed_scale;
@@ -123,7 +136,8 @@ CameraMotion::CameraMotion(const MotionOptions& o, const AlignedBox& free_space,
       break;
     }
     case MotionType::kRotation: {
-      for (int a = 0; a < 3; ++a) AddWander(path_[a], std::min(0.01, half[a]), 6.0 / s, 12.0 / s, 2, rng);
+      for (int a = 0; a < 3; ++a)
+        AddWander(path_[a], std::min(0.01, half[a]), 6.0 / s, 12.0 / s, 2, rng);
       yaw_.offset = rng.Uniform(0.0, kTwoPi);
       AddWander(yaw_, 1.2, 6.0 / s, 10.0 / s, 2, rng);
       pitch_.offset = -0.1;
@@ -168,8 +182,10 @@ CameraMotion::CameraMotion(const MotionOptions& o, const AlignedBox& free_space,
 
 Eigen::Matrix3d CameraMotion::BaseRotation(double t) const {
   const double yaw = yaw_.Value(t), pitch = pitch_.Value(t), roll = roll_.Value(t);
-  const Eigen::Vector3d forward(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw), std::sin(pitch));
-  const Eigen::Vector3d right(std::sin(yaw), -std::cos(yaw), 0.0);  // forward x world-up, normalised
+  const Eigen::Vector3d forward(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw),
+                                std::sin(pitch));
+  const Eigen::Vector3d right(std::sin(yaw), -std::cos(yaw),
+                              0.0);  // forward x world-up, normalised
   const Eigen::Vector3d down = forward.cross(right);
   Eigen::Matrix3d world_from_look;
   world_from_look << right, down, forward;
@@ -177,7 +193,8 @@ Eigen::Matrix3d CameraMotion::BaseRotation(double t) const {
 }
 
 Rigid3d CameraMotion::WorldFromCam(double t) const {
-  const Eigen::Vector3d shake(shake_rotation_[0].Value(t), shake_rotation_[1].Value(t), shake_rotation_[2].Value(t));
+  const Eigen::Vector3d shake(shake_rotation_[0].Value(t), shake_rotation_[1].Value(t),
+                              shake_rotation_[2].Value(t));
   Eigen::Matrix3d r = BaseRotation(t);
   const double angle = shake.norm();
   if (angle > 0.0) r = r * Eigen::AngleAxisd(angle, shake / angle).toRotationMatrix();

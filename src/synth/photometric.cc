@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <opencv2/imgproc.hpp>
 
 #include "dfslam/util/error.h"
@@ -16,7 +15,8 @@ namespace {
 // Approximately standard-normal value from a 64-bit hash: Irwin-Hall sum of four 16-bit
 // uniforms, rescaled to unit variance (tails end at +-3.46 sigma, enough for sensor noise).
 inline float HashGaussian(uint64_t h) {
-  const float u = static_cast<float>((h & 0xFFFF) + ((h >> 16) & 0xFFFF) + ((h >> 32) & 0xFFFF) + (h >> 48));
+  const float u =
+      static_cast<float>((h & 0xFFFF) + ((h >> 16) & 0xFFFF) + ((h >> 32) & 0xFFFF) + (h >> 48));
   return (u * (1.0f / 65536.0f) - 2.0f) * 1.7320508f;
 }
 
@@ -28,22 +28,30 @@ bool PhotometricOptions::Check(std::string* why) const {
     return false;
   };
   if (!(gain > 0.0 && gain < 100.0)) return fail("gain must be in (0, 100)");
-  if (!(illumination_strength >= 0.0 && illumination_strength <= 5.0)) return fail("illumination strength must be in [0, 5]");
-  if (!(ramp_amplitude >= 0.0) || !(ramp_period > 0.0)) return fail("ramp_amplitude must be >= 0 and ramp_period > 0");
+  if (!(illumination_strength >= 0.0 && illumination_strength <= 5.0))
+    return fail("illumination strength must be in [0, 5]");
+  if (!(ramp_amplitude >= 0.0) || !(ramp_period > 0.0))
+    return fail("ramp_amplitude must be >= 0 and ramp_period > 0");
   if (!(step_interval > 0.0) || !(step_amplitude >= 0.0) || !(offset_step_amplitude >= 0.0)) {
     return fail("step_interval must be > 0 and step amplitudes >= 0");
   }
-  if (!(gradient_strength >= 0.0 && gradient_strength <= 2.0)) return fail("gradient strength must be in [0, 2]");
+  if (!(gradient_strength >= 0.0 && gradient_strength <= 2.0))
+    return fail("gradient strength must be in [0, 2]");
   if (!(vignetting >= 0.0 && vignetting <= 0.9)) return fail("vignetting must be in [0, 0.9]");
-  if (!(optics_blur_sigma >= 0.0 && optics_blur_sigma <= 10.0)) return fail("optics blur sigma must be in [0, 10] px");
-  if (!(noise_strength >= 0.0 && noise_strength <= 20.0)) return fail("noise strength must be in [0, 20]");
+  if (!(optics_blur_sigma >= 0.0 && optics_blur_sigma <= 10.0))
+    return fail("optics blur sigma must be in [0, 10] px");
+  if (!(noise_strength >= 0.0 && noise_strength <= 20.0))
+    return fail("noise strength must be in [0, 20]");
   if (!(read_noise >= 0.0) || !(shot_noise >= 0.0)) return fail("noise levels must be >= 0");
-  if (!(motion_blur >= 0.0 && motion_blur <= 1.0)) return fail("motion blur (exposure fraction) must be in [0, 1]");
-  if (max_blur_samples < 1 || max_blur_samples > 64) return fail("max_blur_samples must be in [1, 64]");
+  if (!(motion_blur >= 0.0 && motion_blur <= 1.0))
+    return fail("motion blur (exposure fraction) must be in [0, 1]");
+  if (max_blur_samples < 1 || max_blur_samples > 64)
+    return fail("max_blur_samples must be in [1, 64]");
   return true;
 }
 
-PhotometricModel::PhotometricModel(const PhotometricOptions& options, double duration, uint64_t seed)
+PhotometricModel::PhotometricModel(const PhotometricOptions& options, double duration,
+                                   uint64_t seed)
     : options_(options) {
   std::string why;
   if (!options.Check(&why)) throw InvalidArgument("PhotometricOptions: " + why);
@@ -64,7 +72,8 @@ PhotometricModel::PhotometricModel(const PhotometricOptions& options, double dur
     if (std::abs(log_gain) > 0.5 * size) sign = log_gain > 0.0 ? -1.0 : 1.0;
     log_gain += sign * size;
     offset = std::clamp(offset + s * options.offset_step_amplitude * rng.Uniform(-1.0, 1.0),
-                        -2.0 * s * options.offset_step_amplitude, 2.0 * s * options.offset_step_amplitude);
+                        -2.0 * s * options.offset_step_amplitude,
+                        2.0 * s * options.offset_step_amplitude);
     step_times_.push_back(t);
     step_log_gain_.push_back(log_gain);
     step_offset_.push_back(offset);
@@ -92,17 +101,19 @@ Exposure PhotometricModel::At(double t) const {
   return e;
 }
 
-cv::Mat PhotometricModel::Apply(const cv::Mat& radiance, double t, double cx, double cy, uint64_t noise_seed,
-                                int num_threads) const {
+cv::Mat PhotometricModel::Apply(const cv::Mat& radiance, double t, double cx, double cy,
+                                uint64_t noise_seed, int num_threads) const {
   CHECK(radiance.depth() == CV_32F && (radiance.channels() == 1 || radiance.channels() == 3));
   const PhotometricOptions& o = options_;
   cv::Mat blurred = radiance;
   if (o.optics_blur_sigma > 0.0) {
-    cv::GaussianBlur(radiance, blurred, cv::Size(0, 0), o.optics_blur_sigma, o.optics_blur_sigma, cv::BORDER_REFLECT);
+    cv::GaussianBlur(radiance, blurred, cv::Size(0, 0), o.optics_blur_sigma, o.optics_blur_sigma,
+                     cv::BORDER_REFLECT);
   }
   const Exposure e = At(t);
   const int w = radiance.cols, h = radiance.rows, channels = radiance.channels();
-  const double half_diag2 = std::pow(std::max(cx, w - 1 - cx), 2) + std::pow(std::max(cy, h - 1 - cy), 2);
+  const double half_diag2 =
+      std::pow(std::max(cx, w - 1 - cx), 2) + std::pow(std::max(cy, h - 1 - cy), 2);
   const float read2 = static_cast<float>(o.read_noise * o.read_noise);
   const float shot2 = static_cast<float>(o.shot_noise * o.shot_noise);
   const float ns = static_cast<float>(o.noise_strength);

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -79,8 +78,10 @@ ImageStatistics MeanStatistics(const std::vector<ImageStatistics>& stats) {
 
 std::string FormatStatistics(const ImageStatistics& s) {
   char buffer[256];
-  std::snprintf(buffer, sizeof(buffer), "fast20 %d fast7 %d grad_p50 %.2f grad_p90 %.2f grad_p99 %.2f mean %.1f std %.1f",
-                s.fast20, s.fast7, s.gradient_p50, s.gradient_p90, s.gradient_p99, s.mean, s.stddev);
+  std::snprintf(buffer, sizeof(buffer),
+                "fast20 %d fast7 %d grad_p50 %.2f grad_p90 %.2f grad_p99 %.2f mean %.1f std %.1f",
+                s.fast20, s.fast7, s.gradient_p50, s.gradient_p90, s.gradient_p99, s.mean,
+                s.stddev);
   return buffer;
 }
 

@@ -3,9 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <vector>
-
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
@@ -22,11 +21,11 @@ constexpr int kRowBlock = 8;  // rows per parallel work item
 // d = (xn, yn, 1) of normalized image coordinates, the hit is z * d with z = c / (n . d), and the
 // texel coordinates are s = z (us . d) - s0, t = z (vs . d) - t0.
 struct QuadView {
-  Vector3d n;        // unit normal, camera frame
-  double c = 0.0;    // n . origin
-  Vector3d us, vs;   // texture axes divided by the texel size, camera frame
+  Vector3d n;       // unit normal, camera frame
+  double c = 0.0;   // n . origin
+  Vector3d us, vs;  // texture axes divided by the texel size, camera frame
   double s0 = 0.0, t0 = 0.0;
-  double smax = 0.0, tmax = 0.0;  // extents in texels
+  double smax = 0.0, tmax = 0.0;         // extents in texels
   int x0 = 0, x1 = -1, y0 = 0, y1 = -1;  // projected bounding box in pixels (inclusive)
 };
 
@@ -57,7 +56,8 @@ void ProjectBounds(const Camera& cam, const Vector3d corners[4], double near, Qu
   double umin = 1e30, umax = -1e30, vmin = 1e30, vmax = -1e30;
   for (const Vector3d& p : poly) {
     const double u = cam.fx * p.x() / p.z() + cam.cx, v = cam.fy * p.y() / p.z() + cam.cy;
-    umin = std::min(umin, u), umax = std::max(umax, u), vmin = std::min(vmin, v), vmax = std::max(vmax, v);
+    umin = std::min(umin, u), umax = std::max(umax, u), vmin = std::min(vmin, v),
+    vmax = std::max(vmax, v);
   }
   // Pixel i covers [i - 0.5, i + 0.5]; one pixel of slack for rounding and edge anti-aliasing.
   q.x0 = static_cast<int>(std::max(0.0, std::floor(umin) - 1.0));
@@ -137,7 +137,8 @@ void VisibilityPass(const Frame& f, double near, int y0, int y1, cv::Mat& zbuf, 
 }
 
 // Radiance of the hit of ray (xn, yn, 1) on quad qi (which the ray is known to hit).
-void Shade(const Scene& scene, const Frame& f, int qi, double xn, double yn, int max_aniso, float* out) {
+void Shade(const Scene& scene, const Frame& f, int qi, double xn, double yn, int max_aniso,
+           float* out) {
   const QuadView& q = f.quads[qi];
   const double nd = q.n.x() * xn + q.n.y() * yn + q.n.z();
   const double z = q.c / nd;
@@ -167,7 +168,8 @@ void Shade(const Scene& scene, const Frame& f, int qi, double xn, double yn, int
 }
 
 // Nearest of the candidate quads hit by the ray, or -1.
-int NearestAmong(const Frame& f, const int* candidates, int count, double xn, double yn, double near) {
+int NearestAmong(const Frame& f, const int* candidates, int count, double xn, double yn,
+                 double near) {
   int best = -1;
   double best_z = std::numeric_limits<double>::infinity();
   for (int k = 0; k < count; ++k) {
@@ -247,7 +249,8 @@ bool RenderOptions::Check(std::string* why) const {
   return true;
 }
 
-Renderer::Renderer(const Scene& scene, const RenderOptions& options) : scene_(scene), options_(options) {
+Renderer::Renderer(const Scene& scene, const RenderOptions& options)
+    : scene_(scene), options_(options) {
   std::string why;
   if (!options.Check(&why)) throw InvalidArgument("RenderOptions: " + why);
   for (const Quad& q : scene.quads) {
@@ -256,7 +259,8 @@ Renderer::Renderer(const Scene& scene, const RenderOptions& options) : scene_(sc
   }
 }
 
-RenderedView Renderer::Render(const Camera& camera, const Rigid3d& world_from_cam, bool with_depth) const {
+RenderedView Renderer::Render(const Camera& camera, const Rigid3d& world_from_cam,
+                              bool with_depth) const {
   CheckCamera(camera);
   const int n = options_.supersample;
   Camera shading_cam = camera;
@@ -299,7 +303,8 @@ RenderedView Renderer::Render(const Camera& camera, const Rigid3d& world_from_ca
   cv::resize(radiance, view.radiance, cv::Size(camera.width, camera.height), 0, 0, cv::INTER_AREA);
   if (with_depth) {  // depth at the pixel centres: a visibility pass at the output resolution
     const Frame g = SetUp(scene_, camera, world_from_cam, options_.near_plane);
-    cv::Mat z(camera.height, camera.width, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+    cv::Mat z(camera.height, camera.width, CV_32F,
+              cv::Scalar(std::numeric_limits<float>::infinity()));
     cv::Mat id(camera.height, camera.width, CV_32S, cv::Scalar(-1));
     VisibilityPass(g, options_.near_plane, 0, camera.height, z, id);
     z.setTo(0.0f, id < 0);

@@ -43,9 +43,9 @@ struct Builder {
   void AddBlock(const Vector3d& lo, const Vector3d& hi, bool bottom, bool top = true) {
     const Vector3d d = hi - lo;
     const Vector3d x = Vector3d::UnitX(), y = Vector3d::UnitY(), z = Vector3d::UnitZ();
-    Add(lo, x, z, d.x(), d.z(), Material::kObject);                              // y = lo face
+    Add(lo, x, z, d.x(), d.z(), Material::kObject);                                // y = lo face
     Add(Vector3d(lo.x(), hi.y(), lo.z()), x, z, d.x(), d.z(), Material::kObject);  // y = hi face
-    Add(lo, y, z, d.y(), d.z(), Material::kObject);                              // x = lo face
+    Add(lo, y, z, d.y(), d.z(), Material::kObject);                                // x = lo face
     Add(Vector3d(hi.x(), lo.y(), lo.z()), y, z, d.y(), d.z(), Material::kObject);  // x = hi face
     if (top) Add(Vector3d(lo.x(), lo.y(), hi.z()), x, y, d.x(), d.y(), Material::kObject);
     if (bottom) Add(lo, x, y, d.x(), d.y(), Material::kObject);
@@ -53,7 +53,8 @@ struct Builder {
 
   bool Overlaps(const AlignedBox& box, double gap) const {
     for (const AlignedBox& o : occupied) {
-      if ((box.min.array() - gap < o.max.array()).all() && (box.max.array() + gap > o.min.array()).all()) {
+      if ((box.min.array() - gap < o.max.array()).all() &&
+          (box.max.array() + gap > o.min.array()).all()) {
         return true;
       }
     }
@@ -95,7 +96,8 @@ int PlaceObjects(Builder& b, const Vector3d& size, double band, int count, bool 
                  Random& rng) {
   int placed = 0;
   for (int attempt = 0; attempt < 40 * count && placed < count; ++attempt) {
-    const int kind = rng.UniformInt(0, corridor ? 2 : 3);  // 0 box, 1 cabinet, 2 pillar/stack, 3 table
+    const int kind =
+        rng.UniformInt(0, corridor ? 2 : 3);  // 0 box, 1 cabinet, 2 pillar/stack, 3 table
     double w = rng.Uniform(0.35, 0.9), d = rng.Uniform(0.3, band), h = rng.Uniform(0.3, 0.9);
     if (kind == 1) {
       w = rng.Uniform(0.6, 1.2);
@@ -138,7 +140,8 @@ int PlaceObjects(Builder& b, const Vector3d& size, double band, int count, bool 
       if (kind == 0 && rng.Uniform() < 0.4) {  // a smaller box stacked on top
         const Vector3d inset(rng.Uniform(0.02, 0.1), rng.Uniform(0.02, 0.1), 0.0);
         const Vector3d top_lo(lo.x() + inset.x(), lo.y() + inset.y(), hi.z());
-        const Vector3d top_hi(hi.x() - inset.y(), hi.y() - inset.x(), hi.z() + rng.Uniform(0.2, 0.5));
+        const Vector3d top_hi(hi.x() - inset.y(), hi.y() - inset.x(),
+                              hi.z() + rng.Uniform(0.2, 0.5));
         if ((top_hi - top_lo).minCoeff() > 0.1) b.AddBlock(top_lo, top_hi, false);
       }
     }
@@ -147,7 +150,8 @@ int PlaceObjects(Builder& b, const Vector3d& size, double band, int count, bool 
   return placed;
 }
 
-ProceduralTextureOptions MaterialLook(Material m, bool colour, bool corridor, double contrast_scale, Random& rng) {
+ProceduralTextureOptions MaterialLook(Material m, bool colour, bool corridor, double contrast_scale,
+                                      Random& rng) {
   ProceduralTextureOptions o;
   o.colour = colour;
   const auto u = [&rng](double lo, double hi) { return static_cast<float>(rng.Uniform(lo, hi)); };
@@ -205,7 +209,8 @@ void AddLights(Scene& scene, const Vector3d& size, bool corridor) {
   } else {
     for (int i = 0; i < 2; ++i) {
       for (int j = 0; j < 2; ++j) {
-        scene.lights.push_back({Vector3d((0.27 + 0.46 * i) * size.x(), (0.27 + 0.46 * j) * size.y(), z), 1.0, 1.5});
+        scene.lights.push_back(
+            {Vector3d((0.27 + 0.46 * i) * size.x(), (0.27 + 0.46 * j) * size.y(), z), 1.0, 1.5});
       }
     }
   }
@@ -251,12 +256,15 @@ bool SceneOptions::Check(std::string* why) const {
     if (why != nullptr) *why = reason;
     return false;
   };
-  if (!(texel_size >= 0.0005 && texel_size <= 0.05)) return fail("texel_size must be in [0.5 mm, 5 cm]");
+  if (!(texel_size >= 0.0005 && texel_size <= 0.05))
+    return fail("texel_size must be in [0.5 mm, 5 cm]");
   const Vector3d& s = type == SceneType::kRoom ? room_size : corridor_size;
-  if (!(s.minCoeff() >= 1.5) || s.maxCoeff() > 100.0) return fail("scene dimensions must be in [1.5, 100] m");
+  if (!(s.minCoeff() >= 1.5) || s.maxCoeff() > 100.0)
+    return fail("scene dimensions must be in [1.5, 100] m");
   if (num_objects < 0 || num_objects > 200) return fail("num_objects must be in [0, 200]");
   if (!(clearance > 0.05)) return fail("clearance must be > 5 cm");
-  if (!(contrast_scale >= 0.0 && contrast_scale <= 5.0)) return fail("contrast_scale must be in [0, 5]");
+  if (!(contrast_scale >= 0.0 && contrast_scale <= 5.0))
+    return fail("contrast_scale must be in [0, 5]");
   if (!(corridor_panel_length >= 0.5)) return fail("corridor_panel_length must be >= 0.5 m");
   return true;
 }
@@ -301,21 +309,24 @@ Scene BuildScene(const SceneOptions& options, uint64_t seed, int num_threads) {
     looks[i].width = std::max(4, static_cast<int>(std::ceil(r.quad.size_s / options.texel_size)));
     looks[i].height = std::max(4, static_cast<int>(std::ceil(r.quad.size_t / options.texel_size)));
     // MaterialLook sizes features for 3 mm texels; doors are 0.9 m wide whatever the texel size.
-    looks[i].skirting_height = static_cast<int>(std::lround(looks[i].skirting_height * 0.003 / options.texel_size));
+    looks[i].skirting_height =
+        static_cast<int>(std::lround(looks[i].skirting_height * 0.003 / options.texel_size));
     looks[i].door_scale = static_cast<float>(0.9 / options.texel_size);
   }
   scene.textures.resize(n);
   internal::ParallelFor(n, num_threads, [&](int i) {
     cv::Mat image;
     if (i < static_cast<int>(options.texture_images.size())) {
-      image = LoadTextureImage(options.texture_images[i], options.colour, looks[i].width, looks[i].height);
+      image = LoadTextureImage(options.texture_images[i], options.colour, looks[i].width,
+                               looks[i].height);
     } else {
       image = MakeProceduralTextureImage(looks[i], internal::MixSeed(seed, 1000 + i));
     }
     scene.textures[i] = std::make_shared<const Texture>(image);
   });
   for (const SurfaceRecipe& r : b.surfaces) scene.quads.push_back(r.quad);
-  VLOG(1) << "synth scene: " << scene.quads.size() << " quads, " << scene.lights.size() << " lights";
+  VLOG(1) << "synth scene: " << scene.quads.size() << " quads, " << scene.lights.size()
+          << " lights";
   return scene;
 }
 

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
-
 #include <opencv2/imgproc.hpp>
 
 #include "dfslam/util/error.h"
@@ -53,7 +52,8 @@ SequenceSpec EurocBase() {
 
 const std::vector<SuiteEntry>& Suite() {
   static const std::vector<SuiteEntry> suite = {
-      {"tum_handheld", "TUM-like RGB-D 640x480@30Hz, room, slow hand-held motion with shake, 300 frames",
+      {"tum_handheld",
+       "TUM-like RGB-D 640x480@30Hz, room, slow hand-held motion with shake, 300 frames",
        [] {
          SequenceSpec s = TumBase();
          s.name = "tum_handheld";
@@ -61,7 +61,8 @@ const std::vector<SuiteEntry>& Suite() {
          s.motion.type = MotionType::kHandheld;
          return s;
        }},
-      {"tum_loop", "TUM-like RGB-D, room, one ellipse that returns to its start at 90% of 450 frames",
+      {"tum_loop",
+       "TUM-like RGB-D, room, one ellipse that returns to its start at 90% of 450 frames",
        [] {
          SequenceSpec s = TumBase();
          s.name = "tum_loop";
@@ -78,7 +79,9 @@ const std::vector<SuiteEntry>& Suite() {
          s.motion.type = MotionType::kRotation;
          return s;
        }},
-      {"tum_fast", "TUM-like RGB-D, room, fast hand-held motion with motion blur (half-frame exposure), 300 frames",
+      {"tum_fast",
+       "TUM-like RGB-D, room, fast hand-held motion with motion blur (half-frame exposure), 300 "
+       "frames",
        [] {
          SequenceSpec s = TumBase();
          s.name = "tum_fast";
@@ -89,7 +92,8 @@ const std::vector<SuiteEntry>& Suite() {
          s.photometric.motion_blur = 0.5;
          return s;
        }},
-      {"tum_illumination", "TUM-like RGB-D, room, hand-held, exposure ramps and steps plus a moving gradient",
+      {"tum_illumination",
+       "TUM-like RGB-D, room, hand-held, exposure ramps and steps plus a moving gradient",
        [] {
          SequenceSpec s = TumBase();
          s.name = "tum_illumination";
@@ -100,7 +104,8 @@ const std::vector<SuiteEntry>& Suite() {
          s.photometric.gain = 0.85;  // headroom for the brighter steps
          return s;
        }},
-      {"euroc_corridor", "EuRoC-like stereo 752x480@20Hz, 22 m corridor traversed once forward, 400 frames",
+      {"euroc_corridor",
+       "EuRoC-like stereo 752x480@20Hz, 22 m corridor traversed once forward, 400 frames",
        [] {
          SequenceSpec s = EurocBase();
          s.name = "euroc_corridor";
@@ -174,13 +179,15 @@ std::vector<std::string> SuiteSequenceNames() {
 
 std::string SuiteSequenceDescription(const std::string& name) {
   const SuiteEntry* e = FindEntry(name);
-  if (e == nullptr) throw InvalidArgument("unknown synthetic sequence '" + name + "' (known: " + JoinNames() + ")");
+  if (e == nullptr)
+    throw InvalidArgument("unknown synthetic sequence '" + name + "' (known: " + JoinNames() + ")");
   return e->description;
 }
 
 SequenceSpec GetSuiteSequence(const std::string& name) {
   const SuiteEntry* e = FindEntry(name);
-  if (e == nullptr) throw InvalidArgument("unknown synthetic sequence '" + name + "' (known: " + JoinNames() + ")");
+  if (e == nullptr)
+    throw InvalidArgument("unknown synthetic sequence '" + name + "' (known: " + JoinNames() + ")");
   SequenceSpec spec = e->make();
   spec.motion_duration = spec.Duration();  // fewer frames: a prefix at the same speed
   return spec;
@@ -193,7 +200,8 @@ bool SequenceSpec::Check(std::string* why) const {
   };
   std::string sub;
   if (!camera.Check(&sub)) return fail("camera: " + sub);
-  if (camera.HasDistortion()) return fail("camera: the renderer supports undistorted pinhole cameras only");
+  if (camera.HasDistortion())
+    return fail("camera: the renderer supports undistorted pinhole cameras only");
   if (num_frames < 1 || num_frames > 1000000) return fail("num_frames must be in [1, 1000000]");
   if (!(rate_hz > 0.0 && rate_hz <= 1000.0)) return fail("rate_hz must be in (0, 1000]");
   if (stereo && !(camera.bf > 0.0)) return fail("stereo needs camera.bf > 0 (baseline * fx)");
@@ -209,20 +217,25 @@ bool SequenceSpec::Check(std::string* why) const {
   return true;
 }
 
-int64_t SequenceSpec::FramePeriodNs() const { return static_cast<int64_t>(std::llround(1e9 / rate_hz)); }
+int64_t SequenceSpec::FramePeriodNs() const {
+  return static_cast<int64_t>(std::llround(1e9 / rate_hz));
+}
 
 SyntheticSequence::SyntheticSequence(const SequenceSpec& spec) : spec_(spec) {
   std::string why;
   if (!spec.Check(&why)) throw InvalidArgument("synthetic sequence '" + spec.name + "': " + why);
   scene_ = std::make_unique<Scene>(BuildScene(spec.scene, spec.seed, spec.render.num_threads));
-  motion_ = std::make_unique<CameraMotion>(spec.motion, scene_->free_space, spec.MotionDuration(), spec.seed);
-  photometric_ = std::make_unique<PhotometricModel>(spec.photometric, spec.Duration(),
-                                                    internal::MixSeed(spec.seed, internal::kStreamIllumination));
+  motion_ = std::make_unique<CameraMotion>(spec.motion, scene_->free_space, spec.MotionDuration(),
+                                           spec.seed);
+  photometric_ = std::make_unique<PhotometricModel>(
+      spec.photometric, spec.Duration(),
+      internal::MixSeed(spec.seed, internal::kStreamIllumination));
   renderer_ = std::make_unique<Renderer>(*scene_, spec.render);
 }
 
 Rigid3d SyntheticSequence::LeftFromRight() const {
-  return Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(spec_.camera.Baseline(), 0.0, 0.0));
+  return Rigid3d(Eigen::Quaterniond::Identity(),
+                 Eigen::Vector3d(spec_.camera.Baseline(), 0.0, 0.0));
 }
 
 Trajectory SyntheticSequence::GroundTruth() const {
@@ -233,25 +246,28 @@ Trajectory SyntheticSequence::GroundTruth() const {
   return trajectory;
 }
 
-cv::Mat SyntheticSequence::RenderImage(int i, const Rigid3d& left_from_sensor, cv::Mat* depth) const {
+cv::Mat SyntheticSequence::RenderImage(int i, const Rigid3d& left_from_sensor,
+                                       cv::Mat* depth) const {
   const double t = spec_.FrameTime(i);
   const double exposure = spec_.photometric.motion_blur / spec_.rate_hz;
   int samples = 1;
   if (exposure > 0.0) {
     // Enough sub-frames that consecutive ones move the image by under ~0.7 px (odd, so the middle
     // one is the frame time and gives the depth).
-    const Rigid3d a = motion_->WorldFromCam(t - 0.5 * exposure), b = motion_->WorldFromCam(t + 0.5 * exposure);
+    const Rigid3d a = motion_->WorldFromCam(t - 0.5 * exposure),
+                  b = motion_->WorldFromCam(t + 0.5 * exposure);
     const double pixels = spec_.camera.fx * (RotationAngle(a.rotation.conjugate() * b.rotation) +
                                              (a.translation - b.translation).norm() / 1.0);
-    samples = std::clamp(static_cast<int>(std::ceil(pixels / 0.7)), 1, spec_.photometric.max_blur_samples);
+    samples = std::clamp(static_cast<int>(std::ceil(pixels / 0.7)), 1,
+                         spec_.photometric.max_blur_samples);
     if (samples % 2 == 0) samples += samples < spec_.photometric.max_blur_samples ? 1 : -1;
   }
   cv::Mat radiance;
   for (int k = 0; k < samples; ++k) {
     const double tk = samples == 1 ? t : t + exposure * ((k + 0.5) / samples - 0.5);
     const bool centre = 2 * k + 1 == samples;
-    RenderedView view = renderer_->Render(spec_.camera, motion_->WorldFromCam(tk) * left_from_sensor,
-                                          centre && depth != nullptr);
+    RenderedView view = renderer_->Render(
+        spec_.camera, motion_->WorldFromCam(tk) * left_from_sensor, centre && depth != nullptr);
     if (centre && depth != nullptr) *depth = view.depth;
     if (k == 0) {
       radiance = view.radiance;
@@ -281,7 +297,9 @@ SyntheticFrame SyntheticSequence::RenderFrame(int i) const {
     return image;
   };
   f.image = finish(RenderImage(i, Rigid3d(), &f.depth), 2 * static_cast<uint64_t>(i));
-  if (spec_.stereo) f.right_image = finish(RenderImage(i, LeftFromRight(), nullptr), 2 * static_cast<uint64_t>(i) + 1);
+  if (spec_.stereo)
+    f.right_image =
+        finish(RenderImage(i, LeftFromRight(), nullptr), 2 * static_cast<uint64_t>(i) + 1);
   // 16-bit depth: values that do not fit (beyond 65535 / factor metres) become 0 = no depth.
   const double factor = spec_.camera.depth_map_factor;
   f.depth_tum.create(f.depth.size(), CV_16UC1);

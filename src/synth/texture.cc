@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -47,7 +46,8 @@ Texture::Texture(const cv::Mat& level0) {
         const int x0 = std::min(2 * x, src.width - 1), x1 = std::min(2 * x + 1, src.width - 1);
         for (int c = 0; c < channels_; ++c) {
           auto at = [&](int xx, int yy) {
-            return static_cast<int>(src.data[(static_cast<size_t>(yy) * src.width + xx) * channels_ + c]);
+            return static_cast<int>(
+                src.data[(static_cast<size_t>(yy) * src.width + xx) * channels_ + c]);
           };
           const int sum = at(x0, y0) + at(x1, y0) + at(x0, y1) + at(x1, y1);
           dst.data[(static_cast<size_t>(y) * dst.width + x) * channels_ + c] =
@@ -147,9 +147,11 @@ bool ProceduralTextureOptions::Check(std::string* why) const {
   if (!(contrast >= 0.0f) || !(noise_amplitude >= 0.0f) || !(grain_amplitude >= 0.0f)) {
     return fail("contrast, noise and grain must be >= 0");
   }
-  if (!(small_leaf_contrast >= 0.0f && small_leaf_contrast <= 1.0f)) return fail("small_leaf_contrast must be in [0, 1]");
+  if (!(small_leaf_contrast >= 0.0f && small_leaf_contrast <= 1.0f))
+    return fail("small_leaf_contrast must be in [0, 1]");
   if (!(contrast_knee > 0.0f)) return fail("contrast_knee must be > 0");
-  if (!(square_fraction >= 0.0f && square_fraction <= 1.0f)) return fail("square_fraction must be in [0, 1]");
+  if (!(square_fraction >= 0.0f && square_fraction <= 1.0f))
+    return fail("square_fraction must be in [0, 1]");
   if (!(noise_finest_period >= 1.0f)) return fail("noise_finest_period must be >= 1 texel");
   if (!(grain_stretch >= 1.0f)) return fail("grain_stretch must be >= 1");
   if (num_decals < 0 || num_strips < 0 || num_doors < 0 || skirting_height < 0) {
@@ -172,8 +174,8 @@ float SampleRadius(Random& rng, float r_min, float r_max) {
 // Mean leaf area for the truncated 1/r^3 law (disc of radius r).
 double MeanLeafArea(double r_min, double r_max) {
   if (r_max <= r_min * 1.0001) return M_PI * r_min * r_min;
-  const double mean_r2 = 2.0 * r_min * r_min * std::log(r_max / r_min) /
-                         (1.0 - (r_min * r_min) / (r_max * r_max));
+  const double mean_r2 =
+      2.0 * r_min * r_min * std::log(r_max / r_min) / (1.0 - (r_min * r_min) / (r_max * r_max));
   return M_PI * mean_r2;
 }
 
@@ -181,14 +183,16 @@ float Luminance(const Rgb& c) { return 0.299f * c[0] + 0.587f * c[1] + 0.114f * 
 
 // Albedo of a leaf of radius r (gray textures use channel 0 only).
 Rgb LeafColour(const ProceduralTextureOptions& o, float r, Random& rng) {
-  const float size_factor = o.small_leaf_contrast + (1.0f - o.small_leaf_contrast) * std::min(1.0f, r / o.contrast_knee);
+  const float size_factor =
+      o.small_leaf_contrast + (1.0f - o.small_leaf_contrast) * std::min(1.0f, r / o.contrast_knee);
   // Heavy-ish tails: a few leaves are much brighter or darker than the rest, as in photographs.
   const float heavy = rng.Uniform() < 0.12 ? 2.2f : 1.0f;
   const float scale = o.contrast * size_factor;
   const float lum = scale * heavy * static_cast<float>(rng.Gaussian());
   Rgb c = o.base_colour + Rgb::Constant(lum);
   if (o.colour) {
-    for (int k = 0; k < 3; ++k) c[k] += o.colour_variation * scale * static_cast<float>(rng.Gaussian());
+    for (int k = 0; k < 3; ++k)
+      c[k] += o.colour_variation * scale * static_cast<float>(rng.Gaussian());
   } else {
     c[0] = Luminance(o.base_colour) + lum;
   }
@@ -230,7 +234,8 @@ void PaintLeaf(cv::Mat& img, float cx, float cy, float r, bool rectangle, float 
   }
 }
 
-void Paint(cv::Mat& img, float cx, float cy, float r, bool rectangle, float angle, float aspect, const Rgb& colour) {
+void Paint(cv::Mat& img, float cx, float cy, float r, bool rectangle, float angle, float aspect,
+           const Rgb& colour) {
   if (img.channels() == 3) {
     PaintLeaf<3>(img, cx, cy, r, rectangle, angle, aspect, colour);
   } else {
@@ -239,7 +244,8 @@ void Paint(cv::Mat& img, float cx, float cy, float r, bool rectangle, float angl
 }
 
 void PaintDeadLeaves(const ProceduralTextureOptions& o, Random& rng, cv::Mat& img) {
-  const float r_max = std::min(o.max_radius, 0.5f * static_cast<float>(std::max(img.cols, img.rows)));
+  const float r_max =
+      std::min(o.max_radius, 0.5f * static_cast<float>(std::max(img.cols, img.rows)));
   const float r_min = std::min(o.min_radius, r_max);
   const float margin = 0.25f * r_max;
   const double domain = (img.cols + 2.0 * margin) * (img.rows + 2.0 * margin);
@@ -262,7 +268,9 @@ cv::Mat MultiScaleNoise(const ProceduralTextureOptions& o, cv::RNG& cvrng, int w
   const int gw = static_cast<int>(std::ceil(width / (p0 * o.grain_stretch))) + 3;
   const int gh = static_cast<int>(std::ceil(height / p0)) + 3;
   int octaves = 1;
-  while (p0 * static_cast<float>(1 << octaves) < 0.5f * static_cast<float>(std::max(width, height)) && octaves < 14) {
+  while (p0 * static_cast<float>(1 << octaves) <
+             0.5f * static_cast<float>(std::max(width, height)) &&
+         octaves < 14) {
     ++octaves;
   }
   double norm = 0.0;
@@ -291,7 +299,8 @@ void PaintText(cv::Mat& img, const cv::Rect& area, Random& rng) {
   const float ink = static_cast<float>(rng.Uniform(0.1, 0.4));
   img(area).setTo(cv::Scalar::all(255.0 * paper));
   const int line = rng.UniformInt(4, 10), margin = std::max(3, area.width / 12);
-  for (int y = area.y + margin; y + line < area.y + area.height - margin; y += line + rng.UniformInt(line, 2 * line)) {
+  for (int y = area.y + margin; y + line < area.y + area.height - margin;
+       y += line + rng.UniformInt(line, 2 * line)) {
     for (int x = area.x + margin; x < area.x + area.width - margin;) {
       const int word = std::min(rng.UniformInt(line, 6 * line), area.x + area.width - margin - x);
       if (word > 2) img(cv::Rect(x, y, word, line)).setTo(cv::Scalar::all(255.0 * ink));
@@ -309,7 +318,8 @@ void PaintDecals(const ProceduralTextureOptions& o, Random& rng, cv::Mat& img) {
     const int x = rng.UniformInt(0, img.cols - w - 1);
     const int y = rng.UniformInt(0, img.rows - h - 1);
     const int border = std::max(3, w / 30);
-    const float frame = rng.Uniform() < 0.5 ? static_cast<float>(rng.Uniform(0.05, 0.2)) : static_cast<float>(rng.Uniform(0.75, 0.9));
+    const float frame = rng.Uniform() < 0.5 ? static_cast<float>(rng.Uniform(0.05, 0.2))
+                                            : static_cast<float>(rng.Uniform(0.75, 0.9));
     img(cv::Rect(x, y, w, h)).setTo(cv::Scalar::all(255.0 * frame));
     const cv::Rect inside(x + border, y + border, w - 2 * border, h - 2 * border);
     const double kind = rng.Uniform();
@@ -330,7 +340,8 @@ void PaintDecals(const ProceduralTextureOptions& o, Random& rng, cv::Mat& img) {
     photo.small_leaf_contrast = 0.3f;
     photo.base_colour = Rgb::Constant(static_cast<float>(rng.Uniform(0.3, 0.65)));
     if (o.colour) {
-      for (int k = 0; k < 3; ++k) photo.base_colour[k] += static_cast<float>(rng.Uniform(-0.12, 0.12));
+      for (int k = 0; k < 3; ++k)
+        photo.base_colour[k] += static_cast<float>(rng.Uniform(-0.12, 0.12));
     }
     photo.min_radius = 5.0f;
     photo.max_radius = std::max(photo.min_radius, 0.4f * inside.width);
@@ -350,10 +361,12 @@ void PaintStrips(const ProceduralTextureOptions& o, Random& rng, cv::Mat& img) {
   for (int k = 0; k < o.num_strips; ++k) {
     const float half_len = static_cast<float>(rng.Uniform(50.0, 250.0));
     const float half_width = static_cast<float>(rng.Uniform(2.5, 8.5));
-    const float cx = static_cast<float>(rng.Uniform(0.0, img.cols)), cy = static_cast<float>(rng.Uniform(0.0, img.rows));
+    const float cx = static_cast<float>(rng.Uniform(0.0, img.cols)),
+                cy = static_cast<float>(rng.Uniform(0.0, img.rows));
     const float angle = static_cast<float>(rng.Uniform(0.0, M_PI));
     const bool dark = rng.Uniform() < 0.7;
-    const float v = dark ? static_cast<float>(rng.Uniform(0.04, 0.12)) : static_cast<float>(rng.Uniform(0.85, 0.95));
+    const float v = dark ? static_cast<float>(rng.Uniform(0.04, 0.12))
+                         : static_cast<float>(rng.Uniform(0.85, 0.95));
     Paint(img, cx, cy, half_len, true, angle, half_width / half_len, Rgb::Constant(v));
     if (!dark || rng.Uniform() < 0.5) continue;
     const int marks = static_cast<int>(half_len / 12.0f);
@@ -363,7 +376,8 @@ void PaintStrips(const ProceduralTextureOptions& o, Random& rng, cv::Mat& img) {
       const float mx = cx + a * std::cos(angle) - b * std::sin(angle);
       const float my = cy + a * std::sin(angle) + b * std::cos(angle);
       const float size = static_cast<float>(rng.Uniform(0.4, 0.8)) * half_width;
-      Paint(img, mx, my, size, true, static_cast<float>(rng.Uniform(0.0, M_PI)), 0.4f, Rgb::Constant(0.9f));
+      Paint(img, mx, my, size, true, static_cast<float>(rng.Uniform(0.0, M_PI)), 0.4f,
+            Rgb::Constant(0.9f));
     }
   }
 }
@@ -376,7 +390,8 @@ void PaintWallFeatures(const ProceduralTextureOptions& o, Random& rng, cv::Mat& 
   for (int k = 0; k < o.num_doors && w + 20 < img.cols && h < img.rows; ++k) {
     const cv::Rect door(rng.UniformInt(10, img.cols - w - 10), 0, w, h);
     bool overlaps = false;
-    for (const cv::Rect& d : doors) overlaps |= (d & cv::Rect(door.x - 20, 0, door.width + 40, h)).area() > 0;
+    for (const cv::Rect& d : doors)
+      overlaps |= (d & cv::Rect(door.x - 20, 0, door.width + 40, h)).area() > 0;
     if (overlaps) continue;
     doors.push_back(door);
     const double frame = rng.Uniform() < 0.5 ? rng.Uniform(0.08, 0.25) : rng.Uniform(0.8, 0.92);
@@ -387,10 +402,13 @@ void PaintWallFeatures(const ProceduralTextureOptions& o, Random& rng, cv::Mat& 
     img(inner).setTo(cv::Scalar::all(255.0 * leaf));
     const double panel = std::clamp(leaf + (rng.Uniform() < 0.5 ? -0.08 : 0.08), 0.0, 1.0);
     const int pw = inner.width - 2 * f;
-    img(cv::Rect(inner.x + f, f * 2, pw, inner.height / 2 - 3 * f)).setTo(cv::Scalar::all(255.0 * panel));
-    img(cv::Rect(inner.x + f, inner.height / 2 + f, pw, inner.height / 2 - 3 * f)).setTo(cv::Scalar::all(255.0 * panel));
+    img(cv::Rect(inner.x + f, f * 2, pw, inner.height / 2 - 3 * f))
+        .setTo(cv::Scalar::all(255.0 * panel));
+    img(cv::Rect(inner.x + f, inner.height / 2 + f, pw, inner.height / 2 - 3 * f))
+        .setTo(cv::Scalar::all(255.0 * panel));
     const int hx = rng.Uniform() < 0.5 ? inner.x + f / 2 : inner.x + inner.width - 3 * f / 2;
-    img(cv::Rect(hx, inner.height / 2 - f / 2, f, f)).setTo(cv::Scalar::all(255.0 * (leaf > 0.5 ? 0.1 : 0.9)));
+    img(cv::Rect(hx, inner.height / 2 - f / 2, f, f))
+        .setTo(cv::Scalar::all(255.0 * (leaf > 0.5 ? 0.1 : 0.9)));
   }
   if (o.skirting_height <= 0) return;
   const double board = rng.Uniform() < 0.5 ? rng.Uniform(0.08, 0.25) : rng.Uniform(0.8, 0.92);
@@ -415,7 +433,8 @@ cv::Mat MakeProceduralTextureImage(const ProceduralTextureOptions& options, uint
                                          : cv::Scalar::all(255.0 * Luminance(b));
   cv::Mat img(options.height, options.width, CV_MAKETYPE(CV_8U, channels), base);
   PaintDeadLeaves(options, rng, img);
-  if (options.edge_softness > 0.0f) cv::GaussianBlur(img, img, cv::Size(0, 0), options.edge_softness);
+  if (options.edge_softness > 0.0f)
+    cv::GaussianBlur(img, img, cv::Size(0, 0), options.edge_softness);
   PaintDecals(options, rng, img);
   PaintStrips(options, rng, img);
   PaintWallFeatures(options, rng, img);
@@ -433,7 +452,8 @@ cv::Mat MakeProceduralTextureImage(const ProceduralTextureOptions& options, uint
     for (int x = 0; x < img.cols; ++x) {
       const float offset = 255.0f * (n[x] + (g != nullptr ? g[x] : 0.0f));
       for (int c = 0; c < channels; ++c) {
-        row[x * channels + c] = cv::saturate_cast<uint8_t>(static_cast<float>(row[x * channels + c]) + offset);
+        row[x * channels + c] =
+            cv::saturate_cast<uint8_t>(static_cast<float>(row[x * channels + c]) + offset);
       }
     }
   }
@@ -443,13 +463,15 @@ cv::Mat MakeProceduralTextureImage(const ProceduralTextureOptions& options, uint
 cv::Mat LoadTextureImage(const std::string& path, bool colour, int width, int height) {
   cv::Mat image = cv::imread(path, colour ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE);
   if (image.empty()) {
-    throw FileError(DescribeProblem(path, "", "cannot read texture image (missing or not an image)"));
+    throw FileError(
+        DescribeProblem(path, "", "cannot read texture image (missing or not an image)"));
   }
   if (colour) cv::cvtColor(image, image, cv::COLOR_BGR2RGB);
   if (width <= 0 || height <= 0) throw InvalidArgument("LoadTextureImage: size must be positive");
   cv::Mat resized;
   const bool shrink = width < image.cols && height < image.rows;
-  cv::resize(image, resized, cv::Size(width, height), 0, 0, shrink ? cv::INTER_AREA : cv::INTER_CUBIC);
+  cv::resize(image, resized, cv::Size(width, height), 0, 0,
+             shrink ? cv::INTER_AREA : cv::INTER_CUBIC);
   return resized;
 }
 

@@ -6,11 +6,10 @@
 #include <filesystem>
 #include <future>
 #include <memory>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <thread>
 #include <vector>
-
-#include <opencv2/imgcodecs.hpp>
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
@@ -46,9 +45,10 @@ void PrepareFolder(const std::string& folder, bool overwrite) {
       throw FileError(DescribeProblem(folder, "", "output path exists and is not a folder"));
     }
     if (!fs::is_empty(folder, ec) && !overwrite) {
-      throw FileError(DescribeProblem(folder, "",
-                                      "output folder exists and is not empty; refusing to write into it "
-                                      "(choose a new folder, or allow it with --overwrite / WriteOptions::overwrite)"));
+      throw FileError(DescribeProblem(
+          folder, "",
+          "output folder exists and is not empty; refusing to write into it "
+          "(choose a new folder, or allow it with --overwrite / WriteOptions::overwrite)"));
     }
   }
   MakeDirectories(folder);
@@ -73,15 +73,16 @@ Eigen::Quaterniond Continuous(const Eigen::Quaterniond& q, Eigen::Quaterniond* p
 }
 
 std::string Matrix(const char* name, int rows, int cols, const std::vector<double>& data) {
-  std::string s = Format("%s: !!opencv-matrix\n   rows: %d\n   cols: %d\n   dt: d\n   data: [", name, rows, cols);
+  std::string s = Format("%s: !!opencv-matrix\n   rows: %d\n   cols: %d\n   dt: d\n   data: [",
+                         name, rows, cols);
   for (size_t i = 0; i < data.size(); ++i) s += (i == 0 ? "" : ", ") + Real(data[i]);
   return s + "]\n";
 }
 
 // Text files of the layouts, filled frame by frame.
 struct Listings {
-  std::string rgb, depth, associations, groundtruth;     // TUM
-  std::string cam0, cam1, depth0, state, timestamps;     // EuRoC
+  std::string rgb, depth, associations, groundtruth;  // TUM
+  std::string cam0, cam1, depth0, state, timestamps;  // EuRoC
 };
 
 std::string Header(const SequenceSpec& spec) {
@@ -93,7 +94,8 @@ void WriteTumFrame(const SyntheticSequence& seq, const SyntheticFrame& f, const 
                    const WriteOptions& options, Listings& l, Eigen::Quaterniond* previous) {
   const std::string ts = FormatTumTimestamp(f.timestamp_ns);
   const std::string rgb = "rgb/" + ts + ".png", depth = "depth/" + ts + ".png";
-  std::thread depth_writer([&] { WritePng(JoinPath(folder, depth), f.depth_tum, options.png_compression); });
+  std::thread depth_writer(
+      [&] { WritePng(JoinPath(folder, depth), f.depth_tum, options.png_compression); });
   try {
     WritePng(JoinPath(folder, rgb), f.image, options.png_compression);
   } catch (...) {
@@ -106,12 +108,13 @@ void WriteTumFrame(const SyntheticSequence& seq, const SyntheticFrame& f, const 
   l.associations += ts + " " + rgb + " " + ts + " " + depth + "\n";
   const Eigen::Quaterniond q = Continuous(f.world_from_cam.rotation, previous);
   const Eigen::Vector3d& p = f.world_from_cam.translation;
-  l.groundtruth += Format("%s %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", ts.c_str(), p.x(), p.y(), p.z(), q.x(), q.y(),
-                          q.z(), q.w());
+  l.groundtruth += Format("%s %.9f %.9f %.9f %.9f %.9f %.9f %.9f\n", ts.c_str(), p.x(), p.y(),
+                          p.z(), q.x(), q.y(), q.z(), q.w());
 }
 
-void WriteEurocFrame(const SyntheticSequence& seq, const SyntheticFrame& f, const std::string& folder,
-                     const WriteOptions& options, Listings& l, Eigen::Quaterniond* previous) {
+void WriteEurocFrame(const SyntheticSequence& seq, const SyntheticFrame& f,
+                     const std::string& folder, const WriteOptions& options, Listings& l,
+                     Eigen::Quaterniond* previous) {
   const SequenceSpec& spec = seq.spec();
   const std::string name = Format("%" PRId64 ".png", f.timestamp_ns);
   std::vector<std::thread> writers;
@@ -143,41 +146,52 @@ void WriteEurocFrame(const SyntheticSequence& seq, const SyntheticFrame& f, cons
   const double t = spec.FrameTime(f.index), h = 1e-4;
   const Rigid3d world_from_body = f.world_from_cam * cam0_from_body;
   const Eigen::Vector3d v = ((seq.motion().WorldFromCam(t + h) * cam0_from_body).translation -
-                             (seq.motion().WorldFromCam(t - h) * cam0_from_body).translation) / (2.0 * h);
+                             (seq.motion().WorldFromCam(t - h) * cam0_from_body).translation) /
+                            (2.0 * h);
   const Eigen::Quaterniond q = Continuous(world_from_body.rotation, previous);
   const Eigen::Vector3d& p = world_from_body.translation;
-  l.state += Format("%" PRId64 ",%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,0,0,0,0,0,0\n", f.timestamp_ns, p.x(),
-                    p.y(), p.z(), q.w(), q.x(), q.y(), q.z(), v.x(), v.y(), v.z());
+  l.state +=
+      Format("%" PRId64 ",%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,%.9f,0,0,0,0,0,0\n",
+             f.timestamp_ns, p.x(), p.y(), p.z(), q.w(), q.x(), q.y(), q.z(), v.x(), v.y(), v.z());
 }
 
 void WriteListings(const SequenceSpec& spec, const std::string& folder, const Listings& l) {
   const std::string header = Header(spec);
   if (spec.layout == DatasetLayout::kTum) {
-    WriteFileAtomically(JoinPath(folder, "rgb.txt"), "# color images\n" + header + "# timestamp filename\n" + l.rgb);
-    WriteFileAtomically(JoinPath(folder, "depth.txt"), "# depth maps\n" + header + "# timestamp filename\n" + l.depth);
+    WriteFileAtomically(JoinPath(folder, "rgb.txt"),
+                        "# color images\n" + header + "# timestamp filename\n" + l.rgb);
+    WriteFileAtomically(JoinPath(folder, "depth.txt"),
+                        "# depth maps\n" + header + "# timestamp filename\n" + l.depth);
     WriteFileAtomically(JoinPath(folder, "associations.txt"), l.associations);
     WriteFileAtomically(JoinPath(folder, "groundtruth.txt"),
-                        "# ground truth trajectory\n" + header + "# timestamp tx ty tz qx qy qz qw\n" + l.groundtruth);
+                        "# ground truth trajectory\n" + header +
+                            "# timestamp tx ty tz qx qy qz qw\n" + l.groundtruth);
     return;
   }
   const std::string csv_header = "#timestamp [ns],filename\n";
   WriteFileAtomically(JoinPath(folder, "mav0/cam0/data.csv"), csv_header + l.cam0);
   if (spec.stereo) WriteFileAtomically(JoinPath(folder, "mav0/cam1/data.csv"), csv_header + l.cam1);
-  if (spec.write_depth) WriteFileAtomically(JoinPath(folder, "mav0/depth0/data.csv"), csv_header + l.depth0);
+  if (spec.write_depth)
+    WriteFileAtomically(JoinPath(folder, "mav0/depth0/data.csv"), csv_header + l.depth0);
   WriteFileAtomically(JoinPath(folder, "timestamps.txt"), l.timestamps);
-  WriteFileAtomically(JoinPath(folder, "mav0/state_groundtruth_estimate0/data.csv"),
-                      "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], "
-                      "q_RS_z [], v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], "
-                      "b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], "
-                      "b_a_RS_S_z [m s^-2]\n" + l.state);
-  const std::string comment = "synthetic " + spec.name + " (dfslam_synth, rectified, no distortion)";
-  WriteFileAtomically(JoinPath(folder, "mav0/cam0/sensor.yaml"),
-                      MakeEurocSensorYaml(spec.camera, spec.body_from_cam0, spec.rate_hz, comment + ", left"));
+  WriteFileAtomically(
+      JoinPath(folder, "mav0/state_groundtruth_estimate0/data.csv"),
+      "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], "
+      "q_RS_z [], v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], "
+      "b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], "
+      "b_a_RS_S_z [m s^-2]\n" +
+          l.state);
+  const std::string comment =
+      "synthetic " + spec.name + " (dfslam_synth, rectified, no distortion)";
+  WriteFileAtomically(
+      JoinPath(folder, "mav0/cam0/sensor.yaml"),
+      MakeEurocSensorYaml(spec.camera, spec.body_from_cam0, spec.rate_hz, comment + ", left"));
   if (spec.stereo) {
-    const Rigid3d cam0_from_cam1(Eigen::Quaterniond::Identity(), Eigen::Vector3d(spec.camera.Baseline(), 0, 0));
+    const Rigid3d cam0_from_cam1(Eigen::Quaterniond::Identity(),
+                                 Eigen::Vector3d(spec.camera.Baseline(), 0, 0));
     WriteFileAtomically(JoinPath(folder, "mav0/cam1/sensor.yaml"),
-                        MakeEurocSensorYaml(spec.camera, spec.body_from_cam0 * cam0_from_cam1, spec.rate_hz,
-                                            comment + ", right"));
+                        MakeEurocSensorYaml(spec.camera, spec.body_from_cam0 * cam0_from_cam1,
+                                            spec.rate_hz, comment + ", right"));
   }
 }
 
@@ -196,20 +210,23 @@ std::string FormatTumTimestamp(int64_t timestamp_ns) {
   return Format("%" PRId64 ".%06" PRId64, micros / 1000000, micros % 1000000);
 }
 
-std::string MakeEurocSensorYaml(const Camera& camera, const Rigid3d& body_from_sensor, double rate_hz,
-                                const std::string& comment) {
+std::string MakeEurocSensorYaml(const Camera& camera, const Rigid3d& body_from_sensor,
+                                double rate_hz, const std::string& comment) {
   const Eigen::Matrix4d t = body_from_sensor.ToMatrix();
-  std::string s = "%YAML:1.0\n# General sensor definitions.\nsensor_type: camera\ncomment: " + comment +
-                  "\n\n# Sensor extrinsics wrt. the body-frame.\nT_BS:\n  cols: 4\n  rows: 4\n  data: [";
+  std::string s =
+      "%YAML:1.0\n# General sensor definitions.\nsensor_type: camera\ncomment: " + comment +
+      "\n\n# Sensor extrinsics wrt. the body-frame.\nT_BS:\n  cols: 4\n  rows: 4\n  data: [";
   for (int r = 0; r < 4; ++r) {
     for (int c = 0; c < 4; ++c) {
       s += Real(t(r, c)) + (r == 3 && c == 3 ? "]\n" : (c == 3 ? ",\n         " : ", "));
     }
   }
-  s += Format("\n# Camera specific definitions.\nrate_hz: %g\nresolution: [%d, %d]\ncamera_model: pinhole\n", rate_hz,
-              camera.width, camera.height);
-  s += "intrinsics: [" + Real(camera.fx) + ", " + Real(camera.fy) + ", " + Real(camera.cx) + ", " + Real(camera.cy) +
-       "] #fu, fv, cu, cv\n";
+  s += Format(
+      "\n# Camera specific definitions.\nrate_hz: %g\nresolution: [%d, %d]\ncamera_model: "
+      "pinhole\n",
+      rate_hz, camera.width, camera.height);
+  s += "intrinsics: [" + Real(camera.fx) + ", " + Real(camera.fy) + ", " + Real(camera.cx) + ", " +
+       Real(camera.cy) + "] #fu, fv, cu, cv\n";
   s += "distortion_model: radial-tangential\ndistortion_coefficients: [0.0, 0.0, 0.0, 0.0]\n";
   return s;
 }
@@ -217,15 +234,17 @@ std::string MakeEurocSensorYaml(const Camera& camera, const Rigid3d& body_from_s
 std::string MakeOrbSlamSettings(const SequenceSpec& spec) {
   const Camera& c = spec.camera;
   const bool stereo = spec.stereo;
-  std::string s = "%YAML:1.0\n\n" + Header(spec) +
-                  "# ORB-SLAM2 settings for the rendered camera (rectified pinhole, no distortion).\n\n";
+  std::string s =
+      "%YAML:1.0\n\n" + Header(spec) +
+      "# ORB-SLAM2 settings for the rendered camera (rectified pinhole, no distortion).\n\n";
   s += "Camera.fx: " + Real(c.fx) + "\nCamera.fy: " + Real(c.fy) + "\nCamera.cx: " + Real(c.cx) +
        "\nCamera.cy: " + Real(c.cy) + "\n\n";
   s += "Camera.k1: 0.0\nCamera.k2: 0.0\nCamera.p1: 0.0\nCamera.p2: 0.0\nCamera.k3: 0.0\n\n";
   s += Format("Camera.width: %d\nCamera.height: %d\n\n", c.width, c.height);
   s += "# Camera frames per second\nCamera.fps: " + Real(spec.rate_hz) + "\n\n";
   s += "# stereo baseline times fx\nCamera.bf: " + Real(c.bf) + "\n\n";
-  s += "# Color order of the images (0: BGR, 1: RGB. It is ignored if images are grayscale)\nCamera.RGB: 1\n\n";
+  s += "# Color order of the images (0: BGR, 1: RGB. It is ignored if images are "
+       "grayscale)\nCamera.RGB: 1\n\n";
   s += Format("# Close/Far threshold. Baseline times.\nThDepth: %.1f\n\n", stereo ? 35.0 : 40.0);
   if (spec.layout == DatasetLayout::kTum || spec.write_depth) {
     s += Format("# Depth map values factor\nDepthMapFactor: %.1f\n\n", c.depth_map_factor);
@@ -245,17 +264,20 @@ std::string MakeOrbSlamSettings(const SequenceSpec& spec) {
     }
     s += "\n";
   }
-  s += Format("ORBextractor.nFeatures: %d\nORBextractor.scaleFactor: 1.2\nORBextractor.nLevels: 8\n",
-              stereo ? 1200 : 1000);
+  s +=
+      Format("ORBextractor.nFeatures: %d\nORBextractor.scaleFactor: 1.2\nORBextractor.nLevels: 8\n",
+             stereo ? 1200 : 1000);
   s += "ORBextractor.iniThFAST: 20\nORBextractor.minThFAST: 7\n\n";
-  s += "Viewer.KeyFrameSize: 0.05\nViewer.KeyFrameLineWidth: 1\nViewer.GraphLineWidth: 0.9\nViewer.PointSize: 2\n"
-       "Viewer.CameraSize: 0.08\nViewer.CameraLineWidth: 3\nViewer.ViewpointX: 0\nViewer.ViewpointY: -0.7\n"
+  s += "Viewer.KeyFrameSize: 0.05\nViewer.KeyFrameLineWidth: 1\nViewer.GraphLineWidth: "
+       "0.9\nViewer.PointSize: 2\n"
+       "Viewer.CameraSize: 0.08\nViewer.CameraLineWidth: 3\nViewer.ViewpointX: "
+       "0\nViewer.ViewpointY: -0.7\n"
        "Viewer.ViewpointZ: -1.8\nViewer.ViewpointF: 500\n";
   return s;
 }
 
-void RenderSequenceToFolder(const SequenceSpec& spec, const std::string& folder, const WriteOptions& options,
-                            const ProgressCallback& progress) {
+void RenderSequenceToFolder(const SequenceSpec& spec, const std::string& folder,
+                            const WriteOptions& options, const ProgressCallback& progress) {
   std::string why;
   if (!options.Check(&why)) throw InvalidArgument("WriteOptions: " + why);
   if (!spec.Check(&why)) throw InvalidArgument("synthetic sequence '" + spec.name + "': " + why);

@@ -1,6 +1,7 @@
 // The rendered layouts are read by the same readers as the real datasets (dfslam::io): TUM RGB-D,
 // EuRoC stereo, their ground-truth trajectory files and the ORB-SLAM2 settings written beside them.
 #include <gtest/gtest.h>
+
 #include <opencv2/core.hpp>
 
 #include "dfslam/io/datasets.h"
@@ -38,7 +39,9 @@ TEST(IoCompatibility, TumReaderReadsTheRenderedRgbdSequence) {
   ASSERT_EQ(gt.size(), 4u);
   for (int i = 0; i < 4; ++i) {
     EXPECT_LT((gt[i].world_from_cam.translation - seq.WorldFromCam(i).translation).norm(), 1e-8);
-    EXPECT_LT(RotationAngle(gt[i].world_from_cam.rotation.conjugate() * seq.WorldFromCam(i).rotation), 1e-7);
+    EXPECT_LT(
+        RotationAngle(gt[i].world_from_cam.rotation.conjugate() * seq.WorldFromCam(i).rotation),
+        1e-7);
   }
   const Settings settings = LoadSettings(dir.File("settings.yaml"), SensorType::kRgbd);
   EXPECT_DOUBLE_EQ(settings.camera.fx, 525.0);
@@ -64,8 +67,8 @@ TEST(IoCompatibility, EurocReaderReadsTheRenderedStereoSequence) {
   EXPECT_DOUBLE_EQ(reader.cam0()->camera.fx, 458.0);
   EXPECT_NEAR(reader.cam1()->body_from_sensor.translation.x(), 0.11, 1e-12);
   EXPECT_DOUBLE_EQ(reader.cam0()->rate_hz, 20.0);
-  const Trajectory gt =
-      ReadTrajectory(dir.File("mav0/state_groundtruth_estimate0/data.csv"), TrajectoryFormat::kEuroc);
+  const Trajectory gt = ReadTrajectory(dir.File("mav0/state_groundtruth_estimate0/data.csv"),
+                                       TrajectoryFormat::kEuroc);
   ASSERT_EQ(gt.size(), 3u);
   const SyntheticSequence seq(spec);
   EXPECT_LT((gt[2].world_from_cam.translation - seq.WorldFromCam(2).translation).norm(), 1e-8);

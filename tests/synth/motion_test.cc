@@ -1,12 +1,12 @@
 #include "dfslam/synth/motion.h"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
-#include <Eigen/Geometry>
 
 #include "dfslam/synth/sequence.h"
 #include "dfslam/util/error.h"
@@ -15,7 +15,9 @@
 namespace dfslam::synth {
 namespace {
 
-AlignedBox RoomFreeSpace() { return AlignedBox{Eigen::Vector3d(1.6, 1.6, 0.8), Eigen::Vector3d(4.4, 3.4, 2.1)}; }
+AlignedBox RoomFreeSpace() {
+  return AlignedBox{Eigen::Vector3d(1.6, 1.6, 0.8), Eigen::Vector3d(4.4, 3.4, 2.1)};
+}
 
 // Angular velocity (world frame) by a central difference of the rotation.
 Eigen::Vector3d AngularVelocity(const CameraMotion& m, double t, double h) {
@@ -54,7 +56,8 @@ TEST(CameraMotion, TrajectoriesAreSmoothWithBoundedAcceleration) {
       accel = std::max(accel, motion.Acceleration(t).norm());
       const Eigen::Vector3d w = AngularVelocity(motion, t, h);
       rate = std::max(rate, w.norm());
-      angular_acc = std::max(angular_acc, ((AngularVelocity(motion, t + 0.01, h) - w) / 0.01).norm());
+      angular_acc =
+          std::max(angular_acc, ((AngularVelocity(motion, t + 0.01, h) - w) / 0.01).norm());
     }
     const char* name = MotionTypeName(l.type);
     EXPECT_LT(speed, l.max_speed) << name;

@@ -4,16 +4,16 @@
 // band); this test renders frames from the suite and compares.
 #include "dfslam/synth/realism.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sstream>
-
-#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 
 #include "dfslam/synth/sequence.h"
 #include "testing/test_support.h"
@@ -50,8 +50,18 @@ Band MakeBand(const std::map<std::string, std::vector<double>>& ref) {
   const double fl = ref.at("band_fast").at(0), fh = ref.at("band_fast").at(1);
   const double gl = ref.at("band_gradient").at(0), gh = ref.at("band_gradient").at(1);
   const double f20 = ref.at("fast20").at(0), f7 = ref.at("fast7").at(0);
-  const double p50 = ref.at("grad_p50").at(0), p90 = ref.at("grad_p90").at(0), p99 = ref.at("grad_p99").at(0);
-  return {fl * f20, fh * f20, fl * f7, fh * f7, gl * p50, gh * p50, gl * p90, gh * p90, gl * p99, gh * p99,
+  const double p50 = ref.at("grad_p50").at(0), p90 = ref.at("grad_p90").at(0),
+               p99 = ref.at("grad_p99").at(0);
+  return {fl * f20,
+          fh * f20,
+          fl * f7,
+          fh * f7,
+          gl * p50,
+          gh * p50,
+          gl * p90,
+          gh * p90,
+          gl * p99,
+          gh * p99,
           ref.at("frame_min_fast7").at(0) * f7};
 }
 
@@ -71,12 +81,13 @@ TEST_P(Realism, RenderedFramesAreInTheRangeOfRealFrames) {
     ImageStatistics s = ComputeImageStatistics(seq.RenderFrame(i).image);
     s.fast20 = static_cast<int>(std::lround(s.fast20 * area_scale));
     s.fast7 = static_cast<int>(std::lround(s.fast7 * area_scale));
-    EXPECT_GE(s.fast7, band.frame_min_fast7) << GetParam() << " frame " << i << ": " << FormatStatistics(s);
+    EXPECT_GE(s.fast7, band.frame_min_fast7)
+        << GetParam() << " frame " << i << ": " << FormatStatistics(s);
     stats.push_back(s);
   }
   const ImageStatistics m = MeanStatistics(stats);
-  const std::string what = GetParam() + " (mean of " + std::to_string(samples) + " frames, counts per 752x480): " +
-                           FormatStatistics(m);
+  const std::string what = GetParam() + " (mean of " + std::to_string(samples) +
+                           " frames, counts per 752x480): " + FormatStatistics(m);
   std::printf("[realism] %s\n", what.c_str());
   EXPECT_GE(m.fast20, band.fast20_lo) << what;
   EXPECT_LE(m.fast20, band.fast20_hi) << what;
@@ -92,7 +103,8 @@ TEST_P(Realism, RenderedFramesAreInTheRangeOfRealFrames) {
 
 // The sequences without deliberate degradations (blur, exposure jumps) of both camera types.
 INSTANTIATE_TEST_SUITE_P(Suite, Realism,
-                         ::testing::Values("tum_handheld", "tum_loop", "tum_rotation", "euroc_loop", "euroc_corridor"));
+                         ::testing::Values("tum_handheld", "tum_loop", "tum_rotation", "euroc_loop",
+                                           "euroc_corridor"));
 
 // The band must not pass anything: a noise-only image and a smooth image are rejected.
 TEST(RealismBand, RejectsNoiseAndFlatImages) {
@@ -116,10 +128,12 @@ TEST(RealismReference, MatchesTheRealFramesWhenAvailable) {
   const std::string folder = *data + "/euroc_v1_01_micro/mav0/cam0/data";
   if (!std::filesystem::is_directory(folder)) GTEST_SKIP() << "no " << folder;
   std::vector<std::string> files;
-  for (const auto& e : std::filesystem::directory_iterator(folder)) files.push_back(e.path().string());
+  for (const auto& e : std::filesystem::directory_iterator(folder))
+    files.push_back(e.path().string());
   std::sort(files.begin(), files.end());
   std::vector<ImageStatistics> stats;
-  for (size_t i = 0; i < files.size(); i += 10) stats.push_back(ComputeImageStatistics(cv::imread(files[i], cv::IMREAD_GRAYSCALE)));
+  for (size_t i = 0; i < files.size(); i += 10)
+    stats.push_back(ComputeImageStatistics(cv::imread(files[i], cv::IMREAD_GRAYSCALE)));
   const auto ref = ReadReference();
   for (const ImageStatistics& s : stats) {
     EXPECT_GE(s.fast20, ref.at("fast20")[1]);

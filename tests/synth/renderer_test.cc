@@ -1,10 +1,10 @@
 #include "dfslam/synth/renderer.h"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
-
-#include <gtest/gtest.h>
-#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -44,29 +44,35 @@ Vector2d BrightCentroid(const cv::Mat& radiance, float background) {
 TEST(Renderer, MarkerAppearsAtTheProjectionOfItsPoint) {
   const int size = 400, centre = 150;
   const double texel = 0.005;
-  const Scene scene = testing::SingleQuadScene(testing::MarkerTexture(size, 20, centre, 2, 230), texel, 3.0);
+  const Scene scene =
+      testing::SingleQuadScene(testing::MarkerTexture(size, 20, centre, 2, 230), texel, 3.0);
   const Vector3d marker_in_world(-1.0 + centre * texel, -1.0 + centre * texel, 3.0);
   RenderOptions options;
   const Renderer renderer(scene, options);
   const Camera camera = TumCamera();
   // Cameras at several positions looking near the marker (it lands off the image centre), rolled.
   std::vector<Rigid3d> poses;
-  const Vector3d positions[] = {{-0.2, -0.2, 0.0}, {0.3, -0.5, 0.4}, {0.8, 0.3, 1.0}, {-1.5, -0.1, 1.2}};
+  const Vector3d positions[] = {
+      {-0.2, -0.2, 0.0}, {0.3, -0.5, 0.4}, {0.8, 0.3, 1.0}, {-1.5, -0.1, 1.2}};
   for (int k = 0; k < 4; ++k) {
-    const Vector3d forward = (marker_in_world + Vector3d(0.15 * k - 0.2, 0.1, 0.0) - positions[k]).normalized();
+    const Vector3d forward =
+        (marker_in_world + Vector3d(0.15 * k - 0.2, 0.1, 0.0) - positions[k]).normalized();
     const Vector3d right = Vector3d::UnitY().cross(forward).normalized();  // world y is "down"
     Eigen::Matrix3d r;
     r << right, forward.cross(right), forward;
-    poses.emplace_back(Eigen::Quaterniond(r * Eigen::AngleAxisd(0.3 * k, Vector3d::UnitZ()).toRotationMatrix()),
-                       positions[k]);
+    poses.emplace_back(
+        Eigen::Quaterniond(r * Eigen::AngleAxisd(0.3 * k, Vector3d::UnitZ()).toRotationMatrix()),
+        positions[k]);
   }
   for (const Rigid3d& world_from_cam : poses) {
     const Vector2d expected = camera.Project(world_from_cam.Inverse() * marker_in_world);
     ASSERT_TRUE(camera.InImage(expected, 10.0));
     const RenderedView view = renderer.Render(camera, world_from_cam);
     const Vector2d found = BrightCentroid(view.radiance, 20.0f / 255.0f);
-    EXPECT_NEAR(found.x(), expected.x(), 0.05) << "pose t=" << world_from_cam.translation.transpose();
-    EXPECT_NEAR(found.y(), expected.y(), 0.05) << "pose t=" << world_from_cam.translation.transpose();
+    EXPECT_NEAR(found.x(), expected.x(), 0.05)
+        << "pose t=" << world_from_cam.translation.transpose();
+    EXPECT_NEAR(found.y(), expected.y(), 0.05)
+        << "pose t=" << world_from_cam.translation.transpose();
   }
 }
 
@@ -92,8 +98,8 @@ TEST(Renderer, CastRayHitProjectsBackToThePixel) {
 
 // Reference depth by an independent ray / rectangle intersection in world coordinates; pixels
 // whose ray passes within 0.1 mm of a rectangle's border are ambiguous and skipped.
-double ReferenceDepth(const Scene& scene, const Camera& camera, const Rigid3d& world_from_cam, int u, int v,
-                      bool* ambiguous) {
+double ReferenceDepth(const Scene& scene, const Camera& camera, const Rigid3d& world_from_cam,
+                      int u, int v, bool* ambiguous) {
   const Vector3d ray_in_cam((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0);
   const Vector3d dir = world_from_cam.rotation * ray_in_cam;
   const Vector3d origin = world_from_cam.translation;
@@ -127,7 +133,8 @@ TEST(Renderer, DepthImageEqualsRayPlaneDistance) {
     for (int v = 0; v < camera.height; v += 3) {
       for (int u = 0; u < camera.width; u += 3) {
         bool ambiguous = false;
-        const double expected = ReferenceDepth(seq.scene(), camera, world_from_cam, u, v, &ambiguous);
+        const double expected =
+            ReferenceDepth(seq.scene(), camera, world_from_cam, u, v, &ambiguous);
         if (ambiguous) continue;
         ASSERT_TRUE(std::isfinite(expected));
         max_error = std::max(max_error, std::abs(view.depth.at<float>(v, u) - expected));
@@ -166,8 +173,9 @@ TEST(Renderer, FilteringRemovesAliasingOfFineTexture) {
     RenderOptions options;
     const Renderer renderer(scene, options);
     // Frontal from 5 m, or 60 degrees off the normal from 4 m.
-    const Vector3d position = yaw > 0 ? Vector3d(-4.0 * std::sin(M_PI / 3), 0, 5.0 - 4.0 * std::cos(M_PI / 3))
-                                      : Vector3d::Zero();
+    const Vector3d position =
+        yaw > 0 ? Vector3d(-4.0 * std::sin(M_PI / 3), 0, 5.0 - 4.0 * std::cos(M_PI / 3))
+                : Vector3d::Zero();
     const RenderedView view = renderer.Render(camera, Pose(yaw, 0, 0, position));
     cv::Mat valid;
     cv::erode(view.depth > 0, valid, cv::Mat::ones(5, 5, CV_8U));  // away from the quad's border
@@ -199,7 +207,9 @@ TEST(Renderer, SupersamplingAgreesWithSingleSampling) {
   const RenderedView b = Renderer(seq.scene(), ss).Render(seq.spec().camera, pose);
   EXPECT_EQ(cv::norm(a.depth, b.depth, cv::NORM_INF), 0.0);  // depth at the same pixel centres
   // Same image up to filtering differences: mean absolute difference under 2% of the range.
-  EXPECT_LT(cv::norm(a.radiance, b.radiance, cv::NORM_L1) / (a.radiance.total() * a.radiance.channels()), 0.02);
+  EXPECT_LT(
+      cv::norm(a.radiance, b.radiance, cv::NORM_L1) / (a.radiance.total() * a.radiance.channels()),
+      0.02);
 }
 
 }  // namespace

@@ -1,9 +1,9 @@
 #include "dfslam/synth/sequence.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -17,8 +17,8 @@ namespace {
 TEST(Suite, NamesAreUniqueAndEachSpecIsValid) {
   const std::vector<std::string> names = SuiteSequenceNames();
   EXPECT_GE(names.size(), 7u);
-  for (const char* expected : {"tum_handheld", "tum_loop", "tum_rotation", "tum_fast", "tum_illumination",
-                                      "euroc_corridor", "euroc_loop"}) {
+  for (const char* expected : {"tum_handheld", "tum_loop", "tum_rotation", "tum_fast",
+                               "tum_illumination", "euroc_corridor", "euroc_loop"}) {
     EXPECT_NE(std::find(names.begin(), names.end(), expected), names.end()) << expected;
   }
   for (const std::string& name : names) {
@@ -124,7 +124,8 @@ TEST(SyntheticSequence, StereoRightImageFollowsTheBaseline) {
       for (int d = -40; d <= 40; ++d) {
         const int x = ur + d;
         if (std::abs(d) < 3 || x < 7 || x >= cam.width - 7) continue;
-        best_elsewhere = std::max(best_elsewhere, Ncc(left, f.right_image(cv::Rect(x - 7, v - 7, 15, 15))));
+        best_elsewhere =
+            std::max(best_elsewhere, Ncc(left, f.right_image(cv::Rect(x - 7, v - 7, 15, 15))));
       }
       matched += at_disparity > 0.8 && at_disparity > best_elsewhere;
     }
@@ -137,8 +138,8 @@ TEST(SyntheticSequence, StereoRightImageFollowsTheBaseline) {
 // (only the small shake differs), while the half-way frame shows something else.
 TEST(SyntheticSequence, LoopRevisitsTheFirstView) {
   const SyntheticSequence& seq = testing::CachedSequence("tum_loop");
-  const int back = static_cast<int>(std::lround(seq.spec().motion.loop_fraction * seq.spec().MotionDuration() *
-                                                seq.spec().rate_hz));
+  const int back = static_cast<int>(std::lround(seq.spec().motion.loop_fraction *
+                                                seq.spec().MotionDuration() * seq.spec().rate_hz));
   ASSERT_LT(back, seq.num_frames());
   cv::Mat first, again, half;
   cv::cvtColor(seq.RenderFrame(0).image, first, cv::COLOR_BGR2GRAY);

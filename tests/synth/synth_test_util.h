@@ -3,13 +3,12 @@
 #ifndef DFSLAM_TESTS_SYNTH_SYNTH_TEST_UTIL_H_
 #define DFSLAM_TESTS_SYNTH_SYNTH_TEST_UTIL_H_
 
+#include <Eigen/Geometry>
 #include <map>
 #include <memory>
 #include <mutex>
-#include <string>
-
-#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
+#include <string>
 
 #include "dfslam/synth/scene.h"
 #include "dfslam/synth/sequence.h"
@@ -22,21 +21,25 @@ inline const SyntheticSequence& CachedSequence(const std::string& name) {
   static std::map<std::string, std::unique_ptr<SyntheticSequence>> cache;
   std::lock_guard<std::mutex> lock(mutex);
   auto it = cache.find(name);
-  if (it == cache.end()) it = cache.emplace(name, std::make_unique<SyntheticSequence>(GetSuiteSequence(name))).first;
+  if (it == cache.end())
+    it = cache.emplace(name, std::make_unique<SyntheticSequence>(GetSuiteSequence(name))).first;
   return *it->second;
 }
 
 // A gray texture of constant `value` with an optional square of `marker_value` covering texels
 // [c - half, c + half) in both axes.
-inline std::shared_ptr<const Texture> MarkerTexture(int size, uint8_t value, int centre, int half, uint8_t marker_value) {
+inline std::shared_ptr<const Texture> MarkerTexture(int size, uint8_t value, int centre, int half,
+                                                    uint8_t marker_value) {
   cv::Mat image(size, size, CV_8UC1, cv::Scalar(value));
-  if (half > 0) image(cv::Rect(centre - half, centre - half, 2 * half, 2 * half)).setTo(marker_value);
+  if (half > 0)
+    image(cv::Rect(centre - half, centre - half, 2 * half, 2 * half)).setTo(marker_value);
   return std::make_shared<const Texture>(image);
 }
 
 // A scene of one square quad of side size * texel in the plane z = distance (world), facing -z,
 // lit uniformly (radiance = albedo).
-inline Scene SingleQuadScene(std::shared_ptr<const Texture> texture, double texel, double distance) {
+inline Scene SingleQuadScene(std::shared_ptr<const Texture> texture, double texel,
+                             double distance) {
   Scene scene;
   scene.ambient = 1.0;
   Quad q;

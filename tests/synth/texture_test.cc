@@ -1,6 +1,7 @@
 #include "dfslam/synth/texture.h"
 
 #include <gtest/gtest.h>
+
 #include <opencv2/core.hpp>
 
 #include "dfslam/util/error.h"

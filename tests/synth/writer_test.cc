@@ -1,12 +1,12 @@
 #include "dfslam/synth/writer.h"
 
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-
-#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 
 #include "dfslam/util/error.h"
 #include "testing/test_support.h"
@@ -56,7 +56,8 @@ TEST(Writer, TumLayoutIsComplete) {
   });
   EXPECT_EQ(last_progress, 6);
   const auto rgb = ReadRows(dir.File("rgb.txt")), depth = ReadRows(dir.File("depth.txt"));
-  const auto assoc = ReadRows(dir.File("associations.txt")), gt = ReadRows(dir.File("groundtruth.txt"));
+  const auto assoc = ReadRows(dir.File("associations.txt")),
+             gt = ReadRows(dir.File("groundtruth.txt"));
   ASSERT_EQ(rgb.size(), 6u);
   ASSERT_EQ(depth.size(), 6u);
   ASSERT_EQ(assoc.size(), 6u);
@@ -81,7 +82,8 @@ TEST(Writer, TumLayoutIsComplete) {
     const Rigid3d pose = seq.WorldFromCam(i);
     EXPECT_NEAR(std::stod(gt[i][1]), pose.translation.x(), 1e-8);
     EXPECT_NEAR(std::stod(gt[i][3]), pose.translation.z(), 1e-8);
-    const Eigen::Quaterniond q(std::stod(gt[i][7]), std::stod(gt[i][4]), std::stod(gt[i][5]), std::stod(gt[i][6]));
+    const Eigen::Quaterniond q(std::stod(gt[i][7]), std::stod(gt[i][4]), std::stod(gt[i][5]),
+                               std::stod(gt[i][6]));
     EXPECT_LT(RotationAngle(q.conjugate() * pose.rotation), 1e-7);
     const cv::Mat image = cv::imread(dir.File(rgb[i][1]), cv::IMREAD_UNCHANGED);
     const cv::Mat d = cv::imread(dir.File(depth[i][1]), cv::IMREAD_UNCHANGED);
@@ -143,18 +145,21 @@ TEST(Writer, EurocLayoutIsComplete) {
     EXPECT_EQ(gt[i][0], cam0[i][0]);
     const Rigid3d pose = seq.WorldFromCam(i);  // body = cam0
     EXPECT_NEAR(std::stod(gt[i][1]), pose.translation.x(), 1e-8);
-    const Eigen::Quaterniond q(std::stod(gt[i][4]), std::stod(gt[i][5]), std::stod(gt[i][6]), std::stod(gt[i][7]));
+    const Eigen::Quaterniond q(std::stod(gt[i][4]), std::stod(gt[i][5]), std::stod(gt[i][6]),
+                               std::stod(gt[i][7]));
     EXPECT_LT(RotationAngle(q.conjugate() * pose.rotation), 1e-7);
     const Eigen::Vector3d v(std::stod(gt[i][8]), std::stod(gt[i][9]), std::stod(gt[i][10]));
     EXPECT_LT((v - seq.motion().Velocity(spec.FrameTime(i))).norm(), 1e-6);
     for (const char* cam : {"cam0", "cam1"}) {
-      const cv::Mat image = cv::imread(dir.File(std::string("mav0/") + cam + "/data/" + cam0[i][1]), cv::IMREAD_UNCHANGED);
+      const cv::Mat image = cv::imread(dir.File(std::string("mav0/") + cam + "/data/" + cam0[i][1]),
+                                       cv::IMREAD_UNCHANGED);
       ASSERT_EQ(image.type(), CV_8UC1) << cam;
       ASSERT_EQ(image.size(), cv::Size(752, 480)) << cam;
     }
   }
   for (const char* cam : {"cam0", "cam1"}) {
-    cv::FileStorage sensor(dir.File(std::string("mav0/") + cam + "/sensor.yaml"), cv::FileStorage::READ);
+    cv::FileStorage sensor(dir.File(std::string("mav0/") + cam + "/sensor.yaml"),
+                           cv::FileStorage::READ);
     ASSERT_TRUE(sensor.isOpened()) << cam;
     std::vector<double> t_bs, intrinsics, distortion, resolution;
     sensor["T_BS"]["data"] >> t_bs;

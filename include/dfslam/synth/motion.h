@@ -12,12 +12,11 @@
 #ifndef DFSLAM_SYNTH_MOTION_H_
 #define DFSLAM_SYNTH_MOTION_H_
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "dfslam/geometry/rigid3.h"
 #include "dfslam/synth/scene.h"
@@ -42,8 +41,8 @@ struct MotionOptions {
   double shake_rotation = 0.004;     // RMS of the rotational shake per axis (radians)
   double shake_min_hz = 1.0;         // band of the shake
   double shake_max_hz = 8.0;
-  double loop_fraction = 0.9;        // kLoop: the loop closes at this fraction of the duration
-  double eye_height = 1.35;          // preferred camera height (clamped into the free space)
+  double loop_fraction = 0.9;  // kLoop: the loop closes at this fraction of the duration
+  double eye_height = 1.35;    // preferred camera height (clamped into the free space)
   bool Check(std::string* why) const;
 };
 
@@ -67,7 +66,8 @@ class CameraMotion {
  public:
   // `duration`: length of the sequence in seconds (the loop / corridor are scaled to it).
   // Throws InvalidArgument for invalid options or an empty free space.
-  CameraMotion(const MotionOptions& options, const AlignedBox& free_space, double duration, uint64_t seed);
+  CameraMotion(const MotionOptions& options, const AlignedBox& free_space, double duration,
+               uint64_t seed);
 
   // Pose of the camera at time t (seconds from the start; any real t is valid).
   Rigid3d WorldFromCam(double t) const;
@@ -81,8 +81,8 @@ class CameraMotion {
   Eigen::Matrix3d BaseRotation(double t) const;  // look direction from yaw / pitch / roll
 
   double duration_ = 0.0;
-  std::array<SineSum, 3> path_;   // x, y, z of the low-frequency path plus the positional shake
-  SineSum yaw_, pitch_, roll_;    // radians; yaw about world z from +x, pitch up positive
+  std::array<SineSum, 3> path_;  // x, y, z of the low-frequency path plus the positional shake
+  SineSum yaw_, pitch_, roll_;   // radians; yaw about world z from +x, pitch up positive
   std::array<SineSum, 3> shake_rotation_;  // rotation vector in the camera frame (radians)
 };
 

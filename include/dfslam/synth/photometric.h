@@ -15,12 +15,11 @@
 #ifndef DFSLAM_SYNTH_PHOTOMETRIC_H_
 #define DFSLAM_SYNTH_PHOTOMETRIC_H_
 
+#include <Eigen/Core>
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <opencv2/core.hpp>
 
 namespace dfslam::synth {
 
@@ -45,8 +44,8 @@ struct PhotometricOptions {
 
 // Exposure state at one instant.
 struct Exposure {
-  double gain = 1.0;                             // multiplies 255 * radiance
-  double offset = 0.0;                           // DN added
+  double gain = 1.0;                                   // multiplies 255 * radiance
+  double offset = 0.0;                                 // DN added
   Eigen::Vector2d gradient = Eigen::Vector2d::Zero();  // per image width, along x and y
 };
 
@@ -62,7 +61,8 @@ class PhotometricModel {
   const PhotometricOptions& options() const { return options_; }
 
   // Radiance (CV_32FC1 or CV_32FC3) -> 8-bit image (CV_8UC1 or CV_8UC3, same channel order) of
-  // the frame at time t. `noise_seed` decides the noise pattern (deterministic, thread-independent).
+  // the frame at time t. `noise_seed` decides the noise pattern (deterministic,
+  // thread-independent).
   cv::Mat Apply(const cv::Mat& radiance, double t, double cx, double cy, uint64_t noise_seed,
                 int num_threads = 2) const;
 

@@ -5,20 +5,19 @@
 #ifndef DFSLAM_SYNTH_REALISM_H_
 #define DFSLAM_SYNTH_REALISM_H_
 
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 namespace dfslam::synth {
 
 struct ImageStatistics {
-  int fast20 = 0;            // cv::FAST corners, threshold 20, non-max suppression, whole image
-  int fast7 = 0;             // the same at threshold 7
-  double gradient_p50 = 0.0; // percentiles of the 3x3 Sobel gradient magnitude (8-bit units)
+  int fast20 = 0;             // cv::FAST corners, threshold 20, non-max suppression, whole image
+  int fast7 = 0;              // the same at threshold 7
+  double gradient_p50 = 0.0;  // percentiles of the 3x3 Sobel gradient magnitude (8-bit units)
   double gradient_p90 = 0.0;
   double gradient_p99 = 0.0;
-  double mean = 0.0;         // intensity mean and standard deviation
+  double mean = 0.0;  // intensity mean and standard deviation
   double stddev = 0.0;
 };
 

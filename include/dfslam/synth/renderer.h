@@ -14,10 +14,9 @@
 #ifndef DFSLAM_SYNTH_RENDERER_H_
 #define DFSLAM_SYNTH_RENDERER_H_
 
-#include <string>
-
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <string>
 
 #include "dfslam/geometry/camera.h"
 #include "dfslam/geometry/rigid3.h"
@@ -43,8 +42,8 @@ struct RenderedView {
 // What a ray hits.
 struct RayHit {
   bool valid = false;
-  int quad = -1;                                    // index into Scene::quads
-  double depth = 0.0;                               // z in the camera frame, metres
+  int quad = -1;       // index into Scene::quads
+  double depth = 0.0;  // z in the camera frame, metres
   Eigen::Vector3d point_in_world = Eigen::Vector3d::Zero();
   Eigen::Vector2d texel = Eigen::Vector2d::Zero();  // texture coordinates on the quad (texels)
 };
@@ -57,10 +56,12 @@ class Renderer {
 
   // Renders the view of `camera` at pose world_from_cam. Throws InvalidArgument for an invalid or
   // distorted camera. `with_depth` = false skips the depth image (e.g. motion-blur sub-frames).
-  RenderedView Render(const Camera& camera, const Rigid3d& world_from_cam, bool with_depth = true) const;
+  RenderedView Render(const Camera& camera, const Rigid3d& world_from_cam,
+                      bool with_depth = true) const;
 
   // The nearest surface hit by the ray through an (undistorted, sub-pixel) image coordinate.
-  RayHit CastRay(const Camera& camera, const Rigid3d& world_from_cam, const Eigen::Vector2d& pixel) const;
+  RayHit CastRay(const Camera& camera, const Rigid3d& world_from_cam,
+                 const Eigen::Vector2d& pixel) const;
 
   const Scene& scene() const { return scene_; }
   const RenderOptions& options() const { return options_; }

@@ -7,12 +7,11 @@
 #ifndef DFSLAM_SYNTH_SCENE_H_
 #define DFSLAM_SYNTH_SCENE_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "dfslam/synth/texture.h"
 
@@ -22,7 +21,7 @@ namespace dfslam::synth {
 // The texture's texel (i, j) covers a in [i, i+1) * texel_size, b in [j, j+1) * texel_size.
 // Quads are two-sided.
 struct Quad {
-  Eigen::Vector3d origin = Eigen::Vector3d::Zero();  // corner at texture coordinate (0, 0), world
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();   // corner at texture coordinate (0, 0), world
   Eigen::Vector3d axis_s = Eigen::Vector3d::UnitX();  // unit vector of the texture s axis, world
   Eigen::Vector3d axis_t = Eigen::Vector3d::UnitY();  // unit vector of the t axis, orthogonal to s
   double size_s = 1.0;                                // extent along axis_s, metres
@@ -55,8 +54,8 @@ struct Scene {
   std::vector<Quad> quads;
   std::vector<std::shared_ptr<const Texture>> textures;
   std::vector<PointLight> lights;
-  double ambient = 0.45;   // irradiance added everywhere
-  bool colour = false;     // textures have 3 channels (RGB) instead of 1
+  double ambient = 0.45;  // irradiance added everywhere
+  bool colour = false;    // textures have 3 channels (RGB) instead of 1
   // Region where a camera may move: at least SceneOptions::clearance from every quad.
   AlignedBox free_space;
   // The whole enclosure (inside of the walls).
@@ -75,16 +74,16 @@ enum class SceneType {
 
 struct SceneOptions {
   SceneType type = SceneType::kRoom;
-  bool colour = false;         // RGB textures (TUM-like) instead of gray (EuRoC-like)
-  double texel_size = 0.003;   // metres per texel of every procedural texture (2-4 mm)
+  bool colour = false;        // RGB textures (TUM-like) instead of gray (EuRoC-like)
+  double texel_size = 0.003;  // metres per texel of every procedural texture (2-4 mm)
   // Room: inside dimensions (x, y, z) in metres.
   Eigen::Vector3d room_size{6.0, 5.0, 2.7};
   // Corridor: length along x, width along y, height, in metres.
   Eigen::Vector3d corridor_size{22.0, 2.6, 2.7};
   double corridor_panel_length = 3.5;  // walls are split into panels with their own texture
-  int num_objects = 10;        // boxes / blocks / tables (room) or cabinets / pillars (corridor)
-  double clearance = 0.6;      // free_space keeps this distance from all geometry (metres)
-  double contrast_scale = 1.0; // multiplies the contrast of every procedural texture
+  int num_objects = 10;         // boxes / blocks / tables (room) or cabinets / pillars (corridor)
+  double clearance = 0.6;       // free_space keeps this distance from all geometry (metres)
+  double contrast_scale = 1.0;  // multiplies the contrast of every procedural texture
   // Optional image files mapped onto surfaces instead of procedural textures (each image is
   // resized to cover one whole surface; surfaces beyond the list stay procedural).
   std::vector<std::string> texture_images;

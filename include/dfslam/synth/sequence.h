@@ -15,10 +15,9 @@
 #include <algorithm>
 #include <cstdint>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "dfslam/geometry/camera.h"
 #include "dfslam/geometry/rigid3.h"
@@ -39,17 +38,17 @@ enum class DatasetLayout {
 const char* DatasetLayoutName(DatasetLayout layout);  // "tum" / "euroc"
 
 struct SequenceSpec {
-  std::string name = "custom";     // written into the headers of the output files
-  uint64_t seed = 1;               // decides scene, textures, trajectory, exposure and noise
+  std::string name = "custom";  // written into the headers of the output files
+  uint64_t seed = 1;            // decides scene, textures, trajectory, exposure and noise
   DatasetLayout layout = DatasetLayout::kTum;
   int num_frames = 300;
-  double rate_hz = 30.0;           // frames per second
+  double rate_hz = 30.0;  // frames per second
   // The rendered (left) camera: undistorted pinhole. bf > 0 with stereo = true renders a right
   // camera shifted by the baseline bf / fx along the camera x axis; for RGB-D bf is the virtual
   // baseline written to the settings (ORB-SLAM2's Camera.bf), and depth_map_factor the depth scale.
   Camera camera;
-  bool stereo = false;             // render the right image too
-  bool write_depth = true;         // write depth images (always in the TUM layout)
+  bool stereo = false;      // render the right image too
+  bool write_depth = true;  // write depth images (always in the TUM layout)
   SceneOptions scene;
   MotionOptions motion;
   PhotometricOptions photometric;
@@ -76,7 +75,7 @@ struct SequenceSpec {
 };
 
 // The camera models of the suite (exact values in docs/synth.md).
-Camera TumCamera();    // 640 x 480, fx = fy = 525, cx = 319.5, cy = 239.5, bf = 40, depth factor 5000
+Camera TumCamera();  // 640 x 480, fx = fy = 525, cx = 319.5, cy = 239.5, bf = 40, depth factor 5000
 Camera EurocCamera();  // 752 x 480, fx = fy = 458, cx = 367.5, cy = 248.5, bf = 458 * 0.11
 
 // Names of the suite: tum_handheld, tum_loop, tum_rotation, tum_fast, tum_illumination,

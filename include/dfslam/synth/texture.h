@@ -8,12 +8,11 @@
 #ifndef DFSLAM_SYNTH_TEXTURE_H_
 #define DFSLAM_SYNTH_TEXTURE_H_
 
+#include <Eigen/Core>
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <opencv2/core.hpp>
 
 namespace dfslam::synth {
 
@@ -62,7 +61,8 @@ class Texture {
 //  - a dead-leaves layer: discs and rotated rectangles with radii from a 1/r^3 law in
 //    [min_radius, max_radius] painted back to front (scale-invariant, like natural images); a
 //    leaf's albedo deviates from the base by ~contrast for leaves larger than contrast_knee and by
-//    less (small_leaf_contrast * contrast) for small ones, as fine detail of real surfaces is subtle;
+//    less (small_leaf_contrast * contrast) for small ones, as fine detail of real surfaces is
+//    subtle;
 //  - multi-scale value noise (blotches, optionally stretched along s for a wood / brushed look)
 //    and a fine per-texel grain (paper, fabric, plaster);
 //  - sparse strong structure: framed decals (photo-like blobs, text-like marks, or plain dark /
@@ -70,30 +70,30 @@ class Texture {
 //    tape-like strips, skirting boards and doors, which give the few high-contrast edges and
 //    corners real rooms have.
 struct ProceduralTextureOptions {
-  int width = 512;                  // texels
-  int height = 512;                 // texels
-  bool colour = false;              // 3 channels (RGB) instead of 1
+  int width = 512;                       // texels
+  int height = 512;                      // texels
+  bool colour = false;                   // 3 channels (RGB) instead of 1
   Rgb base_colour{0.55f, 0.55f, 0.55f};  // mean albedo of the surface
-  float contrast = 0.12f;           // std of large leaves' albedo around the base
-  float small_leaf_contrast = 0.35f;// contrast factor of leaves much smaller than contrast_knee
-  float contrast_knee = 25.0f;      // leaf radius (texels) from which leaves get full contrast
-  float colour_variation = 0.1f;    // chroma of the leaves relative to their luminance deviation
-  float min_radius = 2.0f;          // smallest leaf radius (texels)
-  float max_radius = 120.0f;        // largest leaf radius (texels)
-  float coverage = 3.5f;            // painted leaf area / texture area (uncovered ~ exp(-coverage))
-  float square_fraction = 0.3f;     // fraction of leaves that are rotated rectangles (not discs)
-  float edge_softness = 0.6f;       // Gaussian blur of the leaf layer, texels (soft edges)
-  float noise_amplitude = 0.04f;    // multi-scale value-noise amplitude (std, albedo units)
-  float noise_finest_period = 4.0f; // period of the finest noise octave (texels)
-  float grain_stretch = 1.0f;       // >1 stretches the noise along s (wood / brushed look)
-  float grain_amplitude = 0.02f;    // per-texel grain (std, albedo units)
-  int num_decals = 0;               // framed decals: photo-like, text-like or plain boards
-  float decal_contrast = 0.25f;     // contrast of the photo-like decals
-  int num_strips = 0;               // tape-like strips (dark or bright, 1.5-5 cm wide)
+  float contrast = 0.12f;                // std of large leaves' albedo around the base
+  float small_leaf_contrast = 0.35f;  // contrast factor of leaves much smaller than contrast_knee
+  float contrast_knee = 25.0f;        // leaf radius (texels) from which leaves get full contrast
+  float colour_variation = 0.1f;      // chroma of the leaves relative to their luminance deviation
+  float min_radius = 2.0f;            // smallest leaf radius (texels)
+  float max_radius = 120.0f;          // largest leaf radius (texels)
+  float coverage = 3.5f;          // painted leaf area / texture area (uncovered ~ exp(-coverage))
+  float square_fraction = 0.3f;   // fraction of leaves that are rotated rectangles (not discs)
+  float edge_softness = 0.6f;     // Gaussian blur of the leaf layer, texels (soft edges)
+  float noise_amplitude = 0.04f;  // multi-scale value-noise amplitude (std, albedo units)
+  float noise_finest_period = 4.0f;  // period of the finest noise octave (texels)
+  float grain_stretch = 1.0f;        // >1 stretches the noise along s (wood / brushed look)
+  float grain_amplitude = 0.02f;     // per-texel grain (std, albedo units)
+  int num_decals = 0;                // framed decals: photo-like, text-like or plain boards
+  float decal_contrast = 0.25f;      // contrast of the photo-like decals
+  int num_strips = 0;                // tape-like strips (dark or bright, 1.5-5 cm wide)
   // Wall features, along the bottom edge of the texture (row 0 = t = 0 = floor level):
-  int skirting_height = 0;          // a uniform skirting board of this many texels (0: none)
-  int num_doors = 0;                // framed doors, 0.9 m x 2.05 m at texel_size (see door_scale)
-  float door_scale = 300.0f;        // door width in texels (height 2.28 x width)
+  int skirting_height = 0;    // a uniform skirting board of this many texels (0: none)
+  int num_doors = 0;          // framed doors, 0.9 m x 2.05 m at texel_size (see door_scale)
+  float door_scale = 300.0f;  // door width in texels (height 2.28 x width)
   bool Check(std::string* why) const;
 };
 

@@ -29,7 +29,8 @@ struct WriteOptions {
 // Renders all frames of `spec` and writes them in spec.layout under `folder` (created if needed),
 // with `settings.yaml` next to them. Throws FileError if the folder exists and is not empty (unless
 // options.overwrite) or on any write failure, InvalidArgument for an invalid spec or options.
-void RenderSequenceToFolder(const SequenceSpec& spec, const std::string& folder, const WriteOptions& options,
+void RenderSequenceToFolder(const SequenceSpec& spec, const std::string& folder,
+                            const WriteOptions& options,
                             const ProgressCallback& progress = nullptr);
 
 // ORB-SLAM2-format settings (%YAML:1.0) for the spec's camera: Camera.*, ThDepth, DepthMapFactor
@@ -38,8 +39,8 @@ void RenderSequenceToFolder(const SequenceSpec& spec, const std::string& folder,
 std::string MakeOrbSlamSettings(const SequenceSpec& spec);
 
 // EuRoC sensor.yaml of a rectified pinhole camera (distortion coefficients all zero).
-std::string MakeEurocSensorYaml(const Camera& camera, const Rigid3d& body_from_sensor, double rate_hz,
-                                const std::string& comment);
+std::string MakeEurocSensorYaml(const Camera& camera, const Rigid3d& body_from_sensor,
+                                double rate_hz, const std::string& comment);
 
 // TUM timestamp text of a nanosecond time: seconds with 6 decimals ("1305031102.175304").
 std::string FormatTumTimestamp(int64_t timestamp_ns);
