@@ -150,3 +150,68 @@ TEST(Map, ConcurrentReadersAndWriterSmoke) {
 
 }  // namespace
 }  // namespace dfslam
+
+namespace dfslam {
+namespace {
+
+// Keyframe culling (graph surgery) while readers walk the graph and the tree.
+TEST(Map, CullingWhileReadingKeepsTheTreeConsistent) {
+  Map map;
+  std::vector<std::shared_ptr<KeyFrame>> kfs;
+  for (int i = 0; i < 10; ++i) kfs.push_back(MakeKeyFrame(map, 1000, 40 + i));
+  int index = 0;
+  for (int i = 0; i < 10; ++i) {
+    for (int j = i + 1; j < std::min(10, i + 4); ++j) {
+      for (int c = 0; c < 20 + 5 * (j - i); ++c) {
+        auto p = map.NewMapPoint(Eigen::Vector3d(0, 0, 2), kfs[i]);
+        ASSERT_LT(index, 1000);  // one fresh keypoint index per point in every keyframe
+        for (int k : {i, j, (j + 1) % 10}) Associate(kfs[k], index, p);
+        ++index;
+        map.AddMapPoint(p);
+      }
+    }
+  }
+  for (const auto& kf : kfs) kf->UpdateConnections();
+  std::atomic<bool> stop{false};
+  std::atomic<long> visits{0};
+  auto reader = [&]() {
+    while (!stop.load()) {
+      for (const auto& kf : map.KeyFrames()) {
+        for (auto parent = kf->parent(); parent != nullptr; parent = parent->parent()) ++visits;
+        for (const auto& child : kf->Children()) visits += child->IsBad() ? 0 : 1;
+        for (const auto& other : kf->BestCovisibles(5)) visits += other->Weight(kf->id()) > 0;
+        visits += kf->TrackedMapPoints(2);
+      }
+    }
+  };
+  std::thread r1(reader), r2(reader);
+  for (int i : {3, 1, 5, 7, 2}) {
+    if (kfs[i]->SetBadFlag()) map.EraseKeyFrame(kfs[i]->id());
+    for (const auto& p : map.MapPoints()) {
+      if (p->IsBad()) map.EraseMapPoint(p->id());
+    }
+  }
+  stop = true;
+  r1.join();
+  r2.join();
+  EXPECT_GT(visits.load(), 0);
+  EXPECT_EQ(map.NumKeyFrames(), 5u);
+  for (const auto& kf : map.KeyFrames()) {
+    EXPECT_FALSE(kf->IsBad());
+    const auto parent = kf->parent();
+    if (kf->id() == 0) {
+      EXPECT_EQ(parent, nullptr);
+      continue;
+    }
+    ASSERT_NE(parent, nullptr) << kf->id();
+    EXPECT_FALSE(parent->IsBad()) << kf->id();
+    EXPECT_TRUE(parent->HasChild(kf->id())) << kf->id();
+    for (const auto& other : kf->ConnectedKeyFrames()) EXPECT_FALSE(other->IsBad());
+  }
+  for (const auto& p : map.MapPoints()) {
+    for (const auto& obs : p->Observations()) EXPECT_FALSE(obs.keyframe->IsBad());
+  }
+}
+
+}  // namespace
+}  // namespace dfslam
