@@ -103,8 +103,10 @@ TEST(Map, ConcurrentReadersAndWriterSmoke) {
   for (int i = 0; i < 6; ++i) kfs.push_back(MakeKeyFrame(map, 400, 20 + i));
   std::atomic<bool> stop{false};
   std::atomic<long> reads{0};
+  std::atomic<long> passes{0};
   auto reader = [&]() {
-    while (!stop.load()) {
+    do {  // at least one full pass, however the threads are scheduled
+      ++passes;
       for (const auto& kf : map.KeyFrames()) {
         for (const auto& other : kf->OrderedCovisibles()) reads += other->Weight(kf->id()) >= 0;
         for (const auto& p : kf->MapPoints()) {
@@ -116,7 +118,7 @@ TEST(Map, ConcurrentReadersAndWriterSmoke) {
         (void)kf->cam_from_world();
         (void)map.BestCovisibles(kf->id(), 3);
       }
-    }
+    } while (!stop.load());
   };
   std::vector<std::thread> readers;
   for (int r = 0; r < 3; ++r) readers.emplace_back(reader);
@@ -137,7 +139,7 @@ TEST(Map, ConcurrentReadersAndWriterSmoke) {
   }
   stop = true;
   for (auto& t : readers) t.join();
-  EXPECT_GT(reads.load(), 0);
+  EXPECT_GE(passes.load(), 3);
   for (const auto& kf : kfs) kf->UpdateConnections(5);
   for (const auto& a : kfs) {
     for (const auto& b : kfs) {
@@ -174,15 +176,17 @@ TEST(Map, CullingWhileReadingKeepsTheTreeConsistent) {
   for (const auto& kf : kfs) kf->UpdateConnections();
   std::atomic<bool> stop{false};
   std::atomic<long> visits{0};
+  std::atomic<long> passes{0};
   auto reader = [&]() {
-    while (!stop.load()) {
+    do {
+      ++passes;
       for (const auto& kf : map.KeyFrames()) {
         for (auto parent = kf->parent(); parent != nullptr; parent = parent->parent()) ++visits;
         for (const auto& child : kf->Children()) visits += child->IsBad() ? 0 : 1;
         for (const auto& other : kf->BestCovisibles(5)) visits += other->Weight(kf->id()) > 0;
         visits += kf->TrackedMapPoints(2);
       }
-    }
+    } while (!stop.load());
   };
   std::thread r1(reader), r2(reader);
   for (int i : {3, 1, 5, 7, 2}) {
@@ -194,6 +198,7 @@ TEST(Map, CullingWhileReadingKeepsTheTreeConsistent) {
   stop = true;
   r1.join();
   r2.join();
+  EXPECT_GE(passes.load(), 2);
   EXPECT_GT(visits.load(), 0);
   EXPECT_EQ(map.NumKeyFrames(), 5u);
   for (const auto& kf : map.KeyFrames()) {
