@@ -99,7 +99,7 @@ void CutPatch(const cv::Mat& gray, double x, double y, double angle_deg, double 
   for (int i = 0; i < kPatchSize; ++i) {
     double px = origin_x + i * dv_x;
     double py = origin_y + i * dv_y;
-    uint8_t* row = out + i * kPatchSize;
+    uint8_t* row = out + static_cast<ptrdiff_t>(i) * kPatchSize;
     if (inside) {
       for (int j = 0; j < kPatchSize; ++j, px += du_x, py += du_y) {
         row[j] = RoundToByte(SampleInside(gray, px, py));

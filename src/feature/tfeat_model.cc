@@ -75,7 +75,7 @@ class TFeatChecker {
 
   // Integer-list attribute, or `fallback` when absent.
   std::vector<int64_t> Ints(const onnx::Node& n, const char* name,
-                            std::vector<int64_t> fallback) const {
+                            const std::vector<int64_t>& fallback) const {
     const onnx::Attribute* a = n.FindAttribute(name);
     return a == nullptr ? fallback : a->ints;
   }

@@ -68,7 +68,7 @@ bool CpuSupports(TFeatIsa isa) {
 PackedWeights Pack(const TFeatWeights& w, int fc_block) {
   PackedWeights p;
   p.fc_block = fc_block;
-  p.conv1_w = AllocateAligned(kConv1Taps * kC1);
+  p.conv1_w = AllocateAligned(static_cast<size_t>(kConv1Taps) * kC1);
   for (int c = 0; c < kC1; ++c) {
     for (int k = 0; k < kConv1Taps; ++k)
       p.conv1_w[k * kC1 + c] = w.conv1_weight[c * kConv1Taps + k];
@@ -76,7 +76,7 @@ PackedWeights Pack(const TFeatWeights& w, int fc_block) {
   p.conv1_b = AllocateAligned(kC1);
   std::copy(w.conv1_bias.begin(), w.conv1_bias.end(), p.conv1_b.get());
   // conv2: ONNX [co][ci][ky][kx] -> [(ky*6 + kx)*32 + ci][co].
-  p.conv2_w = AllocateAligned(kConv2K * kC2);
+  p.conv2_w = AllocateAligned(static_cast<size_t>(kConv2K) * kC2);
   for (int co = 0; co < kC2; ++co) {
     for (int ci = 0; ci < kC1; ++ci) {
       for (int t = 0; t < 36; ++t) {
@@ -93,7 +93,8 @@ PackedWeights Pack(const TFeatWeights& w, int fc_block) {
       for (int pix = 0; pix < kConv2Pixels; ++pix) {
         const size_t q = static_cast<size_t>(pix) * kC2 + c;
         p.fc_w[(static_cast<size_t>(o / fc_block) * kFcIn + q) * fc_block + o % fc_block] =
-            w.fc_weight[static_cast<size_t>(o) * kFcIn + c * kConv2Pixels + pix];
+            w.fc_weight[static_cast<size_t>(o) * kFcIn + static_cast<size_t>(c) * kConv2Pixels +
+                        pix];
       }
     }
   }
@@ -104,9 +105,10 @@ PackedWeights Pack(const TFeatWeights& w, int fc_block) {
 
 void CheckWeightSizes(const TFeatWeights& w) {
   const bool ok =
-      w.conv1_weight.size() == kConv1Taps * kC1 && w.conv1_bias.size() == kC1 &&
-      w.conv2_weight.size() == static_cast<size_t>(kConv2K) * kC2 && w.conv2_bias.size() == kC2 &&
-      w.fc_weight.size() == static_cast<size_t>(kFcIn) * kOut && w.fc_bias.size() == kOut;
+      w.conv1_weight.size() == static_cast<size_t>(kConv1Taps) * kC1 &&
+      w.conv1_bias.size() == kC1 && w.conv2_weight.size() == static_cast<size_t>(kConv2K) * kC2 &&
+      w.conv2_bias.size() == kC2 && w.fc_weight.size() == static_cast<size_t>(kFcIn) * kOut &&
+      w.fc_bias.size() == kOut;
   if (!ok) {
     throw ModelError(DescribeProblem(w.source, "", "TFeat weight arrays have the wrong sizes"));
   }

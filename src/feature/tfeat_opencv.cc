@@ -16,8 +16,9 @@ namespace {
 
 class OpenCvTFeatNetwork final : public TFeatNetwork {
  public:
-  OpenCvTFeatNetwork(cv::dnn::Net net, int num_threads, std::string path)
-      : net_(std::move(net)), num_threads_(num_threads), path_(std::move(path)) {}
+  // cv::dnn::Net is a reference-counted handle: copying it shares the network.
+  OpenCvTFeatNetwork(const cv::dnn::Net& net, int num_threads, std::string path)
+      : net_(net), num_threads_(num_threads), path_(std::move(path)) {}
 
   void Run(const float* input, int n, float* output) override {
     if (n <= 0) return;
@@ -78,7 +79,7 @@ std::unique_ptr<TFeatNetwork> CreateOpenCvTFeatNetwork(const std::string& model_
   }
   net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
   net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
-  return std::make_unique<OpenCvTFeatNetwork>(std::move(net), num_threads, model_path);
+  return std::make_unique<OpenCvTFeatNetwork>(net, num_threads, model_path);
 }
 
 }  // namespace dfslam
