@@ -20,7 +20,10 @@ namespace {
 
 using testing::MakeTexturedImage;
 
-TEST(OrbPattern, TableMatchesGenerator) {
+// The committed table is learned (rBRIEF, tools/dfslam_learn_orb_pattern.cc, docs/orb_pattern.md);
+// GenerateBriefPattern (BRIEF G II) stays available as the random baseline. Its output must stay
+// deterministic, and DFSLAM_PRINT_ORB_PATTERN=1 still prints it.
+TEST(OrbPattern, GeneratorIsDeterministicAndDiffersFromTheLearnedTable) {
   const std::vector<BriefPair> generated =
       GenerateBriefPattern(kOrbPatternSeed, kOrbPatternPairs, kOrbPatternRadius);
   ASSERT_EQ(generated.size(), static_cast<size_t>(kOrbPatternPairs));
@@ -31,24 +34,42 @@ TEST(OrbPattern, TableMatchesGenerator) {
     }
     std::printf("\n");
   }
+  const std::vector<BriefPair> again =
+      GenerateBriefPattern(kOrbPatternSeed, kOrbPatternPairs, kOrbPatternRadius);
+  // The first pairs of the seed's G II pattern (the table committed before the learned one).
+  EXPECT_EQ(std::make_tuple(generated[0].x1, generated[0].y1, generated[0].x2, generated[0].y2),
+            std::make_tuple(7, -10, 11, 5));
+  EXPECT_EQ(std::make_tuple(generated[1].x1, generated[1].y1, generated[1].x2, generated[1].y2),
+            std::make_tuple(1, -9, -2, 5));
   const auto& table = OrbPattern();
+  int same_as_table = 0;
   for (int i = 0; i < kOrbPatternPairs; ++i) {
-    EXPECT_EQ(std::make_tuple(table[i].x1, table[i].y1, table[i].x2, table[i].y2),
+    EXPECT_EQ(std::make_tuple(again[i].x1, again[i].y1, again[i].x2, again[i].y2),
               std::make_tuple(generated[i].x1, generated[i].y1, generated[i].x2, generated[i].y2))
         << "pair " << i;
+    same_as_table += table[i].x1 == generated[i].x1 && table[i].y1 == generated[i].y1 &&
+                     table[i].x2 == generated[i].x2 && table[i].y2 == generated[i].y2;
   }
+  EXPECT_LT(same_as_table, 5);
 }
 
-TEST(OrbPattern, GaussianInsideTheDiscAndDistinct) {
+TEST(OrbPattern, InsideTheDiscAndDistinctAndGeneratorGaussian) {
   const auto& table = OrbPattern();
   std::set<std::tuple<int, int, int, int>> seen;
-  double sum = 0.0, sum_sq = 0.0;
   for (const BriefPair& p : table) {
     EXPECT_LE(p.x1 * p.x1 + p.y1 * p.y1, kOrbPatternRadius * kOrbPatternRadius);
     EXPECT_LE(p.x2 * p.x2 + p.y2 * p.y2, kOrbPatternRadius * kOrbPatternRadius);
     EXPECT_FALSE(p.x1 == p.x2 && p.y1 == p.y2);
     EXPECT_TRUE(seen.insert({p.x1, p.y1, p.x2, p.y2}).second);
     EXPECT_EQ(seen.count({p.x2, p.y2, p.x1, p.y1}), 0u);
+  }
+  // The G II generator: Gaussian statistics, and another seed gives another pattern.
+  const std::vector<BriefPair> generated =
+      GenerateBriefPattern(kOrbPatternSeed, kOrbPatternPairs, kOrbPatternRadius);
+  double sum = 0.0, sum_sq = 0.0;
+  for (const BriefPair& p : generated) {
+    EXPECT_LE(p.x1 * p.x1 + p.y1 * p.y1, kOrbPatternRadius * kOrbPatternRadius);
+    EXPECT_LE(p.x2 * p.x2 + p.y2 * p.y2, kOrbPatternRadius * kOrbPatternRadius);
     for (int v : {p.x1, p.y1, p.x2, p.y2}) {
       sum += v;
       sum_sq += v * v;
@@ -60,12 +81,11 @@ TEST(OrbPattern, GaussianInsideTheDiscAndDistinct) {
   EXPECT_NEAR(mean, 0.0, 0.6);
   // sigma = 31 / 5 = 6.2, slightly less after rejecting the tails outside the disc.
   EXPECT_NEAR(sigma, 6.0, 0.5);
-  // Another seed gives another pattern.
   const std::vector<BriefPair> other = GenerateBriefPattern(kOrbPatternSeed + 1, 256, 15);
   int same = 0;
   for (int i = 0; i < 256; ++i) {
-    same += other[i].x1 == table[i].x1 && other[i].y1 == table[i].y1 &&
-            other[i].x2 == table[i].x2 && other[i].y2 == table[i].y2;
+    same += other[i].x1 == generated[i].x1 && other[i].y1 == generated[i].y1 &&
+            other[i].x2 == generated[i].x2 && other[i].y2 == generated[i].y2;
   }
   EXPECT_LT(same, 5);
 }
