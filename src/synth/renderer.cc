@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
@@ -11,6 +12,32 @@
 #include "synth/seed.h"
 
 namespace dfslam::synth {
+namespace internal {
+
+// Irradiance of one quad on a regular grid of nodes, for both sides.
+struct Lightmap {
+  int nx = 0, ny = 0;              // nodes along s and t
+  double texels_per_node_s = 1.0;  // node spacing in texels
+  double texels_per_node_t = 1.0;
+  std::vector<float> front, back;  // normal axis_s x axis_t, and its opposite; row-major (t, s)
+
+  double At(bool back_side, double s, double t) const {
+    const double gx = std::clamp(s / texels_per_node_s, 0.0, nx - 1.0);
+    const double gy = std::clamp(t / texels_per_node_t, 0.0, ny - 1.0);
+    const int x0 = std::min(static_cast<int>(gx), nx - 2),
+              y0 = std::min(static_cast<int>(gy), ny - 2);
+    const double ax = gx - x0, ay = gy - y0;
+    const float* m = (back_side ? back : front).data() + static_cast<size_t>(y0) * nx + x0;
+    return (1 - ay) * ((1 - ax) * m[0] + ax * m[1]) + ay * ((1 - ax) * m[nx] + ax * m[nx + 1]);
+  }
+};
+
+struct Lighting {
+  std::vector<Lightmap> maps;  // one per quad
+};
+
+}  // namespace internal
+
 namespace {
 
 using Eigen::Vector3d;
@@ -40,6 +67,7 @@ struct Frame {
   int width, height;
   std::vector<QuadView> quads;
   std::vector<LightView> lights;
+  const internal::Lighting* lighting = nullptr;  // precomputed irradiance, or null: exact
 };
 
 // Projected bounding box of the part of the quad in front of the near plane.
@@ -154,15 +182,19 @@ void Shade(const Scene& scene, const Frame& f, int qi, double xn, double yn, int
   tex.Sample(static_cast<float>(s), static_cast<float>(t), static_cast<float>(ds_du),
              static_cast<float>(dt_du), static_cast<float>(ds_dv), static_cast<float>(dt_dv),
              max_aniso, out);
-  // Lambertian irradiance with the normal facing the camera.
-  const Vector3d p(z * xn, z * yn, z);
-  const Vector3d n = nd > 0.0 ? Vector3d(-q.n) : q.n;
+  // Lambertian irradiance of the side facing the camera (nd > 0: the back of the quad).
   double e = scene.ambient;
-  for (const LightView& l : f.lights) {
-    const Vector3d d = l.position - p;
-    const double d2 = d.squaredNorm();
-    const double cos_theta = n.dot(d) / std::sqrt(std::max(d2, 1e-12));
-    if (cos_theta > 0.0) e += l.intensity * cos_theta / (d2 + l.falloff2);
+  if (f.lighting != nullptr) {
+    e = f.lighting->maps[qi].At(nd > 0.0, s, t);
+  } else {
+    const Vector3d p(z * xn, z * yn, z);
+    const Vector3d n = nd > 0.0 ? Vector3d(-q.n) : q.n;
+    for (const LightView& l : f.lights) {
+      const Vector3d d = l.position - p;
+      const double d2 = d.squaredNorm();
+      const double cos_theta = n.dot(d) / std::sqrt(std::max(d2, 1e-12));
+      if (cos_theta > 0.0) e += l.intensity * cos_theta / (d2 + l.falloff2);
+    }
   }
   for (int c = 0; c < tex.channels(); ++c) out[c] *= static_cast<float>(e);
 }
@@ -227,6 +259,28 @@ void ShadingPass(const Scene& scene, const Frame& f, const RenderOptions& o, con
   }
 }
 
+std::shared_ptr<const internal::Lighting> BuildLighting(const Scene& scene, double spacing) {
+  auto lighting = std::make_shared<internal::Lighting>();
+  for (const Quad& q : scene.quads) {
+    internal::Lightmap m;
+    m.nx = std::max(2, static_cast<int>(std::ceil(q.size_s / spacing)) + 1);
+    m.ny = std::max(2, static_cast<int>(std::ceil(q.size_t / spacing)) + 1);
+    m.texels_per_node_s = q.size_s / q.texel_size / (m.nx - 1);
+    m.texels_per_node_t = q.size_t / q.texel_size / (m.ny - 1);
+    const Vector3d n = q.Normal();
+    for (int j = 0; j < m.ny; ++j) {
+      for (int i = 0; i < m.nx; ++i) {
+        const Vector3d p = q.origin + (q.size_s * i / (m.nx - 1)) * q.axis_s +
+                           (q.size_t * j / (m.ny - 1)) * q.axis_t;
+        m.front.push_back(static_cast<float>(scene.Irradiance(p, n)));
+        m.back.push_back(static_cast<float>(scene.Irradiance(p, -n)));
+      }
+    }
+    lighting->maps.push_back(std::move(m));
+  }
+  return lighting;
+}
+
 void CheckCamera(const Camera& camera) {
   std::string why;
   if (!camera.Check(&why)) throw InvalidArgument("Renderer: invalid camera: " + why);
@@ -246,6 +300,9 @@ bool RenderOptions::Check(std::string* why) const {
   if (max_anisotropy < 1 || max_anisotropy > 32) return fail("max_anisotropy must be in [1, 32]");
   if (supersample < 1 || supersample > 8) return fail("supersample must be in [1, 8]");
   if (!(near_plane > 0.0)) return fail("near_plane must be > 0");
+  if (!(lightmap_spacing >= 0.0 && lightmap_spacing <= 1.0)) {
+    return fail("lightmap_spacing must be in [0, 1] m");
+  }
   return true;
 }
 
@@ -257,6 +314,7 @@ Renderer::Renderer(const Scene& scene, const RenderOptions& options)
     CHECK_GE(q.texture, 0);
     CHECK_LT(q.texture, static_cast<int>(scene.textures.size()));
   }
+  if (options.lightmap_spacing > 0.0) lighting_ = BuildLighting(scene, options.lightmap_spacing);
 }
 
 RenderedView Renderer::Render(const Camera& camera, const Rigid3d& world_from_cam,
@@ -272,7 +330,8 @@ RenderedView Renderer::Render(const Camera& camera, const Rigid3d& world_from_ca
     shading_cam.cx = (camera.cx + 0.5) * n - 0.5;
     shading_cam.cy = (camera.cy + 0.5) * n - 0.5;
   }
-  const Frame f = SetUp(scene_, shading_cam, world_from_cam, options_.near_plane);
+  Frame f = SetUp(scene_, shading_cam, world_from_cam, options_.near_plane);
+  f.lighting = lighting_.get();
   cv::Mat zbuf(f.height, f.width, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
   cv::Mat ids(f.height, f.width, CV_32S, cv::Scalar(-1));
   const int blocks = (f.height + kRowBlock - 1) / kRowBlock;

@@ -71,41 +71,53 @@ cv::Mat Texture::LevelImage(int level) const {
   return image;
 }
 
-void Texture::SampleBilinear(int level, float s, float t, float* out) const {
-  level = Clamp(level, 0, num_levels() - 1);
-  const Level& l = levels_[level];
-  const float scale = 1.0f / static_cast<float>(1 << level);
+namespace {
+
+// The sampling kernels, with the channel count known at compile time (the renderer's hot path).
+template <int C>
+inline void BilinearKernel(const uint8_t* data, int width, int height, float scale, float s,
+                           float t, float* out) {
   const float fs = s * scale - 0.5f, ft = t * scale - 0.5f;
   const float xf = std::floor(fs), yf = std::floor(ft);
   const float ax = fs - xf, ay = ft - yf;
   const int xi = static_cast<int>(xf), yi = static_cast<int>(yf);
-  const int x0 = Clamp(xi, 0, l.width - 1), x1 = Clamp(xi + 1, 0, l.width - 1);
-  const int y0 = Clamp(yi, 0, l.height - 1), y1 = Clamp(yi + 1, 0, l.height - 1);
-  const uint8_t* r0 = l.data.data() + static_cast<size_t>(y0) * l.width * channels_;
-  const uint8_t* r1 = l.data.data() + static_cast<size_t>(y1) * l.width * channels_;
+  const int x0 = Clamp(xi, 0, width - 1), x1 = Clamp(xi + 1, 0, width - 1);
+  const int y0 = Clamp(yi, 0, height - 1), y1 = Clamp(yi + 1, 0, height - 1);
+  const uint8_t* r0 = data + static_cast<size_t>(y0) * width * C;
+  const uint8_t* r1 = data + static_cast<size_t>(y1) * width * C;
   const float w00 = (1 - ax) * (1 - ay), w10 = ax * (1 - ay), w01 = (1 - ax) * ay, w11 = ax * ay;
-  for (int c = 0; c < channels_; ++c) {
-    out[c] = kInv255 * (w00 * r0[x0 * channels_ + c] + w10 * r0[x1 * channels_ + c] +
-                        w01 * r1[x0 * channels_ + c] + w11 * r1[x1 * channels_ + c]);
+  for (int c = 0; c < C; ++c) {
+    out[c] = kInv255 * (w00 * r0[x0 * C + c] + w10 * r0[x1 * C + c] + w01 * r1[x0 * C + c] +
+                        w11 * r1[x1 * C + c]);
   }
 }
 
-void Texture::SampleTrilinear(float s, float t, float lod, float* out) const {
+}  // namespace
+
+template <int C>
+inline void Texture::BilinearAt(int level, float s, float t, float* out) const {
+  const Level& l = levels_[level];
+  BilinearKernel<C>(l.data.data(), l.width, l.height, 1.0f / static_cast<float>(1 << level), s, t,
+                    out);
+}
+
+template <int C>
+inline void Texture::TrilinearAt(float s, float t, float lod, float* out) const {
   const float max_lod = static_cast<float>(num_levels() - 1);
   lod = std::clamp(lod, 0.0f, max_lod);
   const int l0 = static_cast<int>(lod);
   const float f = lod - static_cast<float>(l0);
-  SampleBilinear(l0, s, t, out);
+  BilinearAt<C>(l0, s, t, out);
   if (f > 1e-3f && l0 + 1 < num_levels()) {
-    float upper[3];
-    SampleBilinear(l0 + 1, s, t, upper);
-    for (int c = 0; c < channels_; ++c) out[c] += f * (upper[c] - out[c]);
+    float upper[C];
+    BilinearAt<C>(l0 + 1, s, t, upper);
+    for (int c = 0; c < C; ++c) out[c] += f * (upper[c] - out[c]);
   }
 }
 
-void Texture::Sample(float s, float t, float ds_dx, float dt_dx, float ds_dy, float dt_dy,
-                     int max_anisotropy, float* out) const {
-  DCHECK(!empty());
+template <int C>
+void Texture::SampleImpl(float s, float t, float ds_dx, float dt_dx, float ds_dy, float dt_dy,
+                         int max_anisotropy, float* out) const {
   const float len_x = std::sqrt(ds_dx * ds_dx + dt_dx * dt_dx);
   const float len_y = std::sqrt(ds_dy * ds_dy + dt_dy * dt_dy);
   const bool x_major = len_x >= len_y;
@@ -119,19 +131,38 @@ void Texture::Sample(float s, float t, float ds_dx, float dt_dx, float ds_dy, fl
   const float footprint = major / static_cast<float>(taps);
   const float lod = footprint > 1.0f ? std::log2(footprint) : 0.0f;
   if (taps == 1) {
-    SampleTrilinear(s, t, lod, out);
+    TrilinearAt<C>(s, t, lod, out);
     return;
   }
   const float ms = x_major ? ds_dx : ds_dy, mt = x_major ? dt_dx : dt_dy;
-  float acc[3] = {0.0f, 0.0f, 0.0f};
-  float tap[3];
+  float acc[C] = {};
+  float tap[C];
   for (int i = 0; i < taps; ++i) {
     const float a = (static_cast<float>(i) + 0.5f) / static_cast<float>(taps) - 0.5f;
-    SampleTrilinear(s + a * ms, t + a * mt, lod, tap);
-    for (int c = 0; c < channels_; ++c) acc[c] += tap[c];
+    TrilinearAt<C>(s + a * ms, t + a * mt, lod, tap);
+    for (int c = 0; c < C; ++c) acc[c] += tap[c];
   }
   const float inv = 1.0f / static_cast<float>(taps);
-  for (int c = 0; c < channels_; ++c) out[c] = acc[c] * inv;
+  for (int c = 0; c < C; ++c) out[c] = acc[c] * inv;
+}
+
+void Texture::SampleBilinear(int level, float s, float t, float* out) const {
+  level = Clamp(level, 0, num_levels() - 1);
+  if (channels_ == 1) {
+    BilinearAt<1>(level, s, t, out);
+  } else {
+    BilinearAt<3>(level, s, t, out);
+  }
+}
+
+void Texture::Sample(float s, float t, float ds_dx, float dt_dx, float ds_dy, float dt_dy,
+                     int max_anisotropy, float* out) const {
+  DCHECK(!empty());
+  if (channels_ == 1) {
+    SampleImpl<1>(s, t, ds_dx, dt_dx, ds_dy, dt_dy, max_anisotropy, out);
+  } else {
+    SampleImpl<3>(s, t, ds_dx, dt_dx, ds_dy, dt_dy, max_anisotropy, out);
+  }
 }
 
 bool ProceduralTextureOptions::Check(std::string* why) const {

@@ -214,3 +214,23 @@ TEST(Renderer, SupersamplingAgreesWithSingleSampling) {
 
 }  // namespace
 }  // namespace dfslam::synth
+
+namespace dfslam::synth {
+namespace {
+
+// The precomputed irradiance maps reproduce the per-pixel light evaluation closely.
+TEST(Renderer, LightmapsMatchExactLighting) {
+  const SyntheticSequence& seq = testing::CachedSequence("tum_handheld");
+  RenderOptions exact = seq.spec().render;
+  exact.lightmap_spacing = 0.0;
+  const Rigid3d pose = seq.WorldFromCam(11);
+  const RenderedView a = seq.renderer().Render(seq.spec().camera, pose);
+  const RenderedView b = Renderer(seq.scene(), exact).Render(seq.spec().camera, pose);
+  const double mean = cv::mean(b.radiance)[0];
+  const double diff = cv::norm(a.radiance, b.radiance, cv::NORM_L1) / (a.radiance.total() * 3);
+  EXPECT_LT(diff, 0.003 * mean);
+  EXPECT_LT(cv::norm(a.radiance, b.radiance, cv::NORM_INF), 0.02 * mean + 0.01);
+}
+
+}  // namespace
+}  // namespace dfslam::synth

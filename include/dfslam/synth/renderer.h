@@ -15,6 +15,7 @@
 #define DFSLAM_SYNTH_RENDERER_H_
 
 #include <Eigen/Core>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <string>
 
@@ -30,6 +31,9 @@ struct RenderOptions {
   int supersample = 1;            // N x N samples per pixel (box filter); 1 = off
   bool edge_antialiasing = true;  // 2x2 samples on pixels where the visible quad changes
   double near_plane = 0.02;       // metres; nearer intersections are ignored
+  // Spacing of the precomputed irradiance samples on every quad (bilinearly interpolated), metres;
+  // 0 evaluates the lights at every pixel (exact, slower with many lights).
+  double lightmap_spacing = 0.05;
   bool Check(std::string* why) const;
 };
 
@@ -49,6 +53,10 @@ struct RayHit {
 };
 
 // Holds a reference to the scene, which must outlive the renderer. Thread-safe (const).
+namespace internal {
+struct Lighting;  // per-quad irradiance maps (renderer.cc)
+}  // namespace internal
+
 class Renderer {
  public:
   // Throws InvalidArgument if the options are invalid.
@@ -69,6 +77,7 @@ class Renderer {
  private:
   const Scene& scene_;
   RenderOptions options_;
+  std::shared_ptr<const internal::Lighting> lighting_;  // null when lightmap_spacing == 0
 };
 
 }  // namespace dfslam::synth

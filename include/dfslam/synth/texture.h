@@ -49,7 +49,13 @@ class Texture {
     int height = 0;
     std::vector<uint8_t> data;  // row-major, channels_ values per texel
   };
-  void SampleTrilinear(float s, float t, float lod, float* out) const;
+  template <int C>
+  void BilinearAt(int level, float s, float t, float* out) const;
+  template <int C>
+  void TrilinearAt(float s, float t, float lod, float* out) const;
+  template <int C>
+  void SampleImpl(float s, float t, float ds_dx, float dt_dx, float ds_dy, float dt_dy,
+                  int max_anisotropy, float* out) const;
 
   int channels_ = 1;
   std::vector<Level> levels_;
