@@ -37,15 +37,15 @@ Frame::Frame(uint64_t index, double timestamp, SensorType sensor,
 Frame Frame::Monocular(uint64_t index, double timestamp, const Features& features,
                        const Camera& camera, const std::vector<double>& level_scales,
                        const FrameOptions& options) {
-  return Frame(index, timestamp, SensorType::kMonocular,
-               std::make_shared<const FrameFeatures>(features, camera, level_scales,
-                                                     std::vector<double>(),
-                                                     std::vector<double>(), options));
+  return Frame(
+      index, timestamp, SensorType::kMonocular,
+      std::make_shared<const FrameFeatures>(features, camera, level_scales, std::vector<double>(),
+                                            std::vector<double>(), options));
 }
 
-Frame Frame::Rgbd(uint64_t index, double timestamp, const Features& features,
-                  const Camera& camera, const std::vector<double>& level_scales,
-                  const cv::Mat& depth_image, const FrameOptions& options) {
+Frame Frame::Rgbd(uint64_t index, double timestamp, const Features& features, const Camera& camera,
+                  const std::vector<double>& level_scales, const cv::Mat& depth_image,
+                  const FrameOptions& options) {
   if (depth_image.type() != CV_16UC1 && depth_image.type() != CV_32FC1) {
     throw InvalidArgument(DescribeProblem("", "depth image", "must be CV_16UC1 or CV_32FC1"));
   }
@@ -72,9 +72,8 @@ Frame Frame::Rgbd(uint64_t index, double timestamp, const Features& features,
     if (depth[i] > 0.0) right_x[i] = camera.RightX(without_right.undistorted(i).pt.x, depth[i]);
   }
   return Frame(index, timestamp, SensorType::kRgbd,
-               std::make_shared<const FrameFeatures>(features, camera, level_scales,
-                                                     std::move(right_x), std::move(depth),
-                                                     options));
+               std::make_shared<const FrameFeatures>(
+                   features, camera, level_scales, std::move(right_x), std::move(depth), options));
 }
 
 Frame Frame::Stereo(uint64_t index, double timestamp, const Features& features,
@@ -91,9 +90,8 @@ Frame Frame::Stereo(uint64_t index, double timestamp, const Features& features,
     if (!(depth[i] > 0.0) || !(right_x[i] >= 0.0)) depth[i] = right_x[i] = -1.0;
   }
   return Frame(index, timestamp, SensorType::kStereo,
-               std::make_shared<const FrameFeatures>(features, camera, level_scales,
-                                                     std::move(right_x), std::move(depth),
-                                                     options));
+               std::make_shared<const FrameFeatures>(
+                   features, camera, level_scales, std::move(right_x), std::move(depth), options));
 }
 
 void Frame::SetPose(const Rigid3d& cam_from_world) {

@@ -41,9 +41,9 @@ ImageBounds UndistortedBounds(const Camera& camera) {
 std::vector<double> MeasurementsOrNone(std::vector<double> values, size_t n, const char* name) {
   if (values.empty()) return std::vector<double>(n, -1.0);
   if (values.size() != n) {
-    throw InvalidArgument(DescribeProblem("", name, "has " + std::to_string(values.size()) +
-                                                        " entries for " + std::to_string(n) +
-                                                        " keypoints"));
+    throw InvalidArgument(DescribeProblem("", name,
+                                          "has " + std::to_string(values.size()) + " entries for " +
+                                              std::to_string(n) + " keypoints"));
   }
   for (double& v : values) {
     if (!(v > 0.0) || !std::isfinite(v)) v = -1.0;
@@ -68,19 +68,18 @@ FrameFeatures::FrameFeatures(const Features& features, const Camera& camera,
   }
   const size_t n = keypoints_.size();
   if (static_cast<size_t>(descriptors_.size()) != n) {
-    throw InvalidArgument(DescribeProblem("", "descriptors", "have " +
-                                                                 std::to_string(descriptors_.size()) +
-                                                                 " rows for " + std::to_string(n) +
-                                                                 " keypoints"));
+    throw InvalidArgument(DescribeProblem("", "descriptors",
+                                          "have " + std::to_string(descriptors_.size()) +
+                                              " rows for " + std::to_string(n) + " keypoints"));
   }
   depth_ = MeasurementsOrNone(std::move(depth), n, "depth");
   // A right coordinate exists exactly where the depth does; it may be negative (the virtual
   // right camera of a near RGB-D point), so it is copied, not filtered.
   if (right_x.empty()) right_x.assign(n, -1.0);
   if (right_x.size() != n) {
-    throw InvalidArgument(DescribeProblem("", "right_x", "has " + std::to_string(right_x.size()) +
-                                                              " entries for " + std::to_string(n) +
-                                                              " keypoints"));
+    throw InvalidArgument(DescribeProblem("", "right_x",
+                                          "has " + std::to_string(right_x.size()) +
+                                              " entries for " + std::to_string(n) + " keypoints"));
   }
   right_x_ = std::move(right_x);
   for (size_t i = 0; i < n; ++i) {
@@ -94,14 +93,12 @@ FrameFeatures::FrameFeatures(const Features& features, const Camera& camera,
   for (size_t i = 0; i < n; ++i) {
     const int octave = keypoints_[i].octave;
     if (octave < 0 || octave >= num_levels()) {
-      throw InvalidArgument(DescribeProblem("", "keypoints", "octave " + std::to_string(octave) +
-                                                                 " outside the " +
-                                                                 std::to_string(num_levels()) +
-                                                                 " pyramid levels"));
+      throw InvalidArgument(DescribeProblem("", "keypoints",
+                                            "octave " + std::to_string(octave) + " outside the " +
+                                                std::to_string(num_levels()) + " pyramid levels"));
     }
     if (distorted) {
-      const Eigen::Vector2d u =
-          camera_.UndistortPixel({keypoints_[i].pt.x, keypoints_[i].pt.y});
+      const Eigen::Vector2d u = camera_.UndistortPixel({keypoints_[i].pt.x, keypoints_[i].pt.y});
       undistorted_[i].pt = cv::Point2f(static_cast<float>(u.x()), static_cast<float>(u.y()));
     }
   }
@@ -132,10 +129,14 @@ bool FrameFeatures::CellOf(const cv::KeyPoint& kp, int* col, int* row) const {
 std::vector<int> FrameFeatures::FeaturesInArea(double x, double y, double r, int min_level,
                                                int max_level) const {
   std::vector<int> found;
-  const int min_col = std::max(0, static_cast<int>(std::floor((x - r - bounds_.min_x) * cells_per_pixel_x_)));
-  const int max_col = std::min(grid_cols_ - 1, static_cast<int>(std::floor((x + r - bounds_.min_x) * cells_per_pixel_x_)));
-  const int min_row = std::max(0, static_cast<int>(std::floor((y - r - bounds_.min_y) * cells_per_pixel_y_)));
-  const int max_row = std::min(grid_rows_ - 1, static_cast<int>(std::floor((y + r - bounds_.min_y) * cells_per_pixel_y_)));
+  const int min_col =
+      std::max(0, static_cast<int>(std::floor((x - r - bounds_.min_x) * cells_per_pixel_x_)));
+  const int max_col = std::min(
+      grid_cols_ - 1, static_cast<int>(std::floor((x + r - bounds_.min_x) * cells_per_pixel_x_)));
+  const int min_row =
+      std::max(0, static_cast<int>(std::floor((y - r - bounds_.min_y) * cells_per_pixel_y_)));
+  const int max_row = std::min(
+      grid_rows_ - 1, static_cast<int>(std::floor((y + r - bounds_.min_y) * cells_per_pixel_y_)));
   if (min_col > max_col || min_row > max_row) return found;
   for (int row = min_row; row <= max_row; ++row) {
     for (int col = min_col; col <= max_col; ++col) {

@@ -46,7 +46,8 @@ template <class Distance>
 size_t MedoidOfRows(const std::vector<std::pair<const cv::Mat*, int>>& rows) {
   std::vector<const typename Distance::Element*> pointers;
   pointers.reserve(rows.size());
-  for (const auto& [mat, row] : rows) pointers.push_back(mat->template ptr<typename Distance::Element>(row));
+  for (const auto& [mat, row] : rows)
+    pointers.push_back(mat->template ptr<typename Distance::Element>(row));
   return MedoidIndex<Distance>(pointers);
 }
 
@@ -54,7 +55,9 @@ size_t MedoidOfRows(const std::vector<std::pair<const cv::Mat*, int>>& rows) {
 
 MapPoint::MapPoint(MapIdKey, MapPointId id, const Eigen::Vector3d& position_in_world,
                    const std::shared_ptr<KeyFrame>& reference)
-    : id_(id), first_keyframe_id_(reference->id()), position_(position_in_world),
+    : id_(id),
+      first_keyframe_id_(reference->id()),
+      position_(position_in_world),
       reference_(reference) {
   CHECK(reference != nullptr);
   const FrameFeatures& f = reference->features();

@@ -10,7 +10,8 @@ namespace {
 
 TEST(Bow, ComputedOnDemandAndCopiedIntoTheKeyFrame) {
   std::vector<Descriptors> images;
-  for (int i = 0; i < 4; ++i) images.push_back(map_testing::RandomFeatures(200, 100 + i).descriptors);
+  for (int i = 0; i < 4; ++i)
+    images.push_back(map_testing::RandomFeatures(200, 100 + i).descriptors);
   VocabularyTrainingOptions options;
   options.branching = 4;
   options.depth = 3;

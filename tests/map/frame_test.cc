@@ -1,8 +1,8 @@
 #include "dfslam/map/frame.h"
 
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include "dfslam/util/error.h"
 #include "map/map_test_support.h"
@@ -44,8 +44,8 @@ TEST(Frame, UndistortsKeypointsWithTheCamera) {
   const Features features = RandomFeatures(200, 2);
   const Frame frame = Frame::Monocular(0, 0.0, features, camera, TestScales());
   for (int i = 0; i < frame.size(); ++i) {
-    const Eigen::Vector2d u = camera.UndistortPixel(
-        {features.keypoints[i].pt.x, features.keypoints[i].pt.y});
+    const Eigen::Vector2d u =
+        camera.UndistortPixel({features.keypoints[i].pt.x, features.keypoints[i].pt.y});
     EXPECT_NEAR(frame.features().undistorted(i).pt.x, u.x(), 1e-3);
     EXPECT_NEAR(frame.features().undistorted(i).pt.y, u.y(), 1e-3);
     EXPECT_EQ(frame.features().undistorted(i).octave, features.keypoints[i].octave);
@@ -60,14 +60,15 @@ TEST(Frame, RgbdReadsDepthAndComputesVirtualRightCoordinate) {
   const Camera camera = TestCamera();
   cv::Mat depth(480, 640, CV_16UC1);
   for (int v = 0; v < 480; ++v) {
-    for (int u = 0; u < 640; ++u) depth.at<uint16_t>(v, u) = static_cast<uint16_t>(4000 + 20 * u + v);
+    for (int u = 0; u < 640; ++u)
+      depth.at<uint16_t>(v, u) = static_cast<uint16_t>(4000 + 20 * u + v);
   }
   depth.at<uint16_t>(100, 200) = 0;  // a hole
   Features features = RandomFeatures(4, 3);
   features.keypoints[0].pt = {10.0f, 20.0f};
-  features.keypoints[1].pt = {200.0f, 100.0f};   // the hole
+  features.keypoints[1].pt = {200.0f, 100.0f};  // the hole
   features.keypoints[2].pt = {639.0f, 479.0f};
-  features.keypoints[3].pt = {300.2f, 50.4f};    // rounds to (300, 50)
+  features.keypoints[3].pt = {300.2f, 50.4f};  // rounds to (300, 50)
   const Frame frame = Frame::Rgbd(1, 0.0, features, camera, TestScales(), depth);
   const FrameFeatures& f = frame.features();
   EXPECT_EQ(frame.sensor(), SensorType::kRgbd);
@@ -103,8 +104,9 @@ TEST(Frame, StereoTakesCallerMeasurementsAndUnprojects) {
   EXPECT_EQ(frame.features().depth(2), -1.0);
   EXPECT_EQ(frame.features().right_x(2), -1.0);
 
-  const Rigid3d cam_from_world(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized())),
-                               Eigen::Vector3d(0.5, -0.2, 1.0));
+  const Rigid3d cam_from_world(
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized())),
+      Eigen::Vector3d(0.5, -0.2, 1.0));
   frame.SetPose(cam_from_world);
   const auto point = frame.UnprojectStereo(0);
   ASSERT_TRUE(point.has_value());
@@ -148,8 +150,8 @@ std::vector<int> BruteForceArea(const FrameFeatures& f, double x, double y, doub
 
 TEST(Frame, GridAreaSearchEqualsBruteForce) {
   for (bool distorted : {false, true}) {
-    const Frame frame = Frame::Monocular(0, 0.0, RandomFeatures(3000, 6), TestCamera(distorted),
-                                         TestScales());
+    const Frame frame =
+        Frame::Monocular(0, 0.0, RandomFeatures(3000, 6), TestCamera(distorted), TestScales());
     const FrameFeatures& f = frame.features();
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> ux(-50.0, 690.0), uy(-50.0, 530.0), ur(0.5, 120.0);

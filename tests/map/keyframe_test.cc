@@ -1,8 +1,8 @@
 #include "dfslam/map/keyframe.h"
 
-#include <map>
-
 #include <gtest/gtest.h>
+
+#include <map>
 
 #include "dfslam/map/map.h"
 #include "dfslam/map/map_point.h"
@@ -71,8 +71,7 @@ TEST(KeyFrame, CovisibilityWeightsAndOrdering) {
   EXPECT_EQ(Ids(a->CovisiblesByWeight(19)), (std::vector<KeyFrameId>{b->id(), c->id()}));
   EXPECT_TRUE(a->CovisiblesByWeight(24).empty());
   // Connected (any weight) is wider than the edges.
-  EXPECT_EQ(Ids(b->ConnectedKeyFrames()),
-            (std::vector<KeyFrameId>{a->id(), c->id(), d->id()}));
+  EXPECT_EQ(Ids(b->ConnectedKeyFrames()), (std::vector<KeyFrameId>{a->id(), c->id(), d->id()}));
 
   // Map as the keyframe database's CovisibilityProvider.
   EXPECT_EQ(map.BestCovisibles(a->id(), 1), (std::vector<KeyFrameId>{b->id()}));
@@ -94,8 +93,8 @@ TEST(KeyFrame, SetBadFlagReparentsChildrenToBestCovisibleCandidate) {
   Map map;
   std::vector<std::shared_ptr<KeyFrame>> k;
   for (int i = 0; i < 5; ++i) {
-    k.push_back(MakeKeyFrame(map, 200, 10 + i,
-                             Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.1 * i, 0, 0))));
+    k.push_back(MakeKeyFrame(
+        map, 200, 10 + i, Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.1 * i, 0, 0))));
   }
   SceneBuilder scene(&map);
   scene.Share({k[0], k[1]}, 30);

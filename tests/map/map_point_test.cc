@@ -1,10 +1,10 @@
 #include "dfslam/map/map_point.h"
 
+#include <gtest/gtest.h>
+
 #include <bitset>
 #include <limits>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "dfslam/map/map.h"
 #include "map/map_test_support.h"
@@ -192,7 +192,8 @@ TEST(MapPoint, FrustumProjection) {
   EXPECT_FALSE(frame.ProjectInFrustum(*point, 0.5).has_value());
   // Seen along a ray at cos 0.3 to the mean normal, from distance 2 (inside the range).
   const Eigen::Vector3d n = point->normal().normalized();
-  const Eigen::Vector3d dir = 0.3 * n + std::sqrt(1.0 - 0.09) * n.cross(Eigen::Vector3d::UnitY()).normalized();
+  const Eigen::Vector3d dir =
+      0.3 * n + std::sqrt(1.0 - 0.09) * n.cross(Eigen::Vector3d::UnitY()).normalized();
   const Rigid3d world_from_side(Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), dir),
                                 position - 2.0 * dir);
   frame.SetPose(world_from_side.Inverse());
@@ -208,7 +209,8 @@ TEST(MapPoint, ObservationsReferenceAndBadFlag) {
   cv::Mat d(1, 32, CV_8UC1, cv::Scalar(0));
   std::vector<std::shared_ptr<KeyFrame>> kfs;
   for (int i = 0; i < 4; ++i) {
-    kfs.push_back(KeyFrameWithDescriptor(map, d, DescriptorType::kOrb, 0, Eigen::Vector3d(i, 0, 0)));
+    kfs.push_back(
+        KeyFrameWithDescriptor(map, d, DescriptorType::kOrb, 0, Eigen::Vector3d(i, 0, 0)));
   }
   auto point = map.NewMapPoint(Eigen::Vector3d(0, 0, 5), kfs[0]);
   for (const auto& kf : kfs) Associate(kf, 0, point);
@@ -242,7 +244,8 @@ TEST(MapPoint, ReplaceMovesObservationsAndCounters) {
   cv::Mat d(1, 32, CV_8UC1, cv::Scalar(0));
   std::vector<std::shared_ptr<KeyFrame>> kfs;
   for (int i = 0; i < 4; ++i) {
-    kfs.push_back(KeyFrameWithDescriptor(map, d, DescriptorType::kOrb, 0, Eigen::Vector3d(i, 0, 0)));
+    kfs.push_back(
+        KeyFrameWithDescriptor(map, d, DescriptorType::kOrb, 0, Eigen::Vector3d(i, 0, 0)));
   }
   auto old_point = map.NewMapPoint(Eigen::Vector3d(0, 0, 5), kfs[0]);
   auto new_point = map.NewMapPoint(Eigen::Vector3d(0, 0, 5.1), kfs[2]);

@@ -1,10 +1,10 @@
 #include "dfslam/map/map.h"
 
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <set>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "dfslam/vocabulary/keyframe_database.h"
 #include "map/map_test_support.h"
@@ -131,7 +131,8 @@ TEST(Map, ConcurrentReadersAndWriterSmoke) {
     p->ComputeDistinctiveDescriptor();
     p->UpdateNormalAndDepth();
     kfs[round % 6]->UpdateConnections(5);
-    kfs[round % 6]->SetPose(Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, 0.001 * round)));
+    kfs[round % 6]->SetPose(
+        Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, 0.001 * round)));
     if (round % 7 == 0) {
       p->SetBadFlag();
       map.EraseMapPoint(p->id());

@@ -59,8 +59,8 @@ inline Features RandomFeatures(int n, uint32_t seed, int levels = 8, int width =
 // A keyframe at `cam_from_world` over n random monocular features.
 inline std::shared_ptr<KeyFrame> MakeKeyFrame(Map& map, int n, uint32_t seed,
                                               const Rigid3d& cam_from_world = Rigid3d()) {
-  Frame frame = Frame::Monocular(seed, seed * 0.1, RandomFeatures(n, seed), TestCamera(),
-                                 TestScales());
+  Frame frame =
+      Frame::Monocular(seed, seed * 0.1, RandomFeatures(n, seed), TestCamera(), TestScales());
   frame.SetPose(cam_from_world);
   auto kf = map.NewKeyFrame(frame);
   map.AddKeyFrame(kf);

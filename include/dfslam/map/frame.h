@@ -19,13 +19,12 @@
 #ifndef DFSLAM_MAP_FRAME_H_
 #define DFSLAM_MAP_FRAME_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
-#include <opencv2/core.hpp>
 
 #include "dfslam/geometry/rigid3.h"
 #include "dfslam/map/frame_features.h"
@@ -41,11 +40,11 @@ class Vocabulary;
 // Where a map point falls in a frame, for the search by projection (ORB-SLAM2 isInFrustum's
 // mTrackProjX / mTrackProjXR / mTrackProjY / mnTrackScaleLevel / mTrackViewCos).
 struct FrustumProjection {
-  double u = 0.0;          // undistorted pixel x
-  double v = 0.0;          // undistorted pixel y
-  double right_u = -1.0;   // right-image x: u - bf / z for stereo and RGB-D, -1 for monocular
-  double depth = 0.0;      // z in the camera frame
-  double distance = 0.0;   // distance from the camera centre
+  double u = 0.0;            // undistorted pixel x
+  double v = 0.0;            // undistorted pixel y
+  double right_u = -1.0;     // right-image x: u - bf / z for stereo and RGB-D, -1 for monocular
+  double depth = 0.0;        // z in the camera frame
+  double distance = 0.0;     // distance from the camera centre
   double viewing_cos = 0.0;  // cos of the angle between the viewing ray and the mean normal
   int predicted_level = 0;   // MapPoint::PredictScale(distance)
 };

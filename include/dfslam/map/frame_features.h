@@ -12,12 +12,11 @@
 #ifndef DFSLAM_MAP_FRAME_FEATURES_H_
 #define DFSLAM_MAP_FRAME_FEATURES_H_
 
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <opencv2/core.hpp>
 
 #include "dfslam/feature/descriptors.h"
 #include "dfslam/feature/extractor.h"
@@ -42,9 +41,10 @@ struct ImageBounds {
 class FrameFeatures {
  public:
   // `right_x` and `depth` must be empty (monocular: all -1) or have one entry per keypoint;
-  // a depth <= 0 (or non-finite) means "no measurement" and sets both entries to -1. `level_scales[l]` = scale_factor^l, as the
-  // extractor reports it; every keypoint octave must be < level_scales.size(). Throws
-  // InvalidArgument for inconsistent sizes, an invalid camera or invalid options.
+  // a depth <= 0 (or non-finite) means "no measurement" and sets both entries to -1.
+  // `level_scales[l]` = scale_factor^l, as the extractor reports it; every keypoint octave must be
+  // < level_scales.size(). Throws InvalidArgument for inconsistent sizes, an invalid camera or
+  // invalid options.
   FrameFeatures(const Features& features, const Camera& camera, std::vector<double> level_scales,
                 std::vector<double> right_x, std::vector<double> depth,
                 const FrameOptions& options);

@@ -22,14 +22,13 @@
 #ifndef DFSLAM_MAP_KEYFRAME_H_
 #define DFSLAM_MAP_KEYFRAME_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "dfslam/geometry/rigid3.h"
 #include "dfslam/map/frame.h"

@@ -19,13 +19,12 @@
 #ifndef DFSLAM_MAP_MAP_H_
 #define DFSLAM_MAP_MAP_H_
 
+#include <Eigen/Core>
 #include <atomic>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "dfslam/map/frame.h"
 #include "dfslam/map/keyframe.h"
@@ -55,8 +54,8 @@ class Map : public CovisibilityProvider {
 
   std::shared_ptr<KeyFrame> GetKeyFrame(KeyFrameId id) const;  // null if absent
   std::shared_ptr<MapPoint> GetMapPoint(MapPointId id) const;  // null if absent
-  std::vector<std::shared_ptr<KeyFrame>> KeyFrames() const;  // ordered by id
-  std::vector<std::shared_ptr<MapPoint>> MapPoints() const;  // ordered by id
+  std::vector<std::shared_ptr<KeyFrame>> KeyFrames() const;    // ordered by id
+  std::vector<std::shared_ptr<MapPoint>> MapPoints() const;    // ordered by id
   size_t NumKeyFrames() const;
   size_t NumMapPoints() const;
   // Largest id of a keyframe ever added (kInvalidKeyFrameId before the first).

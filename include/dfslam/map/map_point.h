@@ -16,12 +16,11 @@
 #ifndef DFSLAM_MAP_MAP_POINT_H_
 #define DFSLAM_MAP_MAP_POINT_H_
 
+#include <Eigen/Core>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "dfslam/feature/descriptors.h"
 #include "dfslam/map/keyframe.h"
