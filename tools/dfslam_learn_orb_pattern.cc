@@ -31,6 +31,7 @@
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
+#include "dfslam_descbench.h"
 
 namespace dfslam {
 namespace {
@@ -70,6 +71,13 @@ evaluation (--eval, repeatable; no learning):
   median Hamming distance over all pairs of keypoints more than 32 px apart ("unrelated"), and the
   number of bits set in fewer than 20% or more than 80% of the descriptors ("unbalanced").
 
+matching (--match-hpatches DIR, repeatable, and/or --match-graf DIR; no learning):
+  dfslam_descbench's evaluation (same pairs, metrics and code: tools/dfslam_descbench.h) for the
+  compiled dfslam ORB and for OpenCV's ORB pattern (cv::ORB::compute) on the SAME dfslam
+  keypoints (OpenCV drops a few near the border); prints one summary row per descriptor.
+  --match-hpatches DIR  an HPatches sequence folder, or a folder of them
+  --match-graf DIR      the folder with graf1.png, graf3.png and H1to3p.xml
+
   -h, --help            this text
 )";
 
@@ -77,6 +85,8 @@ struct Args {
   std::string images;
   std::string out;
   std::vector<std::string> eval;
+  std::vector<std::string> match_hpatches;
+  std::string match_graf;
   int features = 1000;
   int max_keypoints = 40000;
   uint64_t seed = 20261212;
@@ -111,6 +121,10 @@ Args ParseArgs(int argc, char** argv) {
       a.out = value();
     } else if (flag == "--eval") {
       a.eval.push_back(value());
+    } else if (flag == "--match-hpatches") {
+      a.match_hpatches.push_back(value());
+    } else if (flag == "--match-graf") {
+      a.match_graf = value();
     } else if (flag == "--features") {
       a.features = static_cast<int>(number(10, 100000));
     } else if (flag == "--max-keypoints") {
@@ -131,8 +145,11 @@ Args ParseArgs(int argc, char** argv) {
       throw InvalidArgument("unknown option '" + flag + "' (see --help)");
     }
   }
-  if (a.eval.empty() && (a.images.empty() || a.out.empty())) {
-    throw InvalidArgument("give --images DIR and --out FILE, or --eval IMAGE (see --help)");
+  if (a.eval.empty() && a.match_hpatches.empty() && a.match_graf.empty() &&
+      (a.images.empty() || a.out.empty())) {
+    throw InvalidArgument(
+        "give --images DIR and --out FILE, --eval IMAGE, or --match-hpatches / --match-graf "
+        "(see --help)");
   }
   return a;
 }
@@ -481,6 +498,52 @@ void Evaluate(const Args& args) {
   }
 }
 
+// dfslam ORB (compiled table) and OpenCV's ORB on the same dfslam keypoints of one image.
+std::pair<descbench::DescribedImage, descbench::DescribedImage> DescribeBoth(const cv::Mat& grey,
+                                                                             int features) {
+  DetectorOptions options;
+  options.num_features = features;
+  const ImagePyramid pyramid(grey, options.pyramid);
+  descbench::DescribedImage ours, theirs;
+  ours.keypoints = KeypointDetector(options).Detect(pyramid);
+  ours.descriptors = OrbDescriptorComputer().Compute(pyramid, ours.keypoints).data;
+  ours.norm = cv::NORM_HAMMING;
+  theirs.keypoints = ours.keypoints;
+  theirs.norm = cv::NORM_HAMMING;
+  cv::ORB::create(features, static_cast<float>(options.pyramid.scale_factor),
+                  options.pyramid.num_levels)
+      ->compute(grey, theirs.keypoints, theirs.descriptors);
+  return {ours, theirs};
+}
+
+void Match(const Args& args) {
+  std::vector<descbench::ImagePair> pairs;
+  for (const std::string& dir : args.match_hpatches) {
+    for (descbench::ImagePair& p : descbench::LoadHPatches(dir)) pairs.push_back(std::move(p));
+  }
+  if (!args.match_graf.empty()) pairs.push_back(descbench::LoadGrafPair(args.match_graf));
+  std::vector<descbench::PairMetrics> ours, theirs;
+  for (const descbench::ImagePair& pair : pairs) {
+    const auto one = DescribeBoth(pair.gray1, args.features);
+    const auto two = DescribeBoth(pair.gray2, args.features);
+    ours.push_back(descbench::Evaluate(pair, one.first, two.first));
+    theirs.push_back(descbench::Evaluate(pair, one.second, two.second));
+    std::cerr << pair.name << ": correct " << ours.back().correct << " (dfslam) / "
+              << theirs.back().correct << " (OpenCV pattern)\n";
+  }
+  std::cout << "| ORB pattern | pairs | keypoints | matches | correct | precision | matching score "
+               "| H ok | median corner err [px] |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  for (const auto& [label, metrics] : {std::make_pair("dfslam (compiled)", &ours),
+                                       std::make_pair("OpenCV ORB, same keypoints", &theirs)}) {
+    const descbench::Summary s = descbench::Summarise(*metrics);
+    std::cout << std::fixed << "| " << label << " | " << s.pairs << " | " << std::setprecision(0)
+              << s.keypoints << " | " << std::setprecision(1) << s.matches << " | " << s.correct
+              << " | " << std::setprecision(3) << s.precision << " | " << s.matching_score << " | "
+              << std::setprecision(0) << 100.0 * s.homography_rate << "% | "
+              << std::setprecision(2) << s.median_corner_error << " |\n";
+  }
+}
+
 int Main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::string(argv[i]) == "-h" || std::string(argv[i]) == "--help") {
@@ -489,8 +552,9 @@ int Main(int argc, char** argv) {
     }
   }
   const Args args = ParseArgs(argc, argv);
-  if (!args.eval.empty()) {
-    Evaluate(args);
+  if (!args.eval.empty() || !args.match_hpatches.empty() || !args.match_graf.empty()) {
+    if (!args.eval.empty()) Evaluate(args);
+    if (!args.match_hpatches.empty() || !args.match_graf.empty()) Match(args);
     return 0;
   }
   const std::vector<cv::Point> points = DiscPoints();
