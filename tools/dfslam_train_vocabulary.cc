@@ -9,13 +9,12 @@
 #include <filesystem>
 #include <memory>
 #include <mutex>
-#include <string>
-#include <thread>
-#include <vector>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include "dfslam/feature/extractor.h"
 #include "dfslam/io/datasets.h"
@@ -73,8 +72,10 @@ evaluation (--evaluate FILE): frames every --frame-step of the one sequence give
 --keyframe-step-th of them is a keyframe. For each frame that has a keyframe within --radius
 metres and --max-angle degrees of viewing direction, among keyframes more than
 --exclude-seconds away in time (a revisit), the keyframes are ranked by L1 score; top-1 is
-correct when the best one is such a revisit keyframe. Needs the sequence's ground truth
-(TUM groundtruth.txt; EuRoC state_groundtruth_estimate0/data.csv with cam0's T_BS).
+correct when the best one is such a revisit keyframe (top-5: one of the best five). The score
+AUC is over every (frame, keyframe) pair more than --exclude-seconds apart: the chance that a
+revisit pair scores above a non-revisit pair. Needs the sequence's ground truth (TUM
+groundtruth.txt; EuRoC state_groundtruth_estimate0/data.csv with cam0's T_BS).
   --keyframe-step N     (default 5)     --radius M (default 0.5)     --max-angle DEG (default 30)
   --exclude-seconds S   (default 5)
 
@@ -154,30 +155,54 @@ bool ParseArgs(int argc, char** argv, Args* a) {
     }
     if (i + 1 >= argc) UsageError(flag + " needs a value or is unknown");
     const std::string v = argv[++i];
-    if (flag == "--images") a->image_dirs.push_back(v);
-    else if (flag == "--tum") a->tum_dirs.push_back(v);
-    else if (flag == "--euroc") a->euroc_dirs.push_back(v);
-    else if (flag == "--frame-step") a->frame_step = static_cast<int>(ParseInteger(flag, v, 1));
-    else if (flag == "--photo-views") a->photo_views = static_cast<int>(ParseInteger(flag, v, 0));
-    else if (flag == "--max-images") a->max_images = ParseInteger(flag, v, 0);
-    else if (flag == "--descriptor") a->descriptor = v;
-    else if (flag == "--model") a->model = v;
-    else if (flag == "--features") a->features = static_cast<int>(ParseInteger(flag, v, 1));
-    else if (flag == "--levels") a->levels = static_cast<int>(ParseInteger(flag, v, 1));
-    else if (flag == "--scale-factor") a->scale_factor = ParseNumber(flag, v, 1.0);
-    else if (flag == "--branching") a->tree.branching = static_cast<int>(ParseInteger(flag, v, 0));
-    else if (flag == "--depth") a->tree.depth = static_cast<int>(ParseInteger(flag, v, 0));
-    else if (flag == "--max-iterations") a->tree.max_iterations = static_cast<int>(ParseInteger(flag, v, 1));
-    else if (flag == "--max-descriptors") a->tree.max_cluster_descriptors = ParseInteger(flag, v, 0);
-    else if (flag == "--seed") a->tree.seed = static_cast<uint64_t>(ParseInteger(flag, v, 0));
-    else if (flag == "--threads") a->tree.num_threads = static_cast<int>(ParseInteger(flag, v, 0));
-    else if (flag == "--output") a->output = v;
-    else if (flag == "--evaluate") a->evaluate = v;
-    else if (flag == "--keyframe-step") a->keyframe_step = static_cast<int>(ParseInteger(flag, v, 1));
-    else if (flag == "--radius") a->radius = ParseNumber(flag, v, 0.0);
-    else if (flag == "--max-angle") a->max_angle = ParseNumber(flag, v, 0.0);
-    else if (flag == "--exclude-seconds") a->exclude_seconds = ParseNumber(flag, v, 0.0);
-    else UsageError("unknown option '" + flag + "'");
+    if (flag == "--images")
+      a->image_dirs.push_back(v);
+    else if (flag == "--tum")
+      a->tum_dirs.push_back(v);
+    else if (flag == "--euroc")
+      a->euroc_dirs.push_back(v);
+    else if (flag == "--frame-step")
+      a->frame_step = static_cast<int>(ParseInteger(flag, v, 1));
+    else if (flag == "--photo-views")
+      a->photo_views = static_cast<int>(ParseInteger(flag, v, 0));
+    else if (flag == "--max-images")
+      a->max_images = ParseInteger(flag, v, 0);
+    else if (flag == "--descriptor")
+      a->descriptor = v;
+    else if (flag == "--model")
+      a->model = v;
+    else if (flag == "--features")
+      a->features = static_cast<int>(ParseInteger(flag, v, 1));
+    else if (flag == "--levels")
+      a->levels = static_cast<int>(ParseInteger(flag, v, 1));
+    else if (flag == "--scale-factor")
+      a->scale_factor = ParseNumber(flag, v, 1.0);
+    else if (flag == "--branching")
+      a->tree.branching = static_cast<int>(ParseInteger(flag, v, 0));
+    else if (flag == "--depth")
+      a->tree.depth = static_cast<int>(ParseInteger(flag, v, 0));
+    else if (flag == "--max-iterations")
+      a->tree.max_iterations = static_cast<int>(ParseInteger(flag, v, 1));
+    else if (flag == "--max-descriptors")
+      a->tree.max_cluster_descriptors = ParseInteger(flag, v, 0);
+    else if (flag == "--seed")
+      a->tree.seed = static_cast<uint64_t>(ParseInteger(flag, v, 0));
+    else if (flag == "--threads")
+      a->tree.num_threads = static_cast<int>(ParseInteger(flag, v, 0));
+    else if (flag == "--output")
+      a->output = v;
+    else if (flag == "--evaluate")
+      a->evaluate = v;
+    else if (flag == "--keyframe-step")
+      a->keyframe_step = static_cast<int>(ParseInteger(flag, v, 1));
+    else if (flag == "--radius")
+      a->radius = ParseNumber(flag, v, 0.0);
+    else if (flag == "--max-angle")
+      a->max_angle = ParseNumber(flag, v, 0.0);
+    else if (flag == "--exclude-seconds")
+      a->exclude_seconds = ParseNumber(flag, v, 0.0);
+    else
+      UsageError("unknown option '" + flag + "'");
   }
   if (a->output.empty() == a->evaluate.empty()) {
     UsageError("give exactly one of --output FILE (train) and --evaluate FILE");
@@ -194,17 +219,19 @@ bool ParseArgs(int argc, char** argv, Args* a) {
 
 // One image to extract features from.
 struct ImageTask {
-  std::string path;                    // photograph (when reader is null)
+  std::string path;                       // photograph (when reader is null)
   const DatasetReader* reader = nullptr;  // or frame `frame` of a sequence
   size_t frame = 0;
-  int view = 0;                        // 0: the image as is; > 0: a random view of a photograph
+  int view = 0;  // 0: the image as is; > 0: a random view of a photograph
   double timestamp = 0.0;
 };
 
 bool IsImageFile(const std::filesystem::path& p) {
   std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  for (const char* known : {".png", ".jpg", ".jpeg", ".ppm", ".pgm", ".bmp", ".tif", ".tiff", ".webp"}) {
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  for (const char* known :
+       {".png", ".jpg", ".jpeg", ".ppm", ".pgm", ".bmp", ".tif", ".tiff", ".webp"}) {
     if (ext == known) return true;
   }
   return false;
@@ -214,7 +241,8 @@ std::vector<std::string> ListImages(const std::string& dir) {
   RequireDirectory(dir, "image folder");
   std::vector<std::string> files;
   for (const auto& entry : std::filesystem::recursive_directory_iterator(dir)) {
-    if (entry.is_regular_file() && IsImageFile(entry.path())) files.push_back(entry.path().string());
+    if (entry.is_regular_file() && IsImageFile(entry.path()))
+      files.push_back(entry.path().string());
   }
   std::sort(files.begin(), files.end());
   if (files.empty()) throw FileError(DescribeProblem(dir, "", "no images found"));
@@ -239,6 +267,15 @@ cv::Mat RandomView(const cv::Mat& gray, uint64_t seed) {
   return view;
 }
 
+// Stable across machines and folders: FNV-1a of the file name (not the path).
+uint64_t NameHash(const std::string& path) {
+  uint64_t h = 0xCBF29CE484222325ull;
+  for (unsigned char c : std::filesystem::path(path).filename().string()) {
+    h = (h ^ c) * 0x100000001B3ull;
+  }
+  return h;
+}
+
 cv::Mat LoadGray(const ImageTask& task, uint64_t seed) {
   cv::Mat image;
   if (task.reader != nullptr) {
@@ -250,7 +287,7 @@ cv::Mat LoadGray(const ImageTask& task, uint64_t seed) {
   if (image.channels() == 3) cv::cvtColor(image, image, cv::COLOR_BGR2GRAY);
   if (image.channels() == 4) cv::cvtColor(image, image, cv::COLOR_BGRA2GRAY);
   if (image.depth() != CV_8U) image.convertTo(image, CV_8U);
-  if (task.view > 0) image = RandomView(image, seed * 1000003u + std::hash<std::string>{}(task.path) + task.view);
+  if (task.view > 0) image = RandomView(image, seed * 1000003u + NameHash(task.path) + task.view);
   return image;
 }
 
@@ -307,8 +344,9 @@ FeatureExtractorOptions ExtractorOptions(const Args& a, int threads) {
 // one extractor whose network uses all threads.
 std::vector<Descriptors> ExtractAll(const std::vector<ImageTask>& tasks, const Args& a,
                                     ProgressBar* bar) {
-  const int threads = a.tree.num_threads > 0 ? a.tree.num_threads
-                                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = a.tree.num_threads > 0
+                          ? a.tree.num_threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const FeatureExtractorOptions options = ExtractorOptions(a, threads);
   const int workers = options.descriptor == DescriptorType::kTFeat ? 1 : threads;
   std::vector<Descriptors> result(tasks.size());
@@ -355,13 +393,15 @@ void AddSequenceTasks(const DatasetReader& reader, int step, std::vector<ImageTa
 int Train(const Args& a) {
   std::error_code ec;
   if (!a.overwrite && std::filesystem::exists(a.output, ec)) {
-    throw FileError(DescribeProblem(a.output, "", "already exists (pass --overwrite to replace it)"));
+    throw FileError(
+        DescribeProblem(a.output, "", "already exists (pass --overwrite to replace it)"));
   }
   std::vector<ImageTask> tasks;
   size_t photos = 0;
   for (const std::string& dir : a.image_dirs) {
     for (const std::string& path : ListImages(dir)) {
-      for (int view = 0; view <= a.photo_views; ++view) tasks.push_back({path, nullptr, 0, view, 0.0});
+      for (int view = 0; view <= a.photo_views; ++view)
+        tasks.push_back({path, nullptr, 0, view, 0.0});
       ++photos;
     }
   }
@@ -388,9 +428,10 @@ int Train(const Args& a) {
   const auto vocabulary = Vocabulary::Train(
       type, images, a.tree, [&bar](double f, const std::string& stage) { bar.Update(f, stage); });
   bar.Finish();
-  std::printf("trained k=%d L=%d in %.1f s (clustered %zu descriptors)\n", a.tree.branching,
-              a.tree.depth, timer.ElapsedSeconds(),
-              a.tree.max_cluster_descriptors ? std::min(total, a.tree.max_cluster_descriptors) : total);
+  std::printf(
+      "trained k=%d L=%d in %.1f s (clustered %zu descriptors)\n", a.tree.branching, a.tree.depth,
+      timer.ElapsedSeconds(),
+      a.tree.max_cluster_descriptors ? std::min(total, a.tree.max_cluster_descriptors) : total);
   vocabulary->Save(a.output, a.overwrite);
   timer.Restart();
   const auto loaded = Vocabulary::Load(a.output, type);
@@ -403,9 +444,10 @@ int Train(const Args& a) {
               std::pow(a.tree.branching, a.tree.depth), u.words_used);
   std::printf("leaf depth: min %d, mean %.2f, max %d\n", u.min_leaf_depth, u.mean_leaf_depth,
               u.max_leaf_depth);
-  std::printf("balance (word-histogram entropy / log(words)): %.3f; largest word: %zu "
-              "descriptors (mean %.1f)\n",
-              u.balance, u.max_word_count, u.words ? double(u.descriptors) / u.words : 0.0);
+  std::printf(
+      "balance (word-histogram entropy / log(words)): %.3f; largest word: %zu "
+      "descriptors (mean %.1f)\n",
+      u.balance, u.max_word_count, u.words ? double(u.descriptors) / u.words : 0.0);
   std::printf("distinct words per image: %.1f\n", u.mean_words_per_image);
   return 0;
 }
@@ -420,8 +462,9 @@ std::vector<bool> LookUpPoses(const std::vector<ImageTask>& tasks, const Traject
                                      [](const TimedPose& p, double t) { return p.timestamp < t; });
     const TimedPose* best = nullptr;
     if (it != truth.end()) best = &*it;
-    if (it != truth.begin() && (best == nullptr || std::abs((it - 1)->timestamp - tasks[i].timestamp) <
-                                                       std::abs(best->timestamp - tasks[i].timestamp))) {
+    if (it != truth.begin() &&
+        (best == nullptr || std::abs((it - 1)->timestamp - tasks[i].timestamp) <
+                                std::abs(best->timestamp - tasks[i].timestamp))) {
       best = &*(it - 1);
     }
     if (best != nullptr && std::abs(best->timestamp - tasks[i].timestamp) < 0.02) {
@@ -430,6 +473,30 @@ std::vector<bool> LookUpPoses(const std::vector<ImageTask>& tasks, const Traject
     }
   }
   return found;
+}
+
+// Probability that a random revisit pair scores above a random other pair (ties count half):
+// the area under the ROC curve of the score as a revisit detector.
+double ScoreAuc(std::vector<std::pair<double, bool>> pairs) {
+  std::sort(pairs.begin(), pairs.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  double rank_sum = 0.0;  // ranks (1-based, ties averaged) of the revisit pairs
+  size_t positives = 0;
+  for (size_t i = 0; i < pairs.size();) {
+    size_t j = i;
+    while (j < pairs.size() && pairs[j].first == pairs[i].first) ++j;
+    const double rank = 0.5 * (i + 1 + j);
+    for (size_t t = i; t < j; ++t) {
+      if (pairs[t].second) {
+        rank_sum += rank;
+        ++positives;
+      }
+    }
+    i = j;
+  }
+  const size_t negatives = pairs.size() - positives;
+  if (positives == 0 || negatives == 0) return 0.0;
+  return (rank_sum - 0.5 * positives * (positives + 1.0)) / (double(positives) * negatives);
 }
 
 Trajectory ReadGroundTruth(const DatasetReader& reader, bool tum) {
@@ -449,8 +516,8 @@ int Evaluate(const Args& a) {
   const DescriptorType type = *ParseDescriptorType(a.descriptor);
   Timer timer;
   const auto vocabulary = Vocabulary::Load(a.evaluate, type);
-  std::printf("loaded %s in %.1f ms: k=%d L=%d, %zu words\n", a.evaluate.c_str(),
-              timer.ElapsedMs(), vocabulary->branching(), vocabulary->depth(), vocabulary->size());
+  std::printf("loaded %s in %.1f ms: k=%d L=%d, %zu words\n", a.evaluate.c_str(), timer.ElapsedMs(),
+              vocabulary->branching(), vocabulary->depth(), vocabulary->size());
   const bool tum = !a.tum_dirs.empty();
   const auto reader = OpenSequence(tum ? a.tum_dirs[0] : a.euroc_dirs[0], tum);
   std::vector<ImageTask> tasks;
@@ -469,6 +536,7 @@ int Evaluate(const Args& a) {
   }
   const double cos_max_angle = std::cos(a.max_angle * M_PI / 180.0);
   int queries = 0, top1 = 0, top5 = 0;
+  std::vector<std::pair<double, bool>> pairs;  // every eligible (query, keyframe) pair
   for (size_t q = 0; q < tasks.size(); ++q) {
     if (!has_pose[q]) continue;
     std::vector<std::pair<double, bool>> ranked;  // (score, is a revisit)
@@ -482,6 +550,7 @@ int Evaluate(const Args& a) {
       any_revisit |= revisit;
       ranked.emplace_back(vocabulary->Score(bows[q], bows[k]), revisit);
     }
+    pairs.insert(pairs.end(), ranked.begin(), ranked.end());
     if (!any_revisit) continue;
     std::stable_sort(ranked.begin(), ranked.end(),
                      [](const auto& x, const auto& y) { return x.first > y.first; });
@@ -496,6 +565,8 @@ int Evaluate(const Args& a) {
   std::printf("top-1 correct: %d (%.1f%%), top-5: %d (%.1f%%); transform %.2f ms per frame\n",
               top1, queries ? 100.0 * top1 / queries : 0.0, top5,
               queries ? 100.0 * top5 / queries : 0.0, transform_ms);
+  std::printf("score AUC, revisit vs other pairs: %.4f (%zu pairs)\n", ScoreAuc(pairs),
+              pairs.size());
   return 0;
 }
 

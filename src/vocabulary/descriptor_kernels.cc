@@ -71,7 +71,8 @@ int L2NearestGeneric(const float* query, const float* centres, int count, float*
         acc[l] += diff * diff;
       }
     }
-    const float d = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+    const float d =
+        ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
     if (i == 0 || d < best_distance) {
       best_distance = d;
       best = i;

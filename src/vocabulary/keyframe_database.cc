@@ -125,10 +125,9 @@ std::vector<PlaceCandidate> KeyFrameDatabase::DetectRelocalizationCandidates(
   return Query(bow, QueryExclusion{}, /*min_score=*/0.0, covisibility);
 }
 
-std::vector<PlaceCandidate> KeyFrameDatabase::Query(const BowVector& bow,
-                                                    const QueryExclusion& exclusion,
-                                                    double min_score,
-                                                    const CovisibilityProvider& covisibility) const {
+std::vector<PlaceCandidate> KeyFrameDatabase::Query(
+    const BowVector& bow, const QueryExclusion& exclusion, double min_score,
+    const CovisibilityProvider& covisibility) const {
   std::shared_lock<std::shared_mutex> lock(mutex_);
   // 1. Keyframes sharing words with the query, and how many.
   std::unordered_map<KeyFrameId, Sharing> sharing;

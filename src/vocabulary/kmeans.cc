@@ -26,7 +26,10 @@ class NodeClusterer {
 
   NodeClusterer(const Element* const* rows, const uint32_t* indices, size_t n,
                 const KMeansOptions& options)
-      : rows_(rows), indices_(indices), n_(n), options_(options),
+      : rows_(rows),
+        indices_(indices),
+        n_(n),
+        options_(options),
         nearest_(Traits::SelectNearest()) {}
 
   ClusterResult<Traits> Run() {
@@ -224,9 +227,9 @@ class NodeClusterer {
   size_t n_;
   KMeansOptions options_;
   typename Traits::NearestFn nearest_;
-  std::vector<Element> centres_;       // NumClusters() * kLength
-  std::vector<uint32_t> assignment_;   // per point
-  std::vector<Distance> distance_;     // per point, to its assigned centre
+  std::vector<Element> centres_;      // NumClusters() * kLength
+  std::vector<uint32_t> assignment_;  // per point
+  std::vector<Distance> distance_;    // per point, to its assigned centre
 };
 
 // kSpreadBits[b] holds bit i of b in byte i: adding it to a word of eight byte-wide counters
@@ -312,7 +315,9 @@ ClusterResult<Traits> ClusterPoints(const typename Traits::Element* const* rows,
 
 template ClusterResult<BinaryDescriptor256> ClusterPoints<BinaryDescriptor256>(
     const uint8_t* const*, const uint32_t*, size_t, const KMeansOptions&);
-template ClusterResult<FloatDescriptor128> ClusterPoints<FloatDescriptor128>(
-    const float* const*, const uint32_t*, size_t, const KMeansOptions&);
+template ClusterResult<FloatDescriptor128> ClusterPoints<FloatDescriptor128>(const float* const*,
+                                                                             const uint32_t*,
+                                                                             size_t,
+                                                                             const KMeansOptions&);
 
 }  // namespace dfslam::vocabulary_internal

@@ -21,12 +21,12 @@ struct KMeansOptions {
 template <class Traits>
 struct ClusterResult {
   using Element = typename Traits::Element;
-  int num_clusters = 0;             // non-empty clusters; 1 when the points cannot be split
-  std::vector<Element> centres;     // num_clusters * Traits::kLength
-  std::vector<uint32_t> assignment; // cluster of each input point, in input order
-  int iterations = 0;               // assignment steps run
-  bool converged = false;           // stopped because no assignment changed
-  int reseeded = 0;                 // empty clusters re-seeded
+  int num_clusters = 0;              // non-empty clusters; 1 when the points cannot be split
+  std::vector<Element> centres;      // num_clusters * Traits::kLength
+  std::vector<uint32_t> assignment;  // cluster of each input point, in input order
+  int iterations = 0;                // assignment steps run
+  bool converged = false;            // stopped because no assignment changed
+  int reseeded = 0;                  // empty clusters re-seeded
 };
 
 // Clusters the points rows[indices[0]], ..., rows[indices[n-1]] (n >= 1). When n <= k, or the

@@ -23,8 +23,7 @@ using vocabulary_internal::FloatDescriptor128;
 using vocabulary_internal::VocabularyTree;
 
 std::string MatShape(const cv::Mat& m) {
-  return std::to_string(m.rows) + "x" + std::to_string(m.cols) + " " +
-         cv::typeToString(m.type());
+  return std::to_string(m.rows) + "x" + std::to_string(m.cols) + " " + cv::typeToString(m.type());
 }
 
 // Throws InvalidArgument unless `d` holds descriptors of `expected`'s type and shape.
@@ -37,9 +36,8 @@ void CheckDescriptors(const Descriptors& d, DescriptorType expected, const std::
   if (d.data.type() != DescriptorMatType(expected) || d.data.cols != DescriptorCols(expected) ||
       d.data.dims != 2) {
     throw InvalidArgument(what + ": '" + DescriptorTypeName(expected) +
-                          "' descriptors must be N x " +
-                          std::to_string(DescriptorCols(expected)) + " " +
-                          cv::typeToString(DescriptorMatType(expected)) + ", got " +
+                          "' descriptors must be N x " + std::to_string(DescriptorCols(expected)) +
+                          " " + cv::typeToString(DescriptorMatType(expected)) + ", got " +
                           MatShape(d.data));
   }
 }
@@ -136,10 +134,10 @@ std::unique_ptr<Vocabulary> LoadImpl(const std::string& path, const DescriptorTy
       vocabulary_internal::ValidateImage(image, path, &layout);
   const auto type = static_cast<DescriptorType>(header.descriptor_type);
   if (expected != nullptr && type != *expected) {
-    throw ModelError(DescribeProblem(
-        path, "descriptor_type",
-        std::string("vocabulary is for '") + DescriptorTypeName(type) + "' descriptors but '" +
-            DescriptorTypeName(*expected) + "' descriptors are configured"));
+    throw ModelError(DescribeProblem(path, "descriptor_type",
+                                     std::string("vocabulary is for '") + DescriptorTypeName(type) +
+                                         "' descriptors but '" + DescriptorTypeName(*expected) +
+                                         "' descriptors are configured"));
   }
   if (type == DescriptorType::kOrb) {
     return std::make_unique<TreeVocabulary<BinaryDescriptor256>>(

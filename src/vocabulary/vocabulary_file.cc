@@ -59,12 +59,11 @@ void CheckDescriptorFields(const FileHeader& h, const std::string& path) {
          "unknown descriptor type " + std::to_string(h.descriptor_type) + " (0 = orb, 1 = tfeat)");
   }
   const bool orb = h.descriptor_type == static_cast<uint32_t>(DescriptorType::kOrb);
-  const uint32_t element = orb ? BinaryDescriptor256::kElementCode
-                               : FloatDescriptor128::kElementCode;
+  const uint32_t element =
+      orb ? BinaryDescriptor256::kElementCode : FloatDescriptor128::kElementCode;
   const uint32_t length = orb ? BinaryDescriptor256::kLength : FloatDescriptor128::kLength;
   const uint32_t bytes = orb ? BinaryDescriptor256::kBytes : FloatDescriptor128::kBytes;
-  if (h.element_type != element || h.descriptor_length != length ||
-      h.descriptor_bytes != bytes) {
+  if (h.element_type != element || h.descriptor_length != length || h.descriptor_bytes != bytes) {
     Fail(path, "header.descriptor_length",
          std::string("descriptor shape does not match type '") +
              DescriptorTypeName(static_cast<DescriptorType>(h.descriptor_type)) + "': element " +
@@ -157,8 +156,8 @@ uint64_t ImageChecksum(const uint8_t* data, size_t size) {
 
 FileHeader ValidateImage(const AlignedBuffer& image, const std::string& path, FileLayout* layout) {
   if (image.size() < sizeof(FileHeader)) {
-    Fail(path, "header", "truncated: " + std::to_string(image.size()) +
-                             " bytes, shorter than the 128-byte header");
+    Fail(path, "header",
+         "truncated: " + std::to_string(image.size()) + " bytes, shorter than the 128-byte header");
   }
   FileHeader h;
   std::memcpy(&h, image.data(), sizeof(h));
@@ -169,9 +168,9 @@ FileHeader ValidateImage(const AlignedBuffer& image, const std::string& path, Fi
              (text ? "; DBoW2 text vocabularies such as ORBvoc.txt are not supported" : ""));
   }
   if (h.version != kFormatVersion) {
-    Fail(path, "header.version", "unsupported version " + std::to_string(h.version) +
-                                     " (this build reads version " +
-                                     std::to_string(kFormatVersion) + ")");
+    Fail(path, "header.version",
+         "unsupported version " + std::to_string(h.version) + " (this build reads version " +
+             std::to_string(kFormatVersion) + ")");
   }
   if (h.header_bytes != sizeof(FileHeader)) {
     Fail(path, "header.header_bytes", "is " + std::to_string(h.header_bytes) + ", expected 128");
@@ -184,8 +183,9 @@ FileHeader ValidateImage(const AlignedBuffer& image, const std::string& path, Fi
   }
   const uint64_t computed = ImageChecksum(image.data(), image.size());
   if (computed != h.checksum) {
-    Fail(path, "header.checksum", "checksum mismatch (corrupt file): stored " + Hex(h.checksum) +
-                                      ", computed " + Hex(computed));
+    Fail(path, "header.checksum",
+         "checksum mismatch (corrupt file): stored " + Hex(h.checksum) + ", computed " +
+             Hex(computed));
   }
   CheckDescriptorFields(h, path);
   CheckTreeFields(h, path);
@@ -193,9 +193,8 @@ FileHeader ValidateImage(const AlignedBuffer& image, const std::string& path, Fi
   if (layout->total_bytes != h.file_bytes) {
     Fail(path, "header.node_count",
          "sizes inconsistent: " + std::to_string(h.node_count) + " nodes and " +
-             std::to_string(h.word_count) + " words need " +
-             std::to_string(layout->total_bytes) + " bytes, the file has " +
-             std::to_string(h.file_bytes));
+             std::to_string(h.word_count) + " words need " + std::to_string(layout->total_bytes) +
+             " bytes, the file has " + std::to_string(h.file_bytes));
   }
   return h;
 }

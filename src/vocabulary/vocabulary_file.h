@@ -16,8 +16,8 @@ namespace dfslam::vocabulary_internal {
 constexpr char kMagic[8] = {'D', 'F', 'S', 'L', 'V', 'O', 'C', '\x1a'};
 constexpr uint32_t kFormatVersion = 1;
 constexpr size_t kSectionAlignment = 64;
-constexpr uint32_t kNoWord = 0xFFFFFFFFu;     // NodeRecord::word of an inner node
-constexpr uint32_t kNoParent = 0xFFFFFFFFu;   // NodeRecord::parent of the root
+constexpr uint32_t kNoWord = 0xFFFFFFFFu;    // NodeRecord::word of an inner node
+constexpr uint32_t kNoParent = 0xFFFFFFFFu;  // NodeRecord::parent of the root
 constexpr uint32_t kWeightingTfIdf = 0;
 constexpr uint32_t kScoringL1 = 0;
 

@@ -91,8 +91,8 @@ class TreeBuilder {
         km.max_iterations = options_.max_iterations;
         km.seed = node.seed;
         km.num_threads = inner_threads;
-        results[j] = ClusterPoints<Traits>(rows_.data(), node.points.data(), node.points.size(),
-                                           km);
+        results[j] =
+            ClusterPoints<Traits>(rows_.data(), node.points.data(), node.points.size(), km);
       }
       const double done = work_done_.fetch_add(node.points.size()) + node.points.size();
       progress_->Report(done / total_work_, "k-means level " + std::to_string(depth + 1));

@@ -145,8 +145,8 @@ VocabularyTree<Traits> VocabularyTree<Traits>::FromContent(const TreeContent<Tra
 }
 
 template <class Traits>
-void VocabularyTree<Traits>::Transform(const cv::Mat& rows, BowVector* bow,
-                                       FeatureVector* features, int levels_up) const {
+void VocabularyTree<Traits>::Transform(const cv::Mat& rows, BowVector* bow, FeatureVector* features,
+                                       int levels_up) const {
   const int target_depth = std::max(0, depth() - levels_up);
   std::vector<BowEntry> weighted;
   std::vector<std::pair<NodeId, int>> node_of_feature;

@@ -7,10 +7,9 @@
 #ifndef DFSLAM_SRC_VOCABULARY_VOCABULARY_TREE_H_
 #define DFSLAM_SRC_VOCABULARY_VOCABULARY_TREE_H_
 
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "dfslam/feature/descriptors.h"
 #include "dfslam/vocabulary/bow_vector.h"
@@ -23,10 +22,10 @@ namespace dfslam::vocabulary_internal {
 // Tree content before it is packed into a file image.
 template <class Traits>
 struct TreeContent {
-  std::vector<NodeRecord> nodes;                // breadth-first, root first
+  std::vector<NodeRecord> nodes;                  // breadth-first, root first
   std::vector<typename Traits::Element> centres;  // nodes.size() * kLength (root: zeros)
-  std::vector<uint32_t> word_nodes;             // node of each word
-  std::vector<float> word_weights;              // IDF of each word
+  std::vector<uint32_t> word_nodes;               // node of each word
+  std::vector<float> word_weights;                // IDF of each word
   uint32_t branching = 0;
   uint32_t depth = 0;
   uint64_t training_descriptors = 0;
@@ -73,9 +72,8 @@ class VocabularyTree {
     while (nodes_[id].num_children != 0) {
       const NodeRecord& n = nodes_[id];
       typename Traits::Distance distance;
-      id = n.first_child +
-           static_cast<NodeId>(nearest_(descriptor, centre(n.first_child), n.num_children,
-                                        &distance));
+      id = n.first_child + static_cast<NodeId>(nearest_(descriptor, centre(n.first_child),
+                                                        n.num_children, &distance));
       if (nodes_[id].depth <= target_depth) at = id;
     }
     if (node_at_depth != nullptr) *node_at_depth = at;
@@ -83,8 +81,7 @@ class VocabularyTree {
   }
 
   // `rows` must be of Traits::kMatType with Traits::kLength columns (checked by the caller).
-  void Transform(const cv::Mat& rows, BowVector* bow, FeatureVector* features,
-                 int levels_up) const;
+  void Transform(const cv::Mat& rows, BowVector* bow, FeatureVector* features, int levels_up) const;
   std::vector<WordId> QuantizeAll(const cv::Mat& rows) const;
 
  private:

@@ -93,7 +93,7 @@ TEST_F(HandMadeDatabaseTest, LoopQueryExcludesItselfAndConnectedKeyFrames) {
   EXPECT_EQ(Ids(candidates), (std::vector<KeyFrameId>{2, 3}));
   // A group below 75% of the best one is dropped.
   db_.Add(5, Words({0, 1, 2, 3, 4, 5, 6, 7, 30, 31}));  // 8 common words, score 0.8
-  covisibility_.Connect(2, 5);                           // B's group: 0.9 + 0.8 = 1.7
+  covisibility_.Connect(2, 5);                          // B's group: 0.9 + 0.8 = 1.7
   candidates = db_.DetectLoopCandidates(99, query_, 0.5, covisibility_);
   // Groups: B 1.7 (best B), C 0.8 (< 0.75 * 1.7), E (5) 0.8 + 0.9 = 1.7 (best B): only B.
   EXPECT_EQ(Ids(candidates), (std::vector<KeyFrameId>{2}));
@@ -177,35 +177,35 @@ TEST(KeyFrameDatabaseTest, RightPlaceRanksFirstOnSyntheticPlaces) {
   }
 }
 
-// One writer adds and erases while readers query; checks consistency, not speed.
+// One writer adds and erases while readers query; checks consistency, not speed. Every thread
+// does a fixed amount of work (no busy loop waiting for the others: glibc's shared mutex prefers
+// readers, and on a loaded machine a writer can wait long behind continuous readers).
 TEST(KeyFrameDatabaseTest, ConcurrentReadersAndWriterSmoke) {
   KeyFrameDatabase db(64);
   FakeCovisibility covisibility;
   for (KeyFrameId id = 0; id < 50; ++id) db.Add(id, Range(id % 32, id % 32 + 8));
-  std::atomic<bool> stop{false};
-  std::atomic<int> queries{0};
   std::atomic<bool> bad{false};
-  std::vector<std::thread> readers;
+  std::vector<std::thread> threads;
   for (int r = 0; r < 3; ++r) {
-    readers.emplace_back([&, r]() {
-      while (!stop.load()) {
-        const BowVector q = Range(r * 5, r * 5 + 8);
+    threads.emplace_back([&, r]() {
+      for (int i = 0; i < 200; ++i) {
+        const BowVector q = Range((r * 5 + i) % 56, (r * 5 + i) % 56 + 8);
         for (const PlaceCandidate& c : db.DetectRelocalizationCandidates(q, covisibility)) {
           if (c.id >= 1000 || c.score < 0.0 || c.score > 1.0) bad = true;
         }
         db.DetectLoopCandidates(7, q, 0.1, covisibility);
-        ++queries;
+        std::this_thread::yield();
       }
     });
   }
-  for (int round = 0; round < 2000; ++round) {
-    const KeyFrameId id = 50 + round % 500;
-    db.Add(id, Range(round % 56, round % 56 + 8));
-    if (round % 3 == 0) db.Erase(50 + (round / 3) % 500);
-  }
-  while (queries.load() < 300) std::this_thread::yield();
-  stop = true;
-  for (std::thread& t : readers) t.join();
+  threads.emplace_back([&]() {
+    for (int round = 0; round < 1000; ++round) {
+      const KeyFrameId id = 50 + round % 500;
+      db.Add(id, Range(round % 56, round % 56 + 8));
+      if (round % 3 == 0) db.Erase(50 + (round / 3) % 500);
+    }
+  });
+  for (std::thread& t : threads) t.join();
   EXPECT_FALSE(bad.load());
   // Every remaining keyframe is indexed under exactly its words.
   size_t postings = 0;

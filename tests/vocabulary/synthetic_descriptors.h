@@ -5,9 +5,8 @@
 #define DFSLAM_TESTS_VOCABULARY_SYNTHETIC_DESCRIPTORS_H_
 
 #include <cmath>
-#include <vector>
-
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "dfslam/feature/descriptors.h"
 #include "dfslam/util/random.h"
@@ -19,7 +18,7 @@ struct SyntheticPlacesOptions {
   int num_places = 30;
   int prototypes_per_place = 40;
   int features_per_image = 200;
-  double background_fraction = 0.1;  // features drawn uniformly at random
+  double background_fraction = 0.1;    // features drawn uniformly at random
   double bit_flip_probability = 0.06;  // binary noise
   double float_noise = 0.04;           // float noise (per dimension, before normalising)
   uint64_t seed = 7;
@@ -59,7 +58,8 @@ class SyntheticPlaces {
     cv::Mat m(n, DescriptorCols(options_.type), DescriptorMatType(options_.type));
     for (int i = 0; i < n; ++i) {
       if (options_.type == DescriptorType::kOrb) {
-        for (int j = 0; j < m.cols; ++j) m.at<uint8_t>(i, j) = static_cast<uint8_t>(random_.UniformInt(0, 255));
+        for (int j = 0; j < m.cols; ++j)
+          m.at<uint8_t>(i, j) = static_cast<uint8_t>(random_.UniformInt(0, 255));
       } else {
         double norm2 = 0.0;
         for (int j = 0; j < m.cols; ++j) {

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <filesystem>
+#include <utility>
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
@@ -34,8 +36,8 @@ TreeContent<Traits> FullTree(int k, int depth, uint64_t seed) {
       t.nodes[parent].first_child = static_cast<uint32_t>(t.nodes.size());
       t.nodes[parent].num_children = static_cast<uint16_t>(k);
       for (int c = 0; c < k; ++c) {
-        t.nodes.push_back({0, kNoWord, static_cast<uint32_t>(parent), 0,
-                           static_cast<uint16_t>(d + 1)});
+        t.nodes.push_back(
+            {0, kNoWord, static_cast<uint32_t>(parent), 0, static_cast<uint16_t>(d + 1)});
         for (int j = 0; j < Traits::kLength; ++j) {
           if constexpr (std::is_same_v<typename Traits::Element, uint8_t>) {
             t.centres.push_back(static_cast<uint8_t>(random.UniformInt(0, 255)));
@@ -169,14 +171,14 @@ TEST(VocabularyFileTest, StructuralCorruptionWithValidChecksumIsCaught) {
     ResealChecksum(&bytes);
     return LoadError(bytes);
   };
-  EXPECT_NE(with_node(1, [](NodeRecord* n) { n->first_child = 100; })
-                .find("corrupt tree"), std::string::npos);
-  EXPECT_NE(with_node(0, [](NodeRecord* n) { n->num_children = 4; })
-                .find("corrupt tree"), std::string::npos);
-  EXPECT_NE(with_node(5, [](NodeRecord* n) { n->word = 3; })
-                .find("corrupt tree"), std::string::npos);
-  EXPECT_NE(with_node(2, [](NodeRecord* n) { n->depth = 5; })
-                .find("corrupt tree"), std::string::npos);
+  EXPECT_NE(with_node(1, [](NodeRecord* n) { n->first_child = 100; }).find("corrupt tree"),
+            std::string::npos);
+  EXPECT_NE(with_node(0, [](NodeRecord* n) { n->num_children = 4; }).find("corrupt tree"),
+            std::string::npos);
+  EXPECT_NE(with_node(5, [](NodeRecord* n) { n->word = 3; }).find("corrupt tree"),
+            std::string::npos);
+  EXPECT_NE(with_node(2, [](NodeRecord* n) { n->depth = 5; }).find("corrupt tree"),
+            std::string::npos);
   std::string bad_weight = good;
   const float nan = std::nanf("");
   std::memcpy(bad_weight.data() + layout.weights_offset, &nan, sizeof(nan));
@@ -196,8 +198,8 @@ TEST(VocabularyFileTest, StructuralCorruptionWithValidChecksumIsCaught) {
 TEST(VocabularyFileTest, FullSizeTreesLoadQuickly) {
   TempDir dir;
   {
-    const auto tree = VocabularyTree<BinaryDescriptor256>::FromContent(
-        FullTree<BinaryDescriptor256>(10, 5, 2));
+    const auto tree =
+        VocabularyTree<BinaryDescriptor256>::FromContent(FullTree<BinaryDescriptor256>(10, 5, 2));
     const std::string path = dir.File("orb.dfvoc");
     WriteFileAtomically(path, ImageBytes(tree));
     Timer timer;
@@ -208,8 +210,8 @@ TEST(VocabularyFileTest, FullSizeTreesLoadQuickly) {
     RecordProperty("orb_load_ms", std::to_string(seconds * 1e3));
   }
   {
-    const auto tree = VocabularyTree<FloatDescriptor128>::FromContent(
-        FullTree<FloatDescriptor128>(10, 4, 3));
+    const auto tree =
+        VocabularyTree<FloatDescriptor128>::FromContent(FullTree<FloatDescriptor128>(10, 4, 3));
     const std::string path = dir.File("tfeat.dfvoc");
     WriteFileAtomically(path, ImageBytes(tree));
     Timer timer;
@@ -223,3 +225,28 @@ TEST(VocabularyFileTest, FullSizeTreesLoadQuickly) {
 
 }  // namespace
 }  // namespace dfslam::vocabulary_internal
+
+namespace dfslam {
+namespace {
+
+// The committed vocabularies (Vocabulary/*.dfvoc) load, pass every check, and load in < 0.3 s.
+TEST(ShippedVocabularyTest, LoadsQuicklyWithTheRightType) {
+  int found = 0;
+  for (const auto& [name, type] :
+       {std::pair<const char*, DescriptorType>{"orb", DescriptorType::kOrb},
+        {"tfeat", DescriptorType::kTFeat}}) {
+    const std::string path = testing::SourceDir() + "/Vocabulary/" + name + ".dfvoc";
+    if (!std::filesystem::exists(path)) continue;
+    ++found;
+    Timer timer;
+    const auto vocabulary = Vocabulary::Load(path, type);
+    const double seconds = timer.ElapsedSeconds();
+    EXPECT_LT(seconds, 0.3) << path;
+    EXPECT_GT(vocabulary->size(), 1000u) << path;
+    RecordProperty(std::string(name) + "_load_ms", std::to_string(seconds * 1e3));
+  }
+  if (found == 0) GTEST_SKIP() << "no Vocabulary/*.dfvoc in this checkout";
+}
+
+}  // namespace
+}  // namespace dfslam

@@ -75,7 +75,9 @@ TrainedSet* VocabularyTest::tfeat_ = nullptr;
 
 INSTANTIATE_TEST_SUITE_P(BothTypes, VocabularyTest,
                          ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),
-                         [](const auto& info) { return std::string(DescriptorTypeName(info.param)); });
+                         [](const auto& info) {
+                           return std::string(DescriptorTypeName(info.param));
+                         });
 
 TEST_P(VocabularyTest, TreeShape) {
   const Vocabulary& v = vocabulary();

@@ -8,7 +8,9 @@
 // Thread safety: one writer (Add / Erase / Clear) and any number of concurrent readers (queries,
 // size, Contains); a std::shared_mutex is held for the whole call. Queries call the provider
 // while holding the database's shared lock, so a provider must never call back into the
-// database (lock order: database, then the map's own locks).
+// database (lock order: database, then the map's own locks). glibc's shared mutex prefers
+// readers: callers should query once per frame / keyframe, not in a tight loop, or a writer can
+// wait behind a stream of readers.
 #ifndef DFSLAM_VOCABULARY_KEYFRAME_DATABASE_H_
 #define DFSLAM_VOCABULARY_KEYFRAME_DATABASE_H_
 

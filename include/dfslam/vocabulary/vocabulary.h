@@ -30,11 +30,11 @@
 namespace dfslam {
 
 struct VocabularyTrainingOptions {
-  int branching = 10;          // k: children per node (2..255)
-  int depth = 5;               // L: levels below the root (1..10); words <= k^L
-  int max_iterations = 25;     // cap on k-means (Lloyd) iterations per node
-  uint64_t seed = 1;           // seeds k-means++ and the descriptor sample; same seed, same tree
-  int num_threads = 0;         // worker threads; 0: all cores. The tree does not depend on it.
+  int branching = 10;       // k: children per node (2..255)
+  int depth = 5;            // L: levels below the root (1..10); words <= k^L
+  int max_iterations = 25;  // cap on k-means (Lloyd) iterations per node
+  uint64_t seed = 1;        // seeds k-means++ and the descriptor sample; same seed, same tree
+  int num_threads = 0;      // worker threads; 0: all cores. The tree does not depend on it.
   size_t max_cluster_descriptors = 0;  // cluster a seeded uniform sample of at most this many
                                        // descriptors (0: all); the IDF uses every descriptor
   bool Check(std::string* why) const;
