@@ -408,11 +408,16 @@ std::optional<DescriptorExecutor> ParseDescriptorExecutor(const std::string& nam
 
 MatcherThresholds DefaultMatcherThresholds(DescriptorType type) {
   switch (type) {
-    case DescriptorType::kOrb:
+    // Measured with dfslam_descriptor_distances on warped training photographs (docs/features.md,
+    // "Matching thresholds"): strict ~ 85th percentile of the distances of correct nearest
+    // neighbours, loose ~ 15th percentile of the distances to an unrelated keypoint, ratio = the
+    // largest whose kept nearest neighbours are >= 95% correct.
+    case DescriptorType::kOrb:  // learned rBRIEF pattern; equal to ORB-SLAM2's TH_LOW / TH_HIGH
       return {50.0, 100.0, 0.75};
     case DescriptorType::kTFeat:
-      // Placeholders, to be set by measurement in the feature issue.
-      return {0.7, 1.0, 0.8};
+      // Measured with the RANDOM-weight models/tfeat_random.onnx (no trained model yet):
+      // re-measure with the trained model (command in docs/features.md).
+      return {0.6, 0.9, 0.8};
   }
   return {};
 }

@@ -47,8 +47,9 @@ struct MatcherThresholds {
   double ratio = 0.0;   // nearest / second-nearest ratio test, in (0, 1]
 };
 
-// Defaults per descriptor. ORB: Hamming bits (ORB-SLAM2's TH_LOW / TH_HIGH). TFeat: L2 between
-// unit vectors (range [0, 2]); placeholders, to be set by measurement in the feature issue.
+// Defaults per descriptor, measured (docs/features.md "Matching thresholds"). ORB: Hamming bits
+// (equal to ORB-SLAM2's TH_LOW / TH_HIGH for the learned pattern). TFeat: L2 between unit vectors
+// (range [0, 2]), so far measured with the random-weight model only.
 MatcherThresholds DefaultMatcherThresholds(DescriptorType type);
 
 // One side of the stereo rectification block (LEFT.* or RIGHT.*), as cv::stereoRectify makes it.
