@@ -158,8 +158,8 @@ std::vector<std::string> ListImages(const std::string& dir) {
   namespace fs = std::filesystem;
   if (!fs::is_directory(dir)) {
     throw DatasetError(DescribeProblem(dir, "",
-                                       "not a directory (fetch the training images "
-                                       "with scripts/, or give --images DIR)"));
+                                       "not a directory (run scripts/fetch_training_images.sh, "
+                                       "or give --images DIR)"));
   }
   std::vector<std::string> files;
   for (const auto& e : fs::directory_iterator(dir)) {
