@@ -30,22 +30,42 @@ class TFeat(nn.Module):
     """TFeat (Balntas et al., BMVC 2016) as dfslam runs it; forward() returns raw 128-D outputs.
 
     Use descriptors() for the unit-length vectors that dfslam compares.
+
+    descriptor_bn adds a BatchNorm1d(128, affine=False) after the fully connected layer for
+    TRAINING only (as L2-Net / HardNet end with a BN before the L2 normalisation): it keeps the
+    descriptors centred, which stops the hardest-negative loss from collapsing all descriptors
+    into a narrow cone early on. At export, folded() merges its running statistics into the
+    fully connected layer, so the exported network is plain TFeat.
     """
 
-    def __init__(self):
+    def __init__(self, descriptor_bn=False):
         super().__init__()
         self.conv1 = nn.Conv2d(1, 32, kernel_size=7)
         self.pool = nn.MaxPool2d(kernel_size=2, stride=2)
         self.conv2 = nn.Conv2d(32, 64, kernel_size=6)
         self.fc = nn.Linear(64 * 8 * 8, DESCRIPTOR_DIMS)
+        self.bn = nn.BatchNorm1d(DESCRIPTOR_DIMS, affine=False) if descriptor_bn else None
 
     def forward(self, x):
         x = self.pool(torch.tanh(self.conv1(x)))
         x = torch.tanh(self.conv2(x))
-        return self.fc(torch.flatten(x, 1))
+        x = self.fc(torch.flatten(x, 1))
+        return self.bn(x) if self.bn is not None else x
 
     def descriptors(self, x):
         return F.normalize(self.forward(x), p=2.0, dim=1, eps=1e-10)
+
+    @torch.no_grad()
+    def folded(self):
+        """A plain TFeat (no BN) computing what this one computes in eval mode."""
+        plain = TFeat(descriptor_bn=False)
+        plain.load_state_dict({k: v for k, v in self.state_dict().items()
+                               if not k.startswith("bn.")})
+        if self.bn is not None:
+            inv = 1.0 / torch.sqrt(self.bn.running_var + self.bn.eps)
+            plain.fc.weight.copy_(self.fc.weight * inv[:, None])
+            plain.fc.bias.copy_((self.fc.bias - self.bn.running_mean) * inv)
+        return plain.eval()
 
 
 def normalize_patches(patches):
@@ -233,3 +253,52 @@ def evaluate(model, data, rng, max_points=4000, device="cpu"):
     mean_ap = float(np.mean(aps)) if aps else 0.0
     return {"fpr95": fpr95, "map": mean_ap, "pos_mean": float(pos.mean()),
             "neg_mean": float(neg.mean()), "points": int(len(points))}
+
+
+def _distance_report(argv=None):
+    """CLI: distance distributions of an exported model on a .dfpatch split (for thresholds)."""
+    import argparse
+    import cv2
+
+    p = argparse.ArgumentParser(
+        description="L2 distances of matching and non-matching pairs of an ONNX TFeat model "
+                    "on a .dfpatch file (for choosing SLAM matching thresholds).")
+    p.add_argument("command", choices=["distances"])
+    p.add_argument("--onnx", required=True)
+    p.add_argument("--data", required=True, help=".dfpatch file (use a held-out split)")
+    p.add_argument("--max-points", type=int, default=5000)
+    p.add_argument("--seed", type=int, default=3)
+    args = p.parse_args(argv)
+    data = read_patch_set(args.data)
+    rng = np.random.default_rng(args.seed)
+    starts, counts = data.point_ranges()
+    points = rng.permutation(data.num_points)[:args.max_points]
+    a_idx = starts[points]
+    b_idx = starts[points] + 1 + (rng.random(len(points)) * (counts[points] - 1)).astype(np.int64)
+    net = cv2.dnn.readNetFromONNX(args.onnx)
+
+    def run(idx):
+        out = []
+        for i in range(0, len(idx), 1024):
+            net.setInput(normalize_patches(torch.from_numpy(data.patches[idx[i:i + 1024]])).numpy())
+            out.append(net.forward())
+        d = np.concatenate(out)
+        return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+    a, b = run(a_idx), run(b_idx)
+    pos = np.linalg.norm(a - b, axis=1)
+    neg = np.linalg.norm(a - np.roll(b, 1, axis=0), axis=1)
+    # Nearest non-matching neighbour of each anchor among all other points' patches.
+    d = torch.cdist(torch.from_numpy(a), torch.from_numpy(b)).numpy()
+    np.fill_diagonal(d, np.inf)
+    hardest = d.min(axis=1)
+    q = [1, 5, 10, 50, 90, 95, 99]
+    print(f"{len(points)} points of {args.data}")
+    print("quantile%   " + " ".join(f"{x:>6}" for x in q))
+    for name, v in (("matching", pos), ("random non-matching", neg),
+                    ("nearest non-matching", hardest)):
+        print(f"{name:<22}" + " ".join(f"{np.percentile(v, x):6.3f}" for x in q))
+
+
+if __name__ == "__main__":
+    _distance_report()

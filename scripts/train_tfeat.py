@@ -74,6 +74,9 @@ def parse_args(argv=None):
     tr.add_argument("--aug-scale", type=float, default=0.05,
                     help="random scale of each patch, uniform in 1 +- S")
     tr.add_argument("--no-augment", action="store_true")
+    tr.add_argument("--descriptor-bn", action="store_true",
+                    help="train with a BatchNorm1d(128, affine=False) before the L2 "
+                         "normalisation, folded into the fully connected layer at export")
     run = p.add_argument_group("run")
     run.add_argument("--seed", type=int, default=1)
     run.add_argument("--threads", type=int, default=2, help="torch CPU threads")
@@ -186,7 +189,8 @@ def save_checkpoint(path, model, optimizer, epoch, step, history, args):
 
 
 def check_resume_compatible(saved, args):
-    for key in ("recipe", "batch", "epochs", "pairs_per_epoch", "seed", "lr", "lr_decay"):
+    for key in ("recipe", "batch", "epochs", "pairs_per_epoch", "seed", "lr", "lr_decay",
+                "descriptor_bn"):
         if saved.get(key) != getattr(args, key):
             raise SystemExit(f"--resume: checkpoint has {key}={saved.get(key)!r}, the command "
                              f"line {getattr(args, key)!r}; use the same settings to resume")
@@ -339,12 +343,21 @@ def export_and_check(args, model, history):
     os.makedirs(os.path.dirname(os.path.abspath(args.onnx)), exist_ok=True)
     last = history[-1] if history else {}
     metadata = {"recipe": args.recipe, "seed": args.seed, "epochs": args.epochs,
+                "descriptor_bn_folded": args.descriptor_bn,
                 "batch": args.batch, "lr": args.lr, "margin": args.margin,
                 "normalisation": "(p - mean) / (std_population + 1.0)",
                 "val_fpr95": last.get("val_fpr95", ""), "val_map": last.get("val_map", "")}
+    trained = model.cpu().eval()
+    model = trained.folded()  # plain TFeat: the training BN (if any) merged into fc
+    patches = check_patches(args)
+    x = tm.normalize_patches(torch.from_numpy(patches))
+    with torch.no_grad():
+        fold_diff = float((trained(x) - model(x)).abs().max())
+    log(args.out_dir, f"check: folded vs trained network: max abs diff {fold_diff:.2e}")
+    if not fold_diff < 1e-4:
+        raise SystemExit(f"folding the descriptor BN changed the outputs by {fold_diff}")
     export_onnx(model, args.onnx, metadata)
     log(args.out_dir, f"exported {args.onnx} ({os.path.getsize(args.onnx)} bytes)")
-    patches = check_patches(args)
     diff = check_opencv(model, args.onnx, patches)
     log(args.out_dir, f"check: OpenCV DNN vs torch, {len(patches)} patches: max abs diff "
                       f"{diff:.2e} (raw outputs)")
@@ -377,7 +390,7 @@ def main(argv=None):
     device = torch.device(args.device)
     if device.type == "cuda" and not torch.cuda.is_available():
         raise SystemExit("--device cuda: CUDA is not available in this torch build")
-    model = tm.TFeat().to(device)
+    model = tm.TFeat(descriptor_bn=args.descriptor_bn).to(device)
     optimizer = torch.optim.SGD(model.parameters(), lr=args.lr, momentum=args.momentum,
                                 weight_decay=args.weight_decay)
     start_epoch, step, history = 0, 0, []
