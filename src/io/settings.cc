@@ -415,9 +415,9 @@ MatcherThresholds DefaultMatcherThresholds(DescriptorType type) {
     case DescriptorType::kOrb:  // learned rBRIEF pattern; equal to ORB-SLAM2's TH_LOW / TH_HIGH
       return {50.0, 100.0, 0.75};
     case DescriptorType::kTFeat:
-      // Measured with the RANDOM-weight models/tfeat_random.onnx (no trained model yet):
-      // re-measure with the trained model (command in docs/features.md).
-      return {0.6, 0.9, 0.8};
+      // Measured with the shipped models/tfeat.onnx (docs/settings.md, "TFeat defaults
+      // re-measured with the trained model"): p85 correct-NN 0.575, p15 non-match 1.231.
+      return {0.6, 1.2, 0.8};
   }
   return {};
 }

@@ -95,7 +95,7 @@ TEST_F(SettingsTest, ReadsOrbSlam2FileUnchanged) {
   EXPECT_DOUBLE_EQ(s.matcher_orb.loose, 100);
   EXPECT_DOUBLE_EQ(s.matcher_orb.ratio, 0.75);
   EXPECT_DOUBLE_EQ(s.matcher_tfeat.strict, 0.6);  // measured (docs/features.md)
-  EXPECT_DOUBLE_EQ(s.matcher_tfeat.loose, 0.9);
+  EXPECT_DOUBLE_EQ(s.matcher_tfeat.loose, 1.2);
   EXPECT_DOUBLE_EQ(s.matcher_tfeat.ratio, 0.8);
   EXPECT_FALSE(s.deterministic);
   EXPECT_FALSE(s.rectification.has_value());

@@ -49,7 +49,7 @@ struct MatcherThresholds {
 
 // Defaults per descriptor, measured (docs/features.md "Matching thresholds"). ORB: Hamming bits
 // (equal to ORB-SLAM2's TH_LOW / TH_HIGH for the learned pattern). TFeat: L2 between unit vectors
-// (range [0, 2]), so far measured with the random-weight model only.
+// (range [0, 2]), measured with the shipped models/tfeat.onnx.
 MatcherThresholds DefaultMatcherThresholds(DescriptorType type);
 
 // One side of the stereo rectification block (LEFT.* or RIGHT.*), as cv::stereoRectify makes it.
