@@ -1,9 +1,11 @@
 // ORB descriptor: steered BRIEF with 256 binary tests on the Gaussian-smoothed pyramid level
 // (7x7 kernel, sigma 2), over a 31x31 patch rotated by the keypoint angle.
 //
-// The test pattern is our own: 256 point pairs drawn by GenerateBriefPattern(kOrbPatternSeed)
-// (isotropic Gaussian, BRIEF's "G II" layout) and committed as a constant table (OrbPattern());
-// a test checks that the generator still reproduces the table. Bit k of the descriptor (byte
+// The test pattern is our own: 256 point pairs LEARNED on the training photographs with the ORB
+// paper's greedy rBRIEF search (tools/dfslam_learn_orb_pattern; command, images and seed in the
+// header of src/feature/orb_pattern.cc and in docs/orb_pattern.md), committed as a constant table
+// (OrbPattern()). GenerateBriefPattern() (random BRIEF "G II") is kept as the reference
+// baseline the learned table is measured against. Bit k of the descriptor (byte
 // k / 8, bit k % 8, least significant first) is 1 iff I(p1_k) < I(p2_k), where p = R(angle) *
 // pattern point, rounded to the nearest pixel, around the keypoint's rounded level position.
 #ifndef DFSLAM_FEATURE_ORB_H_
@@ -26,9 +28,9 @@ struct BriefPair {
 
 constexpr int kOrbPatternPairs = 256;           // 256 tests = 32 bytes
 constexpr int kOrbPatternRadius = 15;           // every point lies in the disc of this radius
-constexpr uint64_t kOrbPatternSeed = 20240611;  // the seed that produced OrbPattern()
+constexpr uint64_t kOrbPatternSeed = 20240611;  // seed of the random G II baseline pattern
 
-// The committed table (see GenerateBriefPattern for how it was made).
+// The committed learned table (see docs/orb_pattern.md for how it was made).
 const std::array<BriefPair, kOrbPatternPairs>& OrbPattern();
 
 // BRIEF G II sampling: both points of a pair are drawn independently from an isotropic
