@@ -85,6 +85,8 @@ run:
   --threads N             worker threads (default 2)
   --dump-views DIR        write the views of the first --dump-scenes scenes as PNG
   --dump-scenes N         (default 4 when --dump-views is given)
+  --overwrite             replace train.dfpatch / val.dfpatch / summary.tsv in the output
+                          folder (without it, existing ones make the tool stop before any work)
   -q, --quiet             no per-scene progress lines
   -h, --help              this text
 
@@ -103,6 +105,7 @@ struct Args {
   std::string out_dir;
   dfslam::DatasetBuildOptions build;
   bool quiet = false;
+  bool overwrite = false;
   bool help = false;
 };
 
@@ -191,6 +194,8 @@ Args ParseArgs(int argc, char** argv) {
       args.help = true;
     } else if (flag == "-q" || flag == "--quiet") {
       args.quiet = true;
+    } else if (flag == "--overwrite") {
+      args.overwrite = true;
     } else if (flag == "--no-photometric") {
       args.build.views.photometric.enabled = false;
     } else if (flag == "--hpatches-photometric") {
@@ -225,7 +230,20 @@ void WriteSummary(const dfslam::BuiltDatasets& built, const std::string& path) {
   dfslam::WriteFileAtomically(path, out.str());
 }
 
+// Output files of a run; a user's earlier dataset is never replaced without --overwrite.
+void RefuseToReplaceOutputs(const Args& args) {
+  if (args.overwrite) return;
+  for (const char* name : {"train.dfpatch", "val.dfpatch", "summary.tsv"}) {
+    const std::string path = dfslam::JoinPath(args.out_dir, name);
+    if (std::filesystem::exists(path)) {
+      throw dfslam::FileError(dfslam::DescribeProblem(
+          path, "--out", "exists; pass --overwrite to replace it, or choose another folder"));
+    }
+  }
+}
+
 int Run(const Args& args) {
+  RefuseToReplaceOutputs(args);
   const std::vector<dfslam::PatchSource> sources =
       dfslam::ListPatchSources(args.image_dirs, args.hpatches_dirs);
   std::cerr << "dfslam_make_patches: " << sources.size() << " sources, seed " << args.build.seed
@@ -252,8 +270,8 @@ int Run(const Args& args) {
     std::fprintf(stderr, "wrote %s: %lld patches, %lld points, %d scenes\n", val_path.c_str(),
                  static_cast<long long>(built.val.num_patches()),
                  static_cast<long long>(built.val.num_points), built.val.num_scenes);
-  } else {
-    std::remove(val_path.c_str());
+  } else if (args.overwrite) {
+    std::remove(val_path.c_str());  // a stale split of the replaced run would mislead
   }
   WriteSummary(built, dfslam::JoinPath(args.out_dir, "summary.tsv"));
   std::fprintf(stderr, "done in %.1f s\n", timer.ElapsedSeconds());
