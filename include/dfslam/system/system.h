@@ -1,0 +1,123 @@
+// dfslam::System: the public facade (ORB-SLAM2's System). Built from a settings file and a
+// vocabulary, it owns the feature extractor, the map, the keyframe database, the tracker and the
+// worker threads (local mapping; loop closing comes with issue 7).
+//
+//   SystemOptions options;
+//   options.settings_path = "Examples/RGB-D/TUM1.yaml";
+//   options.vocabulary_path = "Vocabulary/orb.dfvoc";
+//   options.sensor = SensorType::kRgbd;
+//   options.descriptor = DescriptorType::kTFeat;   // optional override of the settings
+//   System slam(options);
+//   for (...) { std::optional<Rigid3d> cam_from_world = slam.TrackRGBD(rgb, depth, t); }
+//   slam.Shutdown();
+//   slam.SaveTrajectory("trajectory.txt", TrajectoryFormat::kTum);
+//
+// Threads: by default local mapping runs in its own thread, as ORB-SLAM2. Deterministic mode
+// (options.deterministic, or System.deterministic in the settings) runs the workers inline after
+// each frame, so two runs on the same input give byte-identical trajectories.
+//
+// Errors: the constructor throws FileError / SettingsError / ModelError naming the file and the
+// field (missing settings, a vocabulary of the other descriptor type, a bad model...). Track*
+// throws InvalidArgument for an empty image, a wrong image type or size, or a timestamp that is
+// not larger than the previous one; a black or textureless image is not an error (the frame is
+// simply not tracked).
+//
+// Thread safety: Track*, Reset, Shutdown and the Save* methods must be called from one thread
+// (the caller's "tracking thread"); the state and statistics getters from any thread.
+#ifndef DFSLAM_SYSTEM_SYSTEM_H_
+#define DFSLAM_SYSTEM_SYSTEM_H_
+
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "dfslam/geometry/rigid3.h"
+#include "dfslam/geometry/trajectory.h"
+#include "dfslam/io/settings.h"
+#include "dfslam/io/trajectory_io.h"
+#include "dfslam/util/timer.h"
+#include "dfslam/util/types.h"
+
+namespace dfslam {
+
+enum class TrackingState {
+  kNoImagesYet,     // nothing received since construction or reset
+  kNotInitialized,  // images received, no map yet
+  kOk,              // tracking
+  kLost,            // tracking lost; the map is kept (relocalization: issue 7)
+};
+const char* TrackingStateName(TrackingState state);
+
+struct SystemOptions {
+  std::string settings_path;    // ORB-SLAM2-style YAML (docs/settings.md); required
+  std::string vocabulary_path;  // .dfvoc; "" = Vocabulary.path of the settings file
+  SensorType sensor = SensorType::kMonocular;
+  // Overrides Descriptor.type of the settings (the --descriptor flag of the examples).
+  std::optional<DescriptorType> descriptor;
+  // Overrides Descriptor.model of the settings ("" = keep).
+  std::string descriptor_model;
+  // Overrides System.deterministic of the settings.
+  std::optional<bool> deterministic;
+  bool Check(std::string* why) const;
+};
+
+// Per-frame tracking time (feature extraction included) and map size at the end.
+struct SystemStats {
+  SampleStats tracking_ms;    // every frame passed to Track*
+  SampleStats extraction_ms;  // feature extraction part of it
+  int frames = 0;
+  int frames_tracked = 0;  // frames that ended in TrackingState::kOk
+  int frames_lost = 0;     // frames that ended in kLost
+  int num_keyframes = 0;
+  int num_map_points = 0;
+  int num_resets = 0;
+};
+
+class System {
+ public:
+  explicit System(const SystemOptions& options);
+  ~System();  // calls Shutdown() if the caller did not
+  System(const System&) = delete;
+  System& operator=(const System&) = delete;
+
+  // Images: CV_8UC1 grey or CV_8UC3 colour (RGB or BGR as Camera.RGB says), of the settings'
+  // size if it gives one. Depth: CV_16UC1 or CV_32FC1 registered to the colour image. Stereo: a
+  // rectified pair when the settings have no LEFT/RIGHT rectification block, raw otherwise.
+  // Return the camera pose cam_from_world, or nullopt when the frame is not tracked.
+  std::optional<Rigid3d> TrackMonocular(const cv::Mat& image, double timestamp);
+  std::optional<Rigid3d> TrackStereo(const cv::Mat& left, const cv::Mat& right, double timestamp);
+  std::optional<Rigid3d> TrackRGBD(const cv::Mat& image, const cv::Mat& depth, double timestamp);
+
+  // Clears the map and the trajectory recorded so far and restarts initialisation.
+  void Reset();
+  // Stops the worker threads after they finish their queues. Idempotent.
+  void Shutdown();
+
+  TrackingState state() const;
+  SystemStats stats() const;
+  const Settings& settings() const;
+  DescriptorType descriptor_type() const;
+
+  // Every frame since the last reset that had a pose (each stored relative to its reference
+  // keyframe, so later map corrections apply; culled keyframes are chained through their
+  // parents), as world_from_cam. Monocular trajectories have the map's arbitrary scale.
+  Trajectory FrameTrajectory() const;
+  // Keyframe poses only (ORB-SLAM2 SaveKeyFrameTrajectoryTUM).
+  Trajectory KeyFrameTrajectory() const;
+  // Writes FrameTrajectory() atomically in `format`. Throws FileError (also when `path` exists
+  // and !overwrite).
+  void SaveTrajectory(const std::string& path, TrajectoryFormat format,
+                      bool overwrite = true) const;
+  void SaveKeyFrameTrajectory(const std::string& path, TrajectoryFormat format,
+                              bool overwrite = true) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace dfslam
+
+#endif  // DFSLAM_SYSTEM_SYSTEM_H_
