@@ -37,18 +37,13 @@
 #include "dfslam/geometry/trajectory.h"
 #include "dfslam/io/settings.h"
 #include "dfslam/io/trajectory_io.h"
+#include "dfslam/tracking/tracker.h"
 #include "dfslam/util/timer.h"
 #include "dfslam/util/types.h"
 
 namespace dfslam {
 
-enum class TrackingState {
-  kNoImagesYet,     // nothing received since construction or reset
-  kNotInitialized,  // images received, no map yet
-  kOk,              // tracking
-  kLost,            // tracking lost; the map is kept (relocalization: issue 7)
-};
-const char* TrackingStateName(TrackingState state);
+// TrackingState comes from dfslam/tracking/tracker.h.
 
 struct SystemOptions {
   std::string settings_path;    // ORB-SLAM2-style YAML (docs/settings.md); required

@@ -1,0 +1,118 @@
+// The frame tracker (ORB-SLAM2 Tracking, minus image handling): given a Frame built by the System
+// (keypoints, descriptors, depth / right coordinates), it initialises the map, estimates the
+// frame's pose against the map and decides when to make a keyframe for local mapping.
+//
+//   Tracker tracker(&map, &vocabulary, &database, &local_mapper, options);
+//   std::optional<Rigid3d> cam_from_world = tracker.Track(std::move(frame));
+//
+// One path for every sensor after Frame construction:
+//   - initialisation: monocular by two-view reconstruction (dfslam/geometry/two_view.h) between a
+//     reference frame and a later one, then a two-view BA and scale normalisation by the median
+//     depth; stereo / RGB-D from the first frame with enough depth measurements;
+//   - per frame: constant-velocity motion model with projection search (else, or when that fails,
+//     reference-keyframe tracking by BoW), motion-only BA, then local-map tracking (local keyframes
+//     and points, projection search, motion-only BA), lost below the inlier threshold;
+//   - keyframe decision as ORB-SLAM2 (tracked-point ratio against the reference keyframe, close /
+//     far points for stereo / RGB-D, local-mapping idle / busy, frame counters); stereo / RGB-D
+//     keyframes also create map points from the closest depth measurements.
+// When tracking is lost the map is kept (relocalization is issue 7); a monocular map with few
+// keyframes asks for a reset instead (reset_requested()), which the System carries out.
+//
+// Trajectory: for every frame the tracker records the reference keyframe and the pose relative to
+// it (ORB-SLAM2 mlRelativeFramePoses), so later map corrections move the saved trajectory too.
+//
+// Thread safety: Track, Reset and the accessors are called from the tracking (caller's) thread
+// only; the tracker talks to local mapping through LocalMapper's thread-safe methods and takes
+// Map::update_mutex() while it reads/changes map structure.
+#ifndef DFSLAM_TRACKING_TRACKER_H_
+#define DFSLAM_TRACKING_TRACKER_H_
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dfslam/geometry/camera.h"
+#include "dfslam/geometry/rigid3.h"
+#include "dfslam/geometry/two_view.h"
+#include "dfslam/map/frame.h"
+#include "dfslam/map/keyframe.h"
+#include "dfslam/map/map.h"
+#include "dfslam/mapping/local_mapping.h"
+#include "dfslam/match/searches.h"
+#include "dfslam/optim/pose_optimization.h"
+#include "dfslam/util/types.h"
+#include "dfslam/vocabulary/keyframe_database.h"
+#include "dfslam/vocabulary/vocabulary.h"
+
+namespace dfslam {
+
+enum class TrackingState {
+  kNoImagesYet,     // nothing received since construction or reset
+  kNotInitialized,  // images received, no map yet
+  kOk,              // tracking
+  kLost,            // tracking lost; the map is kept (relocalization: issue 7)
+};
+const char* TrackingStateName(TrackingState state);
+
+struct TrackerOptions {
+  SensorType sensor = SensorType::kMonocular;
+  SearchThresholds thresholds;  // descriptor thresholds (Settings::Matcher())
+  double fps = 30.0;            // Camera.fps: max frames between keyframes
+  // Stereo / RGB-D: depth (metres) below which a measurement is "close" (Settings::ClosePointDepth()).
+  double close_point_depth = 0.0;
+  // Inliers after local-map tracking below which the frame is lost (ORB-SLAM2: 30).
+  int min_inliers = 30;
+  // Stereo / RGB-D initialisation needs more keypoints with depth than this (ORB-SLAM2: 500).
+  int min_stereo_init_points = 500;
+  // Monocular initialisation: both frames need more keypoints than this (ORB-SLAM2: 100), and at
+  // least this many initialisation matches (ORB-SLAM2: 100).
+  int min_mono_init_keypoints = 100;
+  int min_mono_init_matches = 100;
+  TwoViewOptions two_view;           // monocular initialisation
+  PoseOptimizationOptions pose;      // motion-only BA
+  bool Check(std::string* why) const;
+};
+
+// What the tracker knows about one frame, for the trajectory.
+struct FrameRecord {
+  double timestamp = 0.0;
+  std::shared_ptr<KeyFrame> reference;  // null when the frame was not tracked
+  Rigid3d cam_from_reference;           // frame pose relative to its reference keyframe
+  TrackingState state = TrackingState::kNotInitialized;
+};
+
+class Tracker {
+ public:
+  // All pointers must outlive the tracker; `database` may be null (then it is not fed).
+  // Throws SettingsError for invalid options.
+  Tracker(Map* map, const Vocabulary* vocabulary, KeyFrameDatabase* database,
+          LocalMapper* local_mapper, const TrackerOptions& options);
+  ~Tracker();
+  Tracker(const Tracker&) = delete;
+  Tracker& operator=(const Tracker&) = delete;
+
+  // Tracks one frame (its index and timestamp are the caller's). Returns cam_from_world when the
+  // frame ends in kOk.
+  std::optional<Rigid3d> Track(Frame frame);
+
+  TrackingState state() const;
+  // True after a Track call that found the map unusable (e.g. monocular lost with <= 5
+  // keyframes): the System then resets map, mapper and tracker.
+  bool reset_requested() const;
+  // Forgets the tracker's own state (last frame, motion model, records, initialiser). The System
+  // clears the map, the database and local mapping around it.
+  void Reset();
+
+  const std::vector<FrameRecord>& frame_records() const;
+  // The last frame processed (with its pose and matched points), for tests and viewers.
+  const std::optional<Frame>& last_frame() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace dfslam
+
+#endif  // DFSLAM_TRACKING_TRACKER_H_
