@@ -39,6 +39,8 @@ struct TwoViewOptions {
   double ambiguity_ratio_f = 0.7;
   // Good points must be at least this fraction of the inliers (ORB-SLAM2: 0.9).
   double min_good_fraction = 0.9;
+  // Run the H and F RANSAC on two threads (the result is identical either way).
+  bool use_threads = true;
   bool Check(std::string* why) const;
 };
 
