@@ -1,0 +1,8 @@
+# Descriptor searches of the SLAM pipeline (ORB-SLAM2 ORBmatcher + stereo matching), docs/match.md.
+dfslam_add_library(match
+  SRCS match/search_utils.cc
+       match/projection_search.cc
+       match/bow_search.cc
+       match/initialization_search.cc
+       match/stereo_matching.cc
+  PUBLIC_DEPS dfslam::map dfslam::feature dfslam::geometry)
