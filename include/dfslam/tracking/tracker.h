@@ -27,6 +27,7 @@
 #ifndef DFSLAM_TRACKING_TRACKER_H_
 #define DFSLAM_TRACKING_TRACKER_H_
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -40,6 +41,7 @@
 #include "dfslam/map/map.h"
 #include "dfslam/mapping/local_mapping.h"
 #include "dfslam/match/searches.h"
+#include "dfslam/optim/bundle_adjustment.h"
 #include "dfslam/optim/pose_optimization.h"
 #include "dfslam/util/types.h"
 #include "dfslam/vocabulary/keyframe_database.h"
@@ -54,6 +56,50 @@ enum class TrackingState {
   kLost,            // tracking lost; the map is kept (relocalization: issue 7)
 };
 const char* TrackingStateName(TrackingState state);
+
+// Frame-to-map tracking steps (ORB-SLAM2 TrackWithMotionModel, TrackReferenceKeyFrame,
+// UpdateLocalMap / SearchLocalPoints). Defaults are ORB-SLAM2's.
+struct TrackingStepOptions {
+  double motion_radius = 15.0;        // motion-model window, monocular and RGB-D (ORB-SLAM2: 15)
+  double motion_radius_stereo = 7.0;  // motion-model window, stereo (ORB-SLAM2: 7)
+  // Motion model: fewer matches than this retry with twice the radius, and fail after the retry
+  // (ORB-SLAM2: 20).
+  int motion_min_matches = 20;
+  bool check_orientation = true;  // rotation histogram in the motion-model and BoW searches
+  double reference_ratio = 0.7;   // BoW ratio of reference-keyframe tracking (ORB-SLAM2: 0.7)
+  int reference_min_matches = 15;  // BoW matches needed by reference-keyframe tracking (15)
+  // Inliers with map observations needed after the pose BA of either step (ORB-SLAM2: 10).
+  int min_map_inliers = 10;
+  // Stereo / RGB-D: give the last frame temporary "visual odometry" points from its closest
+  // depth measurements before the motion-model search (never added to the map, dropped after
+  // tracking). ORB-SLAM2 does this only in localisation-only mode, hence false.
+  bool visual_odometry_points = false;
+  int visual_odometry_min_points = 100;  // ... all closer than close_point_depth, >= this many
+  int local_max_keyframes = 80;     // local keyframes: stop adding neighbours beyond this (80)
+  int local_neighbours = 10;        // best covisibles looked at per local keyframe (10)
+  double local_viewing_cos = 0.5;   // ProjectInFrustum viewing-angle limit (ORB-SLAM2: 0.5)
+  LocalMapSearchOptions local_search;   // ratio 0.8, radius factor 1
+  double local_radius_factor_rgbd = 3.0;  // radius factor for RGB-D (ORB-SLAM2: 3)
+  bool Check(std::string* why) const;
+};
+
+// Keyframe decision (ORB-SLAM2 NeedNewKeyFrame / CreateNewKeyFrame). The maximum number of
+// frames between keyframes is TrackerOptions::fps.
+struct KeyFramePolicyOptions {
+  int min_frames = 0;                     // ORB-SLAM2 mMinFrames
+  double ref_ratio = 0.75;                // tracked / reference-keyframe points (stereo, RGB-D)
+  double ref_ratio_single_keyframe = 0.4;  // ... while the map has one keyframe
+  double ref_ratio_mono = 0.9;            // ... monocular
+  double weak_ratio = 0.25;               // c1c: stereo / RGB-D tracking is weak below this ratio
+  int min_inliers = 15;                   // c2: more inliers than this are needed (15)
+  int close_tracked_max = 100;   // "need close points": fewer tracked close points than this...
+  int close_untracked_min = 70;  // ... and more untracked close ones than this (ORB-SLAM2)
+  int max_queue = 3;             // busy mapper: stereo / RGB-D insert while the queue is below
+  // Stereo / RGB-D keyframes make points for untracked depth measurements: all closer than
+  // close_point_depth, and at least this many of the closest (ORB-SLAM2: 100).
+  int min_new_points = 100;
+  bool Check(std::string* why) const;
+};
 
 struct TrackerOptions {
   SensorType sensor = SensorType::kMonocular;
@@ -71,11 +117,24 @@ struct TrackerOptions {
   int min_mono_init_matches = 100;
   TwoViewOptions two_view;           // monocular initialisation
   PoseOptimizationOptions pose;      // motion-only BA
+  // Additions (session 2): defaults are ORB-SLAM2's.
+  InitializationSearchOptions init_search;  // monocular initialisation matches (window 100)
+  // Monocular: after the two-view BA the map needs at least this many points (ORB-SLAM2: 100).
+  int min_mono_init_points = 100;
+  BundleAdjustmentOptions init_ba = TwoViewBundleAdjustmentOptions();  // monocular two-view BA
+  // Inliers needed after local-map tracking within fps frames of a relocalization (ORB-SLAM2:
+  // 50; no relocalization yet, so unused until issue 7).
+  int min_inliers_after_relocalization = 50;
+  // Monocular: lost with at most this many keyframes in the map requests a reset (ORB-SLAM2: 5).
+  int reset_max_keyframes = 5;
+  TrackingStepOptions steps;
+  KeyFramePolicyOptions keyframes;
   bool Check(std::string* why) const;
 };
 
 // What the tracker knows about one frame, for the trajectory.
 struct FrameRecord {
+  uint64_t frame_index = 0;  // Frame::index() (addition)
   double timestamp = 0.0;
   std::shared_ptr<KeyFrame> reference;  // null when the frame was not tracked
   Rigid3d cam_from_reference;           // frame pose relative to its reference keyframe
