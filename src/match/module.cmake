@@ -5,4 +5,6 @@ dfslam_add_library(match
        match/bow_search.cc
        match/initialization_search.cc
        match/stereo_matching.cc
+       match/triangulation_search.cc
+       match/fuse.cc
   PUBLIC_DEPS dfslam::map dfslam::feature dfslam::geometry)

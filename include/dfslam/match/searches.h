@@ -142,8 +142,9 @@ struct InitializationSearchOptions {
 // (octave 0 only) matched to keypoints of `f2` (octave 0) within `window` of
 // (*previous_matched)[i1] (the last position where i1 was found; initially f1's own keypoints),
 // best below `strict`, ratio test, mutual uniqueness (the better of two claims wins), rotation
-// check. (*matches12)[i1] = index in f2 or -1; *previous_matched is updated with the new positions.
-// Returns the number of matches.
+// check. (*matches12)[i1] = index in f2 or -1; *previous_matched is updated with the new positions
+// (an empty *previous_matched is first filled with f1's undistorted keypoints; otherwise it must
+// have one entry per f1 keypoint). Returns the number of matches.
 int SearchForInitialization(const FrameFeatures& f1, const FrameFeatures& f2,
                             const SearchThresholds& thresholds,
                             const InitializationSearchOptions& options,
@@ -187,8 +188,9 @@ StereoMatches ComputeStereoMatches(const Features& left, const ImagePyramid& lef
 struct TriangulationSearchOptions {
   double ratio = 0.6;  // ORB-SLAM2 LocalMapping::CreateNewMapPoints: 0.6
   bool check_orientation = true;
-  // Monocular keypoints of keyframe2 whose squared distance to the epipole is below this times
-  // their level's sigma^2 are skipped (ORB-SLAM2: 100).
+  // Keypoints of keyframe2 (when neither keypoint has depth) whose squared distance to the
+  // epipole is below this times their level's scale factor are skipped (ORB-SLAM2: 100 *
+  // mvScaleFactors[octave]).
   double epipole_min_distance2 = 100.0;
   bool only_stereo = false;  // match only keypoints with depth in both (ORB-SLAM2 bOnlyStereo)
   bool Check(std::string* why) const;
@@ -196,8 +198,10 @@ struct TriangulationSearchOptions {
 
 // Epipolar-constrained BoW search for new points (ORB-SLAM2 SearchForTriangulation): keypoints
 // of keyframe1 and keyframe2 that have no map point yet, under the same vocabulary node, below
-// `strict`, with the ratio test, whose keypoint in keyframe2 lies within the chi-square 95% (3.84
-// * sigma^2) band of the epipolar line of fundamental2_from_1 (x2^T F x1 = 0, undistorted pixels).
+// `strict`, whose keypoint in keyframe2 lies within the chi-square 95% (3.84 * sigma^2) band of
+// the epipolar line of fundamental2_from_1 (x2^T F x1 = 0, undistorted pixels); the ratio test
+// (best < ratio * second best among the epipolar-consistent candidates of the node) is ours:
+// ORB-SLAM2 has none here, ratio = 1 switches it off. Both keyframes must have BoW.
 // Returns (index1, index2) pairs ordered by index1.
 std::vector<std::pair<int, int>> SearchForTriangulation(
     const KeyFrame& keyframe1, const KeyFrame& keyframe2, const Eigen::Matrix3d& fundamental2_from_1,
