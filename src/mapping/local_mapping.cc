@@ -21,6 +21,9 @@ bool LocalMappingOptions::Check(std::string* why) const {
   if (triangulation_neighbours_mono < 1 || triangulation_neighbours < 1) {
     return fail("LocalMappingOptions.triangulation_neighbours[_mono] must be >= 1");
   }
+  if (!(triangulation_ratio > 0.0 && triangulation_ratio <= 1.0)) {
+    return fail("LocalMappingOptions.triangulation_ratio must be in (0, 1]");
+  }
   if (fuse_neighbours_mono < 0 || fuse_neighbours < 0 || fuse_second_neighbours < 0) {
     return fail("LocalMappingOptions.fuse_neighbours[_mono] / fuse_second_neighbours must be >= 0");
   }

@@ -160,8 +160,9 @@ int CreateNewMapPoints(const std::shared_ptr<KeyFrame>& keyframe,
   const int num_neighbours =
       monocular ? options.triangulation_neighbours_mono : options.triangulation_neighbours;
   const std::vector<std::shared_ptr<KeyFrame>> neighbours = keyframe->BestCovisibles(num_neighbours);
-  TriangulationSearchOptions search;  // ratio 0.6, as ORB-SLAM2
-  search.check_orientation = false;   // ORB-SLAM2 builds this matcher with checkOri = false
+  TriangulationSearchOptions search;
+  search.ratio = options.triangulation_ratio;
+  search.check_orientation = false;  // ORB-SLAM2 builds this matcher with checkOri = false
   const View view1(*keyframe);
   int created = 0;
   for (size_t n = 0; n < neighbours.size(); ++n) {

@@ -49,6 +49,8 @@ struct LocalMappingOptions {
   // Covisibles used to triangulate new points (ORB-SLAM2: 20 monocular, 10 otherwise).
   int triangulation_neighbours_mono = 20;
   int triangulation_neighbours = 10;
+  // Ratio test of SearchForTriangulation; ORB-SLAM2 applies none there (1 = off).
+  double triangulation_ratio = 1.0;
   // Neighbours for SearchInNeighbors: first neighbours (20 mono, 10 otherwise), and 5 second
   // neighbours of each.
   int fuse_neighbours_mono = 20;
