@@ -1,0 +1,407 @@
+// Shared driver of the example binaries; see example_common.h.
+#include "example_common.h"
+
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cinttypes>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "dfslam/system/system.h"
+#include "dfslam/util/error.h"
+#include "dfslam/util/file.h"
+#include "dfslam/util/logging.h"
+#include "dfslam/util/timer.h"
+
+namespace dfslam::examples {
+namespace {
+
+constexpr char kOptionsHelp[] = R"(options:
+  --descriptor orb|tfeat   local descriptor, overrides Descriptor.type of SETTINGS. VOCAB must
+                           be a vocabulary of the same descriptor (Vocabulary/orb.dfvoc,
+                           Vocabulary/tfeat.dfvoc); a mismatch is refused with an error
+  --model FILE             TFeat network (ONNX), overrides Descriptor.model of SETTINGS (whose
+                           default, when SETTINGS names none, is models/tfeat.onnx relative to
+                           the current folder)
+  --deterministic          run local mapping inline after every frame, so that two runs on the
+                           same input give byte-identical trajectories (default: as
+                           System.deterministic of SETTINGS, normally 0 = own thread)
+  --output PATH            trajectory file (default: %s, in the current folder).
+                           A PATH you name is replaced if it exists; the default name is never
+                           replaced: the run is refused before it starts unless --overwrite
+  --overwrite              allow replacing the default output file
+  --format tum|euroc|kitti trajectory file format (default: %s, the dataset's own).
+                           tum: "t tx ty tz qx qy qz qw" (s); euroc: CSV, ns, quaternion w x y z;
+                           kitti: 12 numbers per line, no timestamps
+  --keyframes PATH         also write the keyframe trajectory (same format; PATH is replaced)
+  --summary PATH           also write the run summary as JSON (PATH is replaced)
+  --max-frames N           process only the first N frames (default: all)
+  --progress N             a progress line every N frames on stderr (default 100; 0 = none)
+  -h, --help               this text
+
+Options take their value as the next argument or after '=' (--descriptor=tfeat).
+
+The trajectory holds world_from_cam of every frame that had a pose, each stored relative to its
+reference keyframe so that map corrections apply (monocular: the map's arbitrary scale; align
+with Sim3). Frames that were not tracked are absent, which KITTI files cannot show (no
+timestamps): prefer tum or euroc when frames may be lost.
+
+At the end it prints frames, tracked, lost, init frame, keyframes, map points, resets and the
+per-frame times (System tracking time, feature extraction included; wall time of each Track
+call, which in deterministic mode includes local mapping).
+
+exit status: 0 on success; 1 on any error (bad option, missing or malformed file, settings,
+vocabulary of the other descriptor, ...), with a message on stderr naming the file or option.
+)";
+
+std::string Format(const char* fmt, const char* a, const char* b) {
+  std::vector<char> buf(8192);
+  std::snprintf(buf.data(), buf.size(), fmt, a, b);
+  return buf.data();
+}
+
+int64_t ParseCount(const std::string& option, const std::string& text) {
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0' || errno != 0 || v < 0) {
+    throw InvalidArgument(option + ": expected a non-negative integer, got '" + text + "'");
+  }
+  return v;
+}
+
+std::string JoinCounts(const std::vector<size_t>& counts) {
+  std::string s;
+  for (size_t i = 0; i < counts.size(); ++i) {
+    if (i > 0) s += i + 1 == counts.size() ? " or " : ", ";
+    s += std::to_string(counts[i]);
+  }
+  return s;
+}
+
+const char* YesNo(bool b) { return b ? "yes" : "no"; }
+
+// A JSON string literal of `text` (quotes, backslashes and control characters escaped).
+std::string JsonString(const std::string& text) {
+  std::string out = "\"";
+  for (const char c : text) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof(buf), "\\u%04x", c);
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+std::optional<Rigid3d> TrackFrame(System& slam, SensorType sensor, const DatasetFrame& frame) {
+  switch (sensor) {
+    case SensorType::kMonocular:
+      return slam.TrackMonocular(frame.image, frame.timestamp);
+    case SensorType::kStereo:
+      return slam.TrackStereo(frame.image, frame.second, frame.timestamp);
+    case SensorType::kRgbd:
+      return slam.TrackRGBD(frame.image, frame.second, frame.timestamp);
+  }
+  return std::nullopt;
+}
+
+// Refuses, before anything runs, outputs that could not be written or must not be replaced.
+void CheckOutputs(const ExampleInfo& info, const ExampleArgs& args) {
+  if (!args.output_named && !args.overwrite && PathExists(args.output)) {
+    throw FileError(DescribeProblem(
+        args.output, "default output",
+        "exists and is not replaced; name the output with --output PATH, or pass --overwrite"));
+  }
+  for (const std::string* path : {&args.output, &args.keyframe_output, &args.summary_output}) {
+    if (path->empty()) continue;
+    const size_t slash = path->find_last_of('/');
+    const std::string dir = slash == std::string::npos ? "." : path->substr(0, slash);
+    struct stat st {};
+    if (!dir.empty() && (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))) {
+      throw FileError(DescribeProblem(*path, "", "its folder '" + dir + "' does not exist"));
+    }
+  }
+  (void)info;
+}
+
+std::string SummaryJson(const ExampleInfo& info, const ExampleArgs& args, const System& slam,
+                        bool deterministic, TrajectoryFormat format, const RunSummary& s) {
+  std::ostringstream o;
+  o.precision(6);
+  o << "{\n  \"schema\": \"dfslam_example_summary\",\n  \"version\": 1,\n"
+    << "  \"program\": \"" << info.program << "\",\n"
+    << "  \"sensor\": \"" << SensorTypeName(info.sensor) << "\",\n"
+    << "  \"descriptor\": \"" << DescriptorTypeName(slam.descriptor_type()) << "\",\n"
+    << "  \"deterministic\": " << (deterministic ? "true" : "false") << ",\n"
+    << "  \"frames\": " << s.frames << ",\n  \"frames_tracked\": " << s.frames_tracked << ",\n"
+    << "  \"frames_lost\": " << s.frames_lost << ",\n"
+    << "  \"tracked_ratio\": " << (s.frames > 0 ? double(s.frames_tracked) / s.frames : 0.0) << ",\n"
+    << "  \"init_frame\": " << s.init_frame << ",\n  \"keyframes\": " << s.keyframes << ",\n"
+    << "  \"map_points\": " << s.map_points << ",\n  \"resets\": " << s.resets << ",\n"
+    << "  \"trajectory_poses\": " << s.trajectory_poses << ",\n"
+    << "  \"tracking_ms\": {\"median\": " << s.tracking_ms_median << ", \"mean\": " << s.tracking_ms_mean
+    << ", \"max\": " << s.tracking_ms_max << "},\n"
+    << "  \"extraction_ms\": {\"median\": " << s.extraction_ms_median
+    << ", \"mean\": " << s.extraction_ms_mean << "},\n"
+    << "  \"wall_ms\": {\"median\": " << s.wall_ms_median << ", \"mean\": " << s.wall_ms_mean
+    << ", \"max\": " << s.wall_ms_max << "},\n"
+    << "  \"total_seconds\": " << s.total_seconds << ",\n"
+    << "  \"output\": " << JsonString(args.output) << ",\n"
+    << "  \"output_format\": \"" << TrajectoryFormatName(format) << "\"\n}\n";
+  return o.str();
+}
+
+void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFormat format,
+                  const RunSummary& s) {
+  std::printf("%s: done.\n", info.program);
+  std::printf("  frames %d, tracked %d (%.1f%%), lost %d, init frame %d, resets %d\n", s.frames,
+              s.frames_tracked, s.frames > 0 ? 100.0 * s.frames_tracked / s.frames : 0.0,
+              s.frames_lost, s.init_frame, s.resets);
+  std::printf("  keyframes %d, map points %d\n", s.keyframes, s.map_points);
+  std::printf("  tracking time [ms]: median %.2f, mean %.2f, max %.2f (feature extraction: median %.2f)\n",
+              s.tracking_ms_median, s.tracking_ms_mean, s.tracking_ms_max, s.extraction_ms_median);
+  std::printf("  wall time per Track call [ms]: median %.2f, mean %.2f, max %.2f; loop %.1f s\n",
+              s.wall_ms_median, s.wall_ms_mean, s.wall_ms_max, s.total_seconds);
+  std::printf("  trajectory: %d poses, %s format, written to %s\n", s.trajectory_poses,
+              TrajectoryFormatName(format), args.output.c_str());
+  if (format == TrajectoryFormat::kKitti && s.trajectory_poses < s.frames) {
+    std::printf("  NOTE: %d frames have no pose; the KITTI file cannot say which (use --format tum)\n",
+                s.frames - s.trajectory_poses);
+  }
+}
+
+}  // namespace
+
+bool PathExists(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0;
+}
+
+std::string UsageText(const ExampleInfo& info) {
+  std::string text = std::string("usage: ") + info.program + " " + info.synopsis + " [options]\n\n";
+  text += info.description;
+  text += "\npositional arguments:\n";
+  text += info.positional_help;
+  text += "\n";
+  text += Format(kOptionsHelp, info.default_output, TrajectoryFormatName(info.default_format));
+  return text;
+}
+
+std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, char** argv) {
+  ExampleArgs args;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    std::optional<std::string> inline_value;
+    if (a.rfind("--", 0) == 0 && a.find('=') != std::string::npos) {
+      inline_value = a.substr(a.find('=') + 1);
+      a = a.substr(0, a.find('='));
+    }
+    auto value = [&]() -> std::string {
+      if (inline_value) return *inline_value;
+      if (i + 1 >= argc) throw InvalidArgument(a + " needs a value (try --help)");
+      return argv[++i];
+    };
+    auto flag = [&]() {
+      if (inline_value) throw InvalidArgument(a + " takes no value");
+    };
+    if (a == "-h" || a == "--help") {
+      std::fputs(UsageText(info).c_str(), stdout);
+      return std::nullopt;
+    } else if (a == "--descriptor") {
+      const std::string v = value();
+      args.descriptor = ParseDescriptorType(v);
+      if (!args.descriptor) throw InvalidArgument("--descriptor: expected orb or tfeat, got '" + v + "'");
+    } else if (a == "--model") {
+      args.model = value();
+    } else if (a == "--deterministic") {
+      flag();
+      args.deterministic = true;
+    } else if (a == "--output") {
+      args.output = value();
+      args.output_named = true;
+      if (args.output.empty()) throw InvalidArgument("--output: empty path");
+    } else if (a == "--overwrite") {
+      flag();
+      args.overwrite = true;
+    } else if (a == "--format") {
+      const std::string v = value();
+      args.format = ParseTrajectoryFormat(v);
+      if (!args.format) throw InvalidArgument("--format: expected tum, euroc or kitti, got '" + v + "'");
+    } else if (a == "--keyframes") {
+      args.keyframe_output = value();
+    } else if (a == "--summary") {
+      args.summary_output = value();
+    } else if (a == "--max-frames") {
+      args.max_frames = ParseCount(a, value());
+    } else if (a == "--progress") {
+      args.progress_every = static_cast<int>(ParseCount(a, value()));
+    } else if (a.size() > 1 && a[0] == '-') {
+      throw InvalidArgument("unknown option '" + a + "' (try --help)");
+    } else {
+      args.positional.push_back(a);
+    }
+  }
+  bool count_ok = false;
+  for (size_t n : info.positional_counts) count_ok = count_ok || args.positional.size() == n;
+  if (!count_ok) {
+    throw InvalidArgument("expected " + JoinCounts(info.positional_counts) +
+                          " positional arguments (" + info.synopsis + "), got " +
+                          std::to_string(args.positional.size()) + " (try --help)");
+  }
+  args.vocabulary = args.positional[0];
+  args.settings = args.positional[1];
+  if (!args.output_named) args.output = info.default_output;
+  return args;
+}
+
+RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args, const DatasetReader& reader) {
+  CheckOutputs(info, args);
+  const TrajectoryFormat format = args.format.value_or(info.default_format);
+  SystemOptions options;
+  options.settings_path = args.settings;
+  options.vocabulary_path = args.vocabulary;
+  options.sensor = info.sensor;
+  options.descriptor = args.descriptor;
+  options.descriptor_model = args.model;
+  if (args.deterministic) options.deterministic = true;
+  std::string why;
+  if (!options.Check(&why)) throw InvalidArgument(why);
+
+  const size_t n = args.max_frames > 0 ? std::min<size_t>(reader.size(), args.max_frames) : reader.size();
+  if (n == 0) throw DatasetError("the sequence has no frames");
+  System slam(options);
+  const bool deterministic = args.deterministic || slam.settings().deterministic;
+  std::printf("%s: %zu frames (of %zu), %s, descriptor %s, vocabulary %s, deterministic %s\n",
+              info.program, n, reader.size(), SensorTypeName(info.sensor),
+              DescriptorTypeName(slam.descriptor_type()), args.vocabulary.c_str(), YesNo(deterministic));
+  std::fflush(stdout);
+
+  RunSummary s;
+  std::vector<double> wall_ms;
+  wall_ms.reserve(n);
+  Timer total;
+  for (size_t i = 0; i < n; ++i) {
+    const DatasetFrame frame = reader.Read(i);
+    Timer timer;
+    TrackFrame(slam, info.sensor, frame);
+    wall_ms.push_back(timer.ElapsedMs());
+    if (s.init_frame < 0 && slam.state() == TrackingState::kOk) s.init_frame = static_cast<int>(i);
+    if (args.progress_every > 0 && ((i + 1) % args.progress_every == 0 || i + 1 == n)) {
+      const SystemStats st = slam.stats();
+      std::fprintf(stderr, "  frame %zu / %zu: %s, tracked %d, lost %d, keyframes %d, map points %d, median %.1f ms\n",
+                   i + 1, n, TrackingStateName(slam.state()), st.frames_tracked, st.frames_lost,
+                   st.num_keyframes, st.num_map_points, st.tracking_ms.median);
+    }
+  }
+  slam.Shutdown();
+  s.total_seconds = total.ElapsedSeconds();
+
+  const SystemStats st = slam.stats();
+  s.frames = st.frames;
+  s.frames_tracked = st.frames_tracked;
+  s.frames_lost = st.frames_lost;
+  s.keyframes = st.num_keyframes;
+  s.map_points = st.num_map_points;
+  s.resets = st.num_resets;
+  s.tracking_ms_median = st.tracking_ms.median;
+  s.tracking_ms_mean = st.tracking_ms.mean;
+  s.tracking_ms_max = st.tracking_ms.max;
+  s.extraction_ms_median = st.extraction_ms.median;
+  s.extraction_ms_mean = st.extraction_ms.mean;
+  const SampleStats wall = Summarize(wall_ms);
+  s.wall_ms_median = wall.median;
+  s.wall_ms_mean = wall.mean;
+  s.wall_ms_max = wall.max;
+  s.trajectory_poses = static_cast<int>(slam.FrameTrajectory().size());
+
+  // The default name was checked before the run; named files may be replaced.
+  slam.SaveTrajectory(args.output, format, /*overwrite=*/true);
+  if (!args.keyframe_output.empty()) slam.SaveKeyFrameTrajectory(args.keyframe_output, format, true);
+  PrintSummary(info, args, format, s);
+  if (!args.summary_output.empty()) {
+    WriteFileAtomically(args.summary_output, SummaryJson(info, args, slam, deterministic, format, s));
+    std::printf("  summary written to %s\n", args.summary_output.c_str());
+  }
+  return s;
+}
+
+int ExampleMain(const ExampleInfo& info, int argc, char** argv, const ReaderFactory& make_reader) {
+  InitLogging(argv[0]);
+  try {
+    const std::optional<ExampleArgs> args = ParseExampleArgs(info, argc, argv);
+    if (!args) return 0;
+    const std::unique_ptr<DatasetReader> reader = make_reader(*args);
+    RunExample(info, *args, *reader);
+    return 0;
+  } catch (const Error& e) {
+    std::fprintf(stderr, "%s: error: %s\n", info.program, e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: unexpected error: %s\n", info.program, e.what());
+    return 1;
+  }
+}
+
+TimesFileReader::TimesFileReader(const std::string& left_folder, const std::string& right_folder,
+                                 const std::string& times_file)
+    : left_folder_(left_folder), right_folder_(right_folder) {
+  RequireDirectory(left_folder_, right_folder_.empty() ? "image folder" : "left image folder");
+  if (!right_folder_.empty()) RequireDirectory(right_folder_, "right image folder");
+  RequireFile(times_file, "timestamps file");
+  std::ifstream in(times_file);
+  std::string line;
+  int line_number = 0;
+  while (std::getline(in, line)) {
+    ++line_number;
+    const size_t first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    const size_t last = line.find_last_not_of(" \t\r");
+    const std::string token = line.substr(first, last - first + 1);
+    char* end = nullptr;
+    errno = 0;
+    const long long ns = std::strtoll(token.c_str(), &end, 10);
+    if (*end != '\0' || errno != 0 || ns < 0) {
+      throw DatasetError(DescribeProblem(times_file, "line " + std::to_string(line_number),
+                                         "expected one integer nanosecond timestamp, got '" + token + "'"));
+    }
+    if (!timestamps_ns_.empty() && ns <= timestamps_ns_.back()) {
+      throw DatasetError(DescribeProblem(times_file, "line " + std::to_string(line_number),
+                                         "timestamps must strictly increase"));
+    }
+    timestamps_ns_.push_back(ns);
+  }
+  if (timestamps_ns_.empty()) throw DatasetError(DescribeProblem(times_file, "", "no timestamps"));
+}
+
+double TimesFileReader::timestamp(size_t i) const {
+  CheckIndex(i, "TimesFileReader::timestamp");
+  return NanosecondsToSeconds(timestamps_ns_[i]);
+}
+
+DatasetFrame TimesFileReader::Read(size_t i) const {
+  CheckIndex(i, "TimesFileReader::Read");
+  DatasetFrame frame;
+  frame.index = i;
+  frame.timestamp = NanosecondsToSeconds(timestamps_ns_[i]);
+  const std::string name = std::to_string(timestamps_ns_[i]) + ".png";
+  frame.image_path = JoinPath(left_folder_, name);
+  frame.image = ReadDatasetImage(frame.image_path, right_folder_.empty() ? "image" : "left image");
+  if (!right_folder_.empty()) {
+    frame.second_path = JoinPath(right_folder_, name);
+    frame.second = ReadDatasetImage(frame.second_path, "right image");
+  }
+  return frame;
+}
+
+}  // namespace dfslam::examples

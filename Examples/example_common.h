@@ -1,0 +1,128 @@
+// Shared driver of the example binaries (mono_tum, rgbd_tum, mono_euroc, stereo_euroc,
+// mono_kitti, stereo_kitti): command-line parsing with the ORB-SLAM2 positional arguments plus our
+// options, --help, the frame loop over a dfslam::DatasetReader into dfslam::System, progress and
+// timing report, trajectory output that never replaces a file the user did not name, and the
+// error handling of main() (a dfslam::Error is printed and the program exits with status 1).
+//
+// Each example is then a table (ExampleInfo) and a function that opens its dataset reader:
+//
+//   int main(int argc, char** argv) {
+//     return dfslam::examples::ExampleMain(kInfo, argc, argv, [](const ExampleArgs& args) {
+//       return std::make_unique<dfslam::TumReader>(dfslam::TumReader::Monocular(args.positional[2]));
+//     });
+//   }
+//
+// docs/examples.md documents every option and output.
+#ifndef DFSLAM_EXAMPLES_EXAMPLE_COMMON_H_
+#define DFSLAM_EXAMPLES_EXAMPLE_COMMON_H_
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dfslam/io/datasets.h"
+#include "dfslam/io/trajectory_io.h"
+#include "dfslam/util/types.h"
+
+namespace dfslam::examples {
+
+// What one example binary is. Static tables, one per binary.
+struct ExampleInfo {
+  const char* program = "";      // binary name, prefix of every message
+  SensorType sensor = SensorType::kMonocular;
+  const char* synopsis = "";     // positional part of the usage line, e.g. "VOCAB SETTINGS SEQUENCE"
+  const char* description = "";  // one paragraph: what the example runs on
+  const char* positional_help = "";  // one line per positional argument (VOCAB, SETTINGS included)
+  // Accepted numbers of positional arguments (VOCAB and SETTINGS included), e.g. {3} or {3, 4}.
+  std::vector<size_t> positional_counts;
+  TrajectoryFormat default_format = TrajectoryFormat::kTum;  // trajectory format of the dataset
+  const char* default_output = "CameraTrajectory.txt";       // file name when --output is absent
+};
+
+// The parsed command line.
+struct ExampleArgs {
+  std::vector<std::string> positional;        // all positional arguments, VOCAB first
+  std::string vocabulary;                     // positional[0]
+  std::string settings;                       // positional[1]
+  std::optional<DescriptorType> descriptor;   // --descriptor (overrides Descriptor.type)
+  std::string model;                          // --model (overrides Descriptor.model; "" = keep)
+  bool deterministic = false;                 // --deterministic (else System.deterministic decides)
+  std::string output;                         // --output, or the default name
+  bool output_named = false;                  // --output was given
+  std::optional<TrajectoryFormat> format;     // --format (else the dataset's format)
+  std::string keyframe_output;                // --keyframes ("" = not written)
+  std::string summary_output;                 // --summary JSON ("" = not written)
+  bool overwrite = false;                     // --overwrite: the default output may be replaced
+  int64_t max_frames = 0;                     // --max-frames (0 = all)
+  int progress_every = 100;                   // --progress N (0 = none)
+};
+
+// The --help text of an example (every option documented).
+std::string UsageText(const ExampleInfo& info);
+
+// Parses argv. Returns nullopt after printing the usage for -h / --help. Throws InvalidArgument
+// naming the option for anything malformed or a wrong number of positional arguments.
+std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, char** argv);
+
+// What a run did (also written as JSON by --summary).
+struct RunSummary {
+  int frames = 0;            // frames passed to the System
+  int frames_tracked = 0;    // frames that ended in TrackingState::kOk
+  int frames_lost = 0;       // frames that ended in kLost
+  int init_frame = -1;       // index of the first frame that ended in kOk (-1: never)
+  int keyframes = 0;         // at the end of the run
+  int map_points = 0;        // at the end of the run
+  int resets = 0;            // resets carried out by the System
+  int trajectory_poses = 0;  // poses written to the trajectory file
+  double tracking_ms_median = 0.0, tracking_ms_mean = 0.0, tracking_ms_max = 0.0;  // System stats
+  double extraction_ms_median = 0.0, extraction_ms_mean = 0.0;                     // part of it
+  // Wall time of each Track* call (in deterministic mode this includes the inline local mapping).
+  double wall_ms_median = 0.0, wall_ms_mean = 0.0, wall_ms_max = 0.0;
+  double total_seconds = 0.0;  // whole frame loop, image reading included
+};
+
+// Runs the System of `args` over the frames of `reader` (up to --max-frames), prints progress
+// every --progress frames and the summary at the end, writes the trajectory (and the keyframe
+// trajectory / summary JSON when asked). Throws dfslam::Error subclasses.
+RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args, const DatasetReader& reader);
+
+// Opens the dataset of an example from its parsed arguments.
+using ReaderFactory = std::function<std::unique_ptr<DatasetReader>(const ExampleArgs&)>;
+
+// The whole main(): logging, parsing, reader, RunExample; prints "<program>: error: <message>"
+// and returns 1 on any error, 0 on success (and for --help).
+int ExampleMain(const ExampleInfo& info, int argc, char** argv, const ReaderFactory& make_reader);
+
+// ORB-SLAM2's EuRoC invocation: image folder(s) holding <ns>.png and a timestamps file with one
+// integer nanosecond timestamp per line ('#' comments and blank lines ignored; strictly
+// increasing), such as the timestamps.txt that dfslam_synth writes or ORB-SLAM2's
+// EuRoC_TimeStamps/*.txt. Stereo when `right_folder` is not empty. Images are read on demand.
+class TimesFileReader final : public DatasetReader {
+ public:
+  // Throws FileError for a missing folder or file, DatasetError for a malformed line (naming the
+  // file and the line number).
+  TimesFileReader(const std::string& left_folder, const std::string& right_folder,
+                  const std::string& times_file);
+
+  SensorType sensor() const override {
+    return right_folder_.empty() ? SensorType::kMonocular : SensorType::kStereo;
+  }
+  size_t size() const override { return timestamps_ns_.size(); }
+  double timestamp(size_t i) const override;
+  DatasetFrame Read(size_t i) const override;
+
+ private:
+  std::string left_folder_, right_folder_;
+  std::vector<int64_t> timestamps_ns_;
+};
+
+// True when `path` names an existing file or folder.
+bool PathExists(const std::string& path);
+
+}  // namespace dfslam::examples
+
+#endif  // DFSLAM_EXAMPLES_EXAMPLE_COMMON_H_
