@@ -1,0 +1,275 @@
+// The Tracker shell: per-frame state (last frame, velocity, reference keyframe, records,
+// monocular initialiser) around the stateless steps of this directory.
+#include "dfslam/tracking/tracker.h"
+
+#include <mutex>
+#include <utility>
+
+#include "dfslam/map/map_point.h"
+#include "dfslam/util/error.h"
+#include "dfslam/util/logging.h"
+#include "tracking/frame_tracking.h"
+#include "tracking/keyframe_policy.h"
+#include "tracking/local_map.h"
+#include "tracking/mono_initializer.h"
+#include "tracking/pose_adapter.h"
+#include "tracking/stereo_initializer.h"
+
+namespace dfslam {
+
+using tracking::TemporaryPoints;
+
+struct Tracker::Impl {
+  Map* map = nullptr;
+  const Vocabulary* vocabulary = nullptr;
+  KeyFrameDatabase* database = nullptr;
+  LocalMapper* mapper = nullptr;
+  TrackerOptions options;
+
+  TrackingState state = TrackingState::kNoImagesYet;
+  bool reset_requested = false;
+  std::optional<Frame> last_frame;
+  std::optional<Rigid3d> velocity;        // last camera -> current camera (ORB-SLAM2 mVelocity)
+  std::shared_ptr<KeyFrame> reference;    // ORB-SLAM2 mpReferenceKF
+  uint64_t last_keyframe_index = 0;       // frame index of the last keyframe (mnLastKeyFrameId)
+  std::optional<uint64_t> last_relocalization_index;  // none until relocalization (issue 7)
+  std::vector<FrameRecord> records;
+  tracking::MonoInitializerState mono;
+  Map scratch_map;  // issues the never-added observer keyframes of temporary points
+  tracking::VisualOdometryPoints temporaries;
+
+  void Initialize(Frame* frame);
+  void TrackWithMap(Frame* frame);
+  bool TrackFirstStep(Frame* frame, std::vector<std::shared_ptr<MapPoint>>* discarded);
+  void HandOver(const std::shared_ptr<KeyFrame>& keyframe);
+  void StartTracking(const std::shared_ptr<KeyFrame>& keyframe, Frame* frame);
+  void DropTemporaries(Frame* frame);
+  void MaybeInsertKeyFrame(int inliers, Frame* frame);
+  int MinInliers(uint64_t frame_index) const;
+  void Record(const Frame& frame);
+};
+
+Tracker::Tracker(Map* map, const Vocabulary* vocabulary, KeyFrameDatabase* database,
+                 LocalMapper* local_mapper, const TrackerOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  CHECK(map != nullptr);
+  CHECK(vocabulary != nullptr);
+  CHECK(local_mapper != nullptr);
+  std::string why;
+  if (!options.Check(&why)) throw SettingsError(DescribeProblem("", "TrackerOptions", why));
+  impl_->map = map;
+  impl_->vocabulary = vocabulary;
+  impl_->database = database;
+  impl_->mapper = local_mapper;
+  impl_->options = options;
+}
+
+Tracker::~Tracker() = default;
+
+std::optional<Rigid3d> Tracker::Track(Frame frame) {
+  Impl& s = *impl_;
+  CHECK(frame.sensor() == s.options.sensor)
+      << "frame " << frame.index() << " is " << SensorTypeName(frame.sensor())
+      << ", the tracker " << SensorTypeName(s.options.sensor);
+  CHECK(frame.features().descriptor_type() == s.options.thresholds.type)
+      << "frame " << frame.index() << " has " << DescriptorTypeName(frame.features().descriptor_type())
+      << " descriptors, the thresholds are for " << DescriptorTypeName(s.options.thresholds.type);
+  s.reset_requested = false;
+  if (s.state == TrackingState::kNoImagesYet) s.state = TrackingState::kNotInitialized;
+  {
+    std::lock_guard<std::mutex> lock(s.map->update_mutex());
+    if (s.state == TrackingState::kNotInitialized) {
+      s.Initialize(&frame);
+    } else {
+      s.TrackWithMap(&frame);
+    }
+  }
+  s.Record(frame);
+  s.last_frame = std::move(frame);
+  if (s.state != TrackingState::kOk) return std::nullopt;
+  return s.last_frame->cam_from_world();
+}
+
+void Tracker::Impl::Initialize(Frame* frame) {
+  if (options.sensor != SensorType::kMonocular) {
+    std::shared_ptr<KeyFrame> keyframe =
+        tracking::InitializeFromDepth(options.min_stereo_init_points, *vocabulary, map, frame);
+    if (keyframe == nullptr) return;
+    HandOver(keyframe);
+    StartTracking(keyframe, frame);
+    return;
+  }
+  const tracking::MonoInitResult result =
+      tracking::StepMonocularInitialization(options, *vocabulary, &mono, map, frame);
+  VLOG(1) << "frame " << frame->index() << ": monocular initialisation "
+          << tracking::MonoInitStatusName(result.status) << " (" << result.detail << ")";
+  if (result.status != tracking::MonoInitStatus::kInitialized) return;
+  HandOver(result.initial);
+  HandOver(result.current);
+  StartTracking(result.current, frame);
+  // The reference frame now has a pose too: the first keyframe's.
+  for (auto it = records.rbegin(); it != records.rend(); ++it) {
+    if (it->frame_index != result.initial->frame_index()) continue;
+    it->reference = result.initial;
+    it->cam_from_reference = Rigid3d();
+    it->state = TrackingState::kOk;
+    break;
+  }
+}
+
+void Tracker::Impl::HandOver(const std::shared_ptr<KeyFrame>& keyframe) {
+  // Into the database before local mapping can cull it (culling erases it from the database).
+  if (database != nullptr && keyframe->HasBow()) database->Add(keyframe->id(), keyframe->bow());
+  mapper->InsertKeyFrame(keyframe);
+}
+
+void Tracker::Impl::StartTracking(const std::shared_ptr<KeyFrame>& keyframe, Frame* frame) {
+  reference = keyframe;
+  frame->SetReferenceKeyFrame(keyframe);
+  last_keyframe_index = frame->index();
+  velocity.reset();
+  map->SetReferenceMapPoints(map->MapPoints());
+  state = TrackingState::kOk;
+}
+
+bool Tracker::Impl::TrackFirstStep(Frame* frame,
+                                   std::vector<std::shared_ptr<MapPoint>>* discarded) {
+  Frame& last = *last_frame;
+  tracking::ReplaceFusedPoints(&last);
+  tracking::StepResult step;
+  if (velocity) {
+    const FrameRecord& record = records.back();
+    tracking::UpdateLastFramePose(record.reference, record.cam_from_reference, &last);
+    if (options.steps.visual_odometry_points && options.sensor != SensorType::kMonocular &&
+        last.index() != last_keyframe_index) {
+      temporaries = tracking::CreateVisualOdometryPoints(
+          map, &scratch_map, options.close_point_depth, options.steps.visual_odometry_min_points,
+          &last);
+    }
+    step = tracking::TrackWithMotionModel(options, last, *velocity, temporaries.addresses, frame);
+    discarded->insert(discarded->end(), step.discarded.begin(), step.discarded.end());
+    if (step.ok) return true;
+  }
+  step = tracking::TrackReferenceKeyFrame(options, *reference, last, *vocabulary,
+                                          temporaries.addresses, frame);
+  discarded->insert(discarded->end(), step.discarded.begin(), step.discarded.end());
+  return step.ok;
+}
+
+void Tracker::Impl::TrackWithMap(Frame* frame) {
+  bool ok = false;
+  std::vector<std::shared_ptr<MapPoint>> discarded;
+  // Lost: relocalization comes with issue 7; until then a lost tracker stays lost.
+  if (state == TrackingState::kOk) ok = TrackFirstStep(frame, &discarded);
+  frame->SetReferenceKeyFrame(reference);
+  int inliers = 0;
+  if (ok) {
+    tracking::LocalMapResult local = tracking::TrackLocalMap(
+        options, MinInliers(frame->index()), discarded, temporaries.addresses, frame);
+    map->SetReferenceMapPoints(local.local_map.points);
+    if (local.local_map.reference != nullptr) {
+      reference = local.local_map.reference;
+      frame->SetReferenceKeyFrame(reference);
+    }
+    ok = local.ok;
+    inliers = local.inliers;
+  }
+  state = ok ? TrackingState::kOk : TrackingState::kLost;
+  DropTemporaries(frame);
+  if (!ok) {
+    velocity.reset();
+    if (options.sensor == SensorType::kMonocular &&
+        static_cast<int>(map->NumKeyFrames()) <= options.reset_max_keyframes) {
+      LOG(WARNING) << "Tracking lost with " << map->NumKeyFrames() << " keyframes: reset";
+      reset_requested = true;
+    }
+    return;
+  }
+  velocity = tracking::MotionVelocity(frame->cam_from_world(), last_frame->cam_from_world());
+  MaybeInsertKeyFrame(inliers, frame);
+  // Outliers may go into the keyframe (local BA decides); the next frame must not use them.
+  for (int i = 0; i < frame->size(); ++i) {
+    if (frame->map_point(i) != nullptr && frame->IsOutlier(i)) frame->ClearMapPoint(i);
+  }
+}
+
+void Tracker::Impl::DropTemporaries(Frame* frame) {
+  for (int i = 0; i < frame->size(); ++i) {
+    const std::shared_ptr<MapPoint>& point = frame->map_point(i);
+    if (point != nullptr && !tracking::IsMapped(*point, temporaries.addresses)) {
+      frame->ClearMapPoint(i);
+    }
+  }
+  if (last_frame) {
+    for (int i = 0; i < last_frame->size(); ++i) {
+      const std::shared_ptr<MapPoint>& point = last_frame->map_point(i);
+      if (point != nullptr && temporaries.addresses.count(point.get()) > 0) {
+        last_frame->ClearMapPoint(i);
+      }
+    }
+  }
+  temporaries = tracking::VisualOdometryPoints();
+}
+
+void Tracker::Impl::MaybeInsertKeyFrame(int inliers, Frame* frame) {
+  tracking::KeyFrameInputs inputs =
+      tracking::GatherKeyFrameInputs(options, *frame, *reference, inliers, *map, *mapper);
+  inputs.last_keyframe_index = last_keyframe_index;
+  inputs.last_relocalization_index = last_relocalization_index;
+  const tracking::KeyFrameDecision decision = tracking::DecideKeyFrame(options.keyframes, inputs);
+  if (decision.interrupt_ba) mapper->InterruptBA();
+  if (!decision.insert) return;
+  if (!mapper->SetNotStop(true)) return;
+  std::shared_ptr<KeyFrame> keyframe =
+      tracking::CreateKeyFrame(options, *vocabulary, map, frame, nullptr);
+  HandOver(keyframe);
+  mapper->SetNotStop(false);
+  reference = keyframe;
+  frame->SetReferenceKeyFrame(keyframe);
+  last_keyframe_index = frame->index();
+}
+
+int Tracker::Impl::MinInliers(uint64_t frame_index) const {
+  if (last_relocalization_index &&
+      frame_index < *last_relocalization_index + static_cast<uint64_t>(options.fps)) {
+    return std::max(options.min_inliers, options.min_inliers_after_relocalization);
+  }
+  return options.min_inliers;
+}
+
+void Tracker::Impl::Record(const Frame& frame) {
+  FrameRecord record;
+  record.frame_index = frame.index();
+  record.timestamp = frame.timestamp();
+  record.state = state;
+  if (state == TrackingState::kOk && frame.HasPose() && reference != nullptr) {
+    record.reference = reference;
+    record.cam_from_reference = frame.cam_from_world() * reference->world_from_cam();
+  }
+  records.push_back(std::move(record));
+}
+
+TrackingState Tracker::state() const { return impl_->state; }
+
+bool Tracker::reset_requested() const { return impl_->reset_requested; }
+
+void Tracker::Reset() {
+  Impl& s = *impl_;
+  s.state = TrackingState::kNoImagesYet;
+  s.reset_requested = false;
+  s.last_frame.reset();
+  s.velocity.reset();
+  s.reference.reset();
+  s.last_keyframe_index = 0;
+  s.last_relocalization_index.reset();
+  s.records.clear();
+  s.mono.Clear();
+  s.temporaries = tracking::VisualOdometryPoints();
+  s.scratch_map.Clear();
+}
+
+const std::vector<FrameRecord>& Tracker::frame_records() const { return impl_->records; }
+
+const std::optional<Frame>& Tracker::last_frame() const { return impl_->last_frame; }
+
+}  // namespace dfslam
