@@ -19,3 +19,8 @@ add_test(NAME install.find_package
   COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
           -DWORK_DIR=${PROJECT_BINARY_DIR}/install_test -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
 set_tests_properties(install.find_package PROPERTIES LABELS install TIMEOUT 600)
+
+# System-level regression test on rendered sequences (tests/regression/CMakeLists.txt).
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/regression/CMakeLists.txt")
+  add_subdirectory(regression)
+endif()
