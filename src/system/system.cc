@@ -1,0 +1,355 @@
+// The System facade: builds every component from the settings, validates the input of Track*,
+// turns images into Frames (the only sensor-specific step) and runs local mapping either in its
+// own thread or inline (deterministic mode).
+#include "dfslam/system/system.h"
+
+#include <atomic>
+#include <filesystem>
+#include <future>
+#include <mutex>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "dfslam/feature/extractor.h"
+#include "dfslam/feature/pyramid.h"
+#include "dfslam/io/stereo_rectifier.h"
+#include "dfslam/map/frame.h"
+#include "dfslam/map/map.h"
+#include "dfslam/mapping/local_mapping.h"
+#include "dfslam/match/searches.h"
+#include "dfslam/util/error.h"
+#include "dfslam/util/logging.h"
+#include "dfslam/vocabulary/keyframe_database.h"
+#include "dfslam/vocabulary/vocabulary.h"
+#include "system/system_setup.h"
+#include "system/trajectory_builder.h"
+
+namespace dfslam {
+
+using system_internal::CheckDepth;
+using system_internal::CheckImage;
+using system_internal::CheckTimestamp;
+using system_internal::ToGray;
+
+namespace {
+
+// Features of one grey image and, when asked, the pyramid they were detected on (rebuilt with
+// the extractor's pyramid options: the extractor does not hand its own out).
+struct ExtractedImage {
+  Features features;
+  ImagePyramid pyramid;
+};
+
+ExtractedImage Extract(FeatureExtractor* extractor, const cv::Mat& gray,
+                       const PyramidOptions* pyramid_options) {
+  ExtractedImage out;
+  out.features = extractor->Extract(gray);
+  if (pyramid_options != nullptr) out.pyramid = ImagePyramid(gray, *pyramid_options);
+  return out;
+}
+
+}  // namespace
+
+struct System::Impl {
+  explicit Impl(const SystemOptions& options);
+
+  std::optional<Rigid3d> Monocular(const cv::Mat& image, double timestamp);
+  std::optional<Rigid3d> Stereo(const cv::Mat& left, const cv::Mat& right, double timestamp);
+  std::optional<Rigid3d> Rgbd(const cv::Mat& image, const cv::Mat& depth, double timestamp);
+
+  // Common checks of every Track* call; fixes the image size on the first frame when the
+  // settings do not give it.
+  void BeginFrame(const cv::Mat& image, const std::string& what, double timestamp,
+                  const std::string& caller);
+  // Tracks the frame, runs inline mapping / a requested reset, records the statistics.
+  std::optional<Rigid3d> Finish(Frame frame, const Timer& total, double extraction_ms);
+  void ResetAll();
+  void RequireRunning(const std::string& caller) const;
+  void Shutdown();
+
+  const SystemOptions options;
+  const SensorType sensor;
+  const Settings settings;  // after the overrides of `options`; immutable
+  const bool deterministic;
+  Camera camera;  // settings.camera, with the size of the first image when the settings lack it
+  PyramidOptions pyramid_options;
+  std::optional<StereoRectifier> rectifier;
+
+  // Declaration order = construction order; destruction runs backwards (tracker first).
+  std::unique_ptr<Vocabulary> vocabulary;
+  std::unique_ptr<FeatureExtractor> extractor;        // left / only image
+  std::unique_ptr<FeatureExtractor> right_extractor;  // stereo only
+  std::unique_ptr<Map> map;
+  std::unique_ptr<KeyFrameDatabase> database;
+  std::unique_ptr<LocalMapper> mapper;
+  std::unique_ptr<Tracker> tracker;
+  std::thread mapping_thread;  // threaded mode only
+
+  bool shut_down = false;
+  std::optional<double> last_timestamp;
+  uint64_t next_frame_index = 0;
+  std::atomic<TrackingState> state{TrackingState::kNoImagesYet};
+
+  mutable std::mutex stats_mutex;  // guards the fields below (stats() may run in any thread)
+  std::vector<double> tracking_ms, extraction_ms;
+  int frames = 0, frames_tracked = 0, frames_lost = 0, num_resets = 0;
+};
+
+System::Impl::Impl(const SystemOptions& opts)
+    : options(opts),
+      sensor(opts.sensor),
+      settings(system_internal::LoadEffectiveSettings(opts)),
+      deterministic(settings.deterministic),
+      camera(settings.camera) {
+  const std::string vocabulary_path = system_internal::ResolveVocabularyPath(options, settings);
+  vocabulary = Vocabulary::Load(vocabulary_path, settings.descriptor);
+
+  const FeatureExtractorOptions extractor_options =
+      system_internal::ExtractorOptionsFromSettings(settings);
+  pyramid_options = extractor_options.detector.pyramid;
+  extractor = FeatureExtractor::Create(extractor_options);
+  if (sensor == SensorType::kStereo) {
+    right_extractor = FeatureExtractor::Create(extractor_options);
+    if (settings.rectification) {
+      rectifier.emplace(*settings.rectification);
+      camera.distortion = {0.0, 0.0, 0.0, 0.0, 0.0};  // rectified images are undistorted
+    }
+  }
+
+  map = std::make_unique<Map>();
+  database = std::make_unique<KeyFrameDatabase>(vocabulary->size());
+  mapper = std::make_unique<LocalMapper>(
+      map.get(), vocabulary.get(), database.get(),
+      system_internal::LocalMappingOptionsFromSettings(settings, sensor));
+  tracker = std::make_unique<Tracker>(map.get(), vocabulary.get(), database.get(), mapper.get(),
+                                      system_internal::TrackerOptionsFromSettings(settings, sensor));
+  if (!deterministic) mapping_thread = std::thread([this] { mapper->Run(); });
+
+  LOG(INFO) << "System: " << SensorTypeName(sensor) << ", descriptor "
+            << DescriptorTypeName(settings.descriptor) << ", vocabulary " << vocabulary_path
+            << " (" << vocabulary->size() << " words), "
+            << (deterministic ? "deterministic (local mapping inline)"
+                              : "local mapping in its own thread");
+}
+
+void System::Impl::RequireRunning(const std::string& caller) const {
+  if (shut_down) {
+    throw InvalidArgument(DescribeProblem("", caller, "called after Shutdown()"));
+  }
+}
+
+void System::Impl::BeginFrame(const cv::Mat& image, const std::string& what, double timestamp,
+                              const std::string& caller) {
+  RequireRunning(caller);
+  CheckImage(image, what, cv::Size(camera.width, camera.height));
+  CheckTimestamp(last_timestamp, timestamp, caller);
+}
+
+std::optional<Rigid3d> System::Impl::Monocular(const cv::Mat& image, double timestamp) {
+  const Timer total;
+  BeginFrame(image, "TrackMonocular: image", timestamp, "TrackMonocular");
+  const cv::Mat gray = ToGray(image, settings.rgb);
+  if (camera.width <= 0) camera.width = gray.cols, camera.height = gray.rows;
+  last_timestamp = timestamp;
+
+  const Timer extraction;
+  const Features features = extractor->Extract(gray);
+  const double extraction_ms = extraction.ElapsedMs();
+  Frame frame = Frame::Monocular(next_frame_index++, timestamp, features, camera,
+                                 extractor->level_scales());
+  return Finish(std::move(frame), total, extraction_ms);
+}
+
+std::optional<Rigid3d> System::Impl::Rgbd(const cv::Mat& image, const cv::Mat& depth,
+                                          double timestamp) {
+  const Timer total;
+  BeginFrame(image, "TrackRGBD: image", timestamp, "TrackRGBD");
+  CheckDepth(depth, "TrackRGBD: depth", image.size());
+  const cv::Mat gray = ToGray(image, settings.rgb);
+  if (camera.width <= 0) camera.width = gray.cols, camera.height = gray.rows;
+  last_timestamp = timestamp;
+
+  const Timer extraction;
+  const Features features = extractor->Extract(gray);
+  const double extraction_ms = extraction.ElapsedMs();
+  Frame frame = Frame::Rgbd(next_frame_index++, timestamp, features, camera,
+                            extractor->level_scales(), depth);
+  return Finish(std::move(frame), total, extraction_ms);
+}
+
+std::optional<Rigid3d> System::Impl::Stereo(const cv::Mat& left_in, const cv::Mat& right_in,
+                                            double timestamp) {
+  const Timer total;
+  RequireRunning("TrackStereo");
+  cv::Mat left = left_in, right = right_in;
+  if (rectifier) {
+    CheckImage(left_in, "TrackStereo: left image", rectifier->left_size());
+    CheckImage(right_in, "TrackStereo: right image", rectifier->right_size());
+    rectifier->Rectify(left_in, right_in, &left, &right);
+  }
+  BeginFrame(left, "TrackStereo: left image", timestamp, "TrackStereo");
+  CheckImage(right, "TrackStereo: right image", left.size());
+  if (right.type() != left.type()) {
+    throw InvalidArgument(DescribeProblem("", "TrackStereo: right image",
+                                          "must have the type of the left image"));
+  }
+  const cv::Mat left_gray = ToGray(left, settings.rgb);
+  const cv::Mat right_gray = ToGray(right, settings.rgb);
+  if (camera.width <= 0) camera.width = left_gray.cols, camera.height = left_gray.rows;
+  last_timestamp = timestamp;
+
+  const Timer extraction;
+  ExtractedImage left_result, right_result;
+  if (deterministic) {
+    left_result = Extract(extractor.get(), left_gray, &pyramid_options);
+    right_result = Extract(right_extractor.get(), right_gray, &pyramid_options);
+  } else {
+    // The two extractors are independent objects; the right one runs on a second thread.
+    std::future<ExtractedImage> right_future =
+        std::async(std::launch::async, Extract, right_extractor.get(), right_gray,
+                   &pyramid_options);
+    left_result = Extract(extractor.get(), left_gray, &pyramid_options);
+    right_result = right_future.get();
+  }
+  const double extraction_ms = extraction.ElapsedMs();
+
+  StereoMatches matches = ComputeStereoMatches(
+      left_result.features, left_result.pyramid, right_result.features, right_result.pyramid,
+      camera, system_internal::SearchThresholdsFromSettings(settings));
+  VLOG(1) << "stereo matches: " << matches.num_matches << " of "
+          << left_result.features.keypoints.size();
+  Frame frame = Frame::Stereo(next_frame_index++, timestamp, left_result.features, camera,
+                              extractor->level_scales(), std::move(matches.right_x),
+                              std::move(matches.depth));
+  return Finish(std::move(frame), total, extraction_ms);
+}
+
+std::optional<Rigid3d> System::Impl::Finish(Frame frame, const Timer& total,
+                                            double frame_extraction_ms) {
+  std::optional<Rigid3d> cam_from_world = tracker->Track(std::move(frame));
+  const TrackingState tracked_state = tracker->state();
+  const bool reset = tracker->reset_requested();
+  if (reset) {
+    LOG(WARNING) << "System: the tracker asked for a reset (map unusable); resetting";
+    ResetAll();
+  } else if (deterministic) {
+    mapper->ProcessQueue();
+  }
+  state.store(tracker->state());
+
+  std::lock_guard<std::mutex> lock(stats_mutex);
+  ++frames;
+  if (tracked_state == TrackingState::kOk) ++frames_tracked;
+  if (tracked_state == TrackingState::kLost) ++frames_lost;
+  if (reset) ++num_resets;
+  extraction_ms.push_back(frame_extraction_ms);
+  tracking_ms.push_back(total.ElapsedMs());
+  return cam_from_world;
+}
+
+void System::Impl::ResetAll() {
+  // ORB-SLAM2 Tracking::Reset order: local mapping first (in threaded mode RequestReset waits
+  // until the thread has emptied its queue), then the database, the map and the tracker.
+  mapper->RequestReset();
+  database->Clear();
+  map->Clear();
+  tracker->Reset();
+}
+
+void System::Impl::Shutdown() {
+  if (shut_down) return;
+  shut_down = true;
+  if (deterministic) mapper->ProcessQueue();  // normally empty already
+  mapper->RequestFinish();
+  if (mapping_thread.joinable()) mapping_thread.join();
+  LOG(INFO) << "System: shut down after " << frames << " frames";
+}
+
+// ---------------------------------------------------------------------------------------------
+
+System::System(const SystemOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+
+System::~System() { Shutdown(); }
+
+std::optional<Rigid3d> System::TrackMonocular(const cv::Mat& image, double timestamp) {
+  return impl_->Monocular(image, timestamp);
+}
+
+std::optional<Rigid3d> System::TrackStereo(const cv::Mat& left, const cv::Mat& right,
+                                           double timestamp) {
+  return impl_->Stereo(left, right, timestamp);
+}
+
+std::optional<Rigid3d> System::TrackRGBD(const cv::Mat& image, const cv::Mat& depth,
+                                         double timestamp) {
+  return impl_->Rgbd(image, depth, timestamp);
+}
+
+void System::Reset() {
+  impl_->RequireRunning("Reset");
+  impl_->ResetAll();
+  impl_->last_timestamp.reset();
+  impl_->state.store(impl_->tracker->state());
+  std::lock_guard<std::mutex> lock(impl_->stats_mutex);
+  ++impl_->num_resets;
+}
+
+void System::Shutdown() {
+  if (impl_ != nullptr) impl_->Shutdown();
+}
+
+TrackingState System::state() const { return impl_->state.load(); }
+
+SystemStats System::stats() const {
+  SystemStats stats;
+  {
+    std::lock_guard<std::mutex> lock(impl_->stats_mutex);
+    stats.tracking_ms = Summarize(impl_->tracking_ms);
+    stats.extraction_ms = Summarize(impl_->extraction_ms);
+    stats.frames = impl_->frames;
+    stats.frames_tracked = impl_->frames_tracked;
+    stats.frames_lost = impl_->frames_lost;
+    stats.num_resets = impl_->num_resets;
+  }
+  stats.num_keyframes = static_cast<int>(impl_->map->NumKeyFrames());
+  stats.num_map_points = static_cast<int>(impl_->map->NumMapPoints());
+  return stats;
+}
+
+const Settings& System::settings() const { return impl_->settings; }
+
+DescriptorType System::descriptor_type() const { return impl_->settings.descriptor; }
+
+Trajectory System::FrameTrajectory() const {
+  return system_internal::TrajectoryFromRecords(impl_->tracker->frame_records());
+}
+
+Trajectory System::KeyFrameTrajectory() const {
+  return system_internal::KeyFrameTrajectoryOf(*impl_->map);
+}
+
+namespace {
+
+void SaveChecked(const std::string& path, const Trajectory& trajectory, TrajectoryFormat format,
+                 bool overwrite) {
+  std::error_code error;
+  if (!overwrite && std::filesystem::exists(path, error)) {
+    throw FileError(DescribeProblem(path, "", "exists; pass overwrite = true to replace it"));
+  }
+  WriteTrajectory(path, trajectory, format);
+}
+
+}  // namespace
+
+void System::SaveTrajectory(const std::string& path, TrajectoryFormat format,
+                            bool overwrite) const {
+  SaveChecked(path, FrameTrajectory(), format, overwrite);
+}
+
+void System::SaveKeyFrameTrajectory(const std::string& path, TrajectoryFormat format,
+                                    bool overwrite) const {
+  SaveChecked(path, KeyFrameTrajectory(), format, overwrite);
+}
+
+}  // namespace dfslam

@@ -1,0 +1,54 @@
+// Trajectories from frame records (relative to reference keyframes) and from keyframes.
+#include "system/trajectory_builder.h"
+
+#include <algorithm>
+#include <memory>
+
+#include "dfslam/map/keyframe.h"
+#include "dfslam/util/logging.h"
+
+namespace dfslam::system_internal {
+
+std::optional<Rigid3d> RecordCamFromWorld(const FrameRecord& record) {
+  if (record.reference == nullptr || record.state != TrackingState::kOk) return std::nullopt;
+  std::shared_ptr<KeyFrame> keyframe = record.reference;
+  Rigid3d cam_from_keyframe = record.cam_from_reference;
+  // A culled keyframe keeps a strong reference to its parent, and parents are never culled
+  // into a cycle (the root cannot be culled), so the walk ends at a live keyframe.
+  while (keyframe->IsBad()) {
+    std::shared_ptr<KeyFrame> parent = keyframe->parent();
+    if (parent == nullptr) {
+      LOG(ERROR) << "culled keyframe " << keyframe->id()
+                 << " has no parent; using its last pose for the frame at t = "
+                 << record.timestamp;
+      break;
+    }
+    cam_from_keyframe = cam_from_keyframe * keyframe->cam_from_parent();
+    keyframe = std::move(parent);
+  }
+  return cam_from_keyframe * keyframe->cam_from_world();
+}
+
+Trajectory TrajectoryFromRecords(const std::vector<FrameRecord>& records) {
+  Trajectory trajectory;
+  trajectory.reserve(records.size());
+  for (const FrameRecord& record : records) {
+    const std::optional<Rigid3d> cam_from_world = RecordCamFromWorld(record);
+    if (!cam_from_world) continue;
+    trajectory.push_back({record.timestamp, cam_from_world->Inverse()});
+  }
+  return trajectory;
+}
+
+Trajectory KeyFrameTrajectoryOf(const Map& map) {
+  Trajectory trajectory;
+  for (const std::shared_ptr<KeyFrame>& keyframe : map.KeyFrames()) {
+    if (keyframe->IsBad()) continue;
+    trajectory.push_back({keyframe->timestamp(), keyframe->world_from_cam()});
+  }
+  std::stable_sort(trajectory.begin(), trajectory.end(),
+                   [](const TimedPose& a, const TimedPose& b) { return a.timestamp < b.timestamp; });
+  return trajectory;
+}
+
+}  // namespace dfslam::system_internal
