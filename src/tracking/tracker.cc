@@ -217,6 +217,10 @@ void Tracker::Impl::MaybeInsertKeyFrame(int inliers, Frame* frame) {
   inputs.last_keyframe_index = last_keyframe_index;
   inputs.last_relocalization_index = last_relocalization_index;
   const tracking::KeyFrameDecision decision = tracking::DecideKeyFrame(options.keyframes, inputs);
+  VLOG(2) << "frame " << frame->index() << ": keyframe decision inliers " << inputs.tracked_inliers
+          << " reference " << inputs.reference_tracked << " close " << inputs.tracked_close << "/"
+          << inputs.untracked_close << " keyframes " << inputs.keyframes_in_map << " accepts "
+          << inputs.mapping_accepts << " -> " << decision.insert;
   if (decision.interrupt_ba) mapper->InterruptBA();
   if (!decision.insert) return;
   if (!mapper->SetNotStop(true)) return;

@@ -1,0 +1,106 @@
+// RGB-D tracking on synthetic frames with the real LocalMapper (deterministic mode).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "dfslam/geometry/rigid3.h"
+#include "dfslam/map/map_point.h"
+#include "tracking/tracking_rig.h"
+
+namespace dfslam::tracking_testing {
+namespace {
+
+// Ground truth of frame k of the 60-frame motion: 2 m sideways, 0.4 m forward, a 15 degree yaw
+// sweep, some pitch.
+Rigid3d MotionPose(int k) {
+  const double t = k / 59.0;
+  return CameraPose(Eigen::Vector3d(2.0 * t, 0.15 * std::sin(3.0 * t), 0.4 * t),
+                    15.0 * std::sin(2.0 * t), 3.0 * std::sin(4.0 * t));
+}
+
+class RgbdTrackingTest : public ::testing::TestWithParam<DescriptorType> {};
+
+TEST_P(RgbdTrackingTest, InitialisesFromTheFirstFrame) {
+  WorldOptions world;
+  world.type = GetParam();
+  TrackingRig rig(world, SensorType::kRgbd);
+  Frame frame = rig.MakeFrame(0, CameraPose(Eigen::Vector3d::Zero(), 0.0));
+  int with_depth = 0;
+  for (int i = 0; i < frame.size(); ++i) with_depth += frame.features().HasDepth(i) ? 1 : 0;
+  ASSERT_GT(with_depth, 500);
+  EXPECT_EQ(rig.tracker().state(), TrackingState::kNoImagesYet);
+  const std::optional<Rigid3d> pose = rig.Step(std::move(frame));
+  ASSERT_TRUE(pose.has_value());
+  EXPECT_EQ(rig.tracker().state(), TrackingState::kOk);
+  EXPECT_LT(pose->translation.norm(), 1e-12);
+  EXPECT_LT(RotationAngle(pose->rotation), 1e-12);
+  EXPECT_EQ(rig.map().NumKeyFrames(), 1u);
+  EXPECT_EQ(static_cast<int>(rig.map().NumMapPoints()), with_depth);
+  EXPECT_EQ(rig.map().KeyFrameOrigins().size(), 1u);
+  EXPECT_TRUE(rig.database().Contains(rig.map().KeyFrames()[0]->id()));
+  ASSERT_EQ(rig.tracker().frame_records().size(), 1u);
+  EXPECT_EQ(rig.tracker().frame_records()[0].reference, rig.map().KeyFrames()[0]);
+  // Every keypoint with depth has a point at its measured depth.
+  const Frame& last = *rig.tracker().last_frame();
+  for (int i = 0; i < last.size(); ++i) {
+    if (!last.features().HasDepth(i)) continue;
+    ASSERT_NE(last.map_point(i), nullptr);
+    EXPECT_NEAR(last.map_point(i)->position().z(), last.features().depth(i), 1e-9);
+  }
+}
+
+TEST_P(RgbdTrackingTest, WaitsForEnoughDepth) {
+  WorldOptions world;
+  world.type = GetParam();
+  TrackingRig rig(world, SensorType::kRgbd);
+  EXPECT_FALSE(rig.Step(rig.MakeFrame(0, CameraPose(Eigen::Vector3d::Zero(), 0.0), {}, false)));
+  EXPECT_EQ(rig.tracker().state(), TrackingState::kNotInitialized);
+  EXPECT_EQ(rig.map().NumKeyFrames(), 0u);
+  EXPECT_EQ(rig.map().NumMapPoints(), 0u);
+  EXPECT_TRUE(rig.Step(rig.MakeFrame(1, CameraPose(Eigen::Vector3d::Zero(), 0.0))));
+  EXPECT_EQ(rig.map().NumKeyFrames(), 1u);
+}
+
+TEST_P(RgbdTrackingTest, TracksSixtyFramesOfMotion) {
+  WorldOptions world;
+  world.type = GetParam();
+  TrackingRig rig(world, SensorType::kRgbd);
+  double max_error = 0.0;
+  for (int k = 0; k < 60; ++k) {
+    const Rigid3d truth = MotionPose(k);
+    const std::optional<Rigid3d> pose = rig.Step(rig.MakeFrame(k, truth));
+    ASSERT_TRUE(pose.has_value()) << "frame " << k << " not tracked";
+    max_error = std::max(max_error, (Center(*pose) - Center(truth)).norm());
+  }
+  const Rigid3d final_pose = rig.tracker().last_frame()->cam_from_world();
+  const double final_error = (Center(final_pose) - Center(MotionPose(59))).norm();
+  const double final_rotation_deg =
+      RotationAngle(final_pose.rotation * MotionPose(59).rotation.conjugate()) * 180.0 / M_PI;
+  RecordProperty("final_error_m", std::to_string(final_error));
+  RecordProperty("max_error_m", std::to_string(max_error));
+  std::printf("[%s] final position error %.4f m, max %.4f m, rotation %.3f deg, %zu keyframes, "
+              "%zu points\n",
+              DescriptorTypeName(GetParam()), final_error, max_error, final_rotation_deg,
+              rig.map().NumKeyFrames(), rig.map().NumMapPoints());
+  EXPECT_LT(final_error, 0.03);
+  EXPECT_LT(max_error, 0.04);
+  EXPECT_LT(final_rotation_deg, 0.5);
+  // Keyframes were made as the camera moved, and the trajectory records chain to them.
+  EXPECT_GE(rig.map().NumKeyFrames(), 3u);
+  const std::vector<FrameRecord>& records = rig.tracker().frame_records();
+  ASSERT_EQ(records.size(), 60u);
+  for (const FrameRecord& record : records) {
+    ASSERT_EQ(record.state, TrackingState::kOk);
+    ASSERT_NE(record.reference, nullptr);
+  }
+  const Rigid3d from_record =
+      records.back().cam_from_reference * records.back().reference->cam_from_world();
+  EXPECT_LT((from_record.translation - final_pose.translation).norm(), 1e-9);
+}
+
+INSTANTIATE_TEST_SUITE_P(Descriptors, RgbdTrackingTest,
+                         ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),
+                         [](const auto& info) { return std::string(DescriptorTypeName(info.param)); });
+
+}  // namespace
+}  // namespace dfslam::tracking_testing
