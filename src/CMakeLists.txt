@@ -4,7 +4,7 @@ dfslam_add_library(util
   PUBLIC_DEPS glog::glog Threads::Threads)
 
 dfslam_add_library(geometry
-  SRCS geometry/camera.cc geometry/rigid3.cc
+  SRCS geometry/camera.cc geometry/rigid3.cc geometry/two_view.cc geometry/two_view_motion.cc geometry/two_view_refine.cc
   PUBLIC_DEPS dfslam::util Eigen3::Eigen)
 
 # Further modules register themselves from their own CMake fragments so that parallel work on

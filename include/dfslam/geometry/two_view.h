@@ -39,6 +39,13 @@ struct TwoViewOptions {
   double ambiguity_ratio_f = 0.7;
   // Good points must be at least this fraction of the inliers (ORB-SLAM2: 0.9).
   double min_good_fraction = 0.9;
+  // After RANSAC, re-fit the best H and F on all their inliers (normalised DLT / 8-point) and keep
+  // the re-fit while it scores higher, up to this many times. 0 = ORB-SLAM2 (minimal-set models
+  // only, which with 1 px noise keep only ~70% of the true matches as F inliers).
+  int refine_iterations = 5;
+  // Polish the motion of a chosen F by Levenberg-Marquardt on the Sampson error of its inliers
+  // before the hypotheses are checked (not in ORB-SLAM2, which leaves that to the first BA).
+  bool refine_motion = true;
   // Run the H and F RANSAC on two threads (the result is identical either way).
   bool use_threads = true;
   bool Check(std::string* why) const;
