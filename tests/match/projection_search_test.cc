@@ -198,6 +198,7 @@ TEST_P(ProjectionSearchTest, KeyFrameProjectionSkipsAlreadyFound) {
     const int sp = ScenePointOf(map_, p.get());
     if (found.count(p->id()) == 0 && v3_.keypoint_of_point[sp] >= 0) ++expected;
   }
+  RecordProperty("keyframe_recall_of_not_found", std::to_string(double(s.correct) / expected));
   EXPECT_GE(s.correct, 0.9 * expected);
   for (int i = 0; i < current.size(); ++i) {
     if (current.map_point(i) != nullptr) {
@@ -218,8 +219,8 @@ TEST_P(ProjectionSearchTest, LocalMapRatioTestAndThreshold) {
   Frame probe = scene_->MonocularFrame(v3_, 3);
   const std::vector<ProjectedMapPoint> all = Candidates(probe);
   const ProjectedMapPoint* found = nullptr;
-  for (const auto& c : all) {
-    if (c.projection.predicted_level >= 1) found = &c;
+  for (const auto& c : all) {  // levels 2 and more test every rule below
+    if (c.projection.predicted_level >= 2) found = &c;
   }
   ASSERT_NE(found, nullptr);
   const ProjectedMapPoint& c = *found;
@@ -263,9 +264,8 @@ TEST_P(ProjectionSearchTest, LocalMapRatioTestAndThreshold) {
   EXPECT_TRUE(run({level, level - 1}, {a, b}));
   EXPECT_TRUE(run({level, level}, {small, b}));
   // Outside the levels predicted_level-1 .. predicted_level: not searched.
-  if (level >= 2) {
-    EXPECT_FALSE(run({level - 2}, {small}));
-  }
+  EXPECT_FALSE(run({level - 2}, {small}));
+  EXPECT_FALSE(run({level + 1}, {small}));
   // Above `loose` nothing matches, even alone; at `loose` it does (ORB-SLAM2: <= TH_HIGH).
   const double loose = DefaultThresholds(type).loose;
   EXPECT_FALSE(run({level}, {type == DescriptorType::kOrb ? loose + 1 : loose + 0.01}));
