@@ -1,6 +1,7 @@
-// System end to end on a rendered RGB-D sequence (tum_handheld, first 60 frames, in memory):
-// tracking rate, trajectory semantics, accuracy against the exact ground truth, and
-// reproducibility of the deterministic mode.
+// System end to end on a rendered sequence (tum_handheld, first 60 frames, rendered once in
+// memory with a right camera): RGB-D (deterministic and threaded) and stereo; tracking rate,
+// trajectory semantics, accuracy against the exact ground truth, and reproducibility of the
+// deterministic mode.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -51,27 +52,37 @@ int DataLines(const std::string& text) {
   return n;
 }
 
-RunResult RunRgbd(bool deterministic, const TempDir& dir, const std::string& name) {
-  const std::string settings = dir.File("settings.yaml");
-  WriteTumSettings(settings);
+RunResult RunSystem(SensorType sensor, bool deterministic, const TempDir& dir, const std::string& name) {
+  const std::string settings = dir.File(name + ".yaml");
+  WriteTumSettings(settings, "", /*stereo=*/sensor == SensorType::kStereo);
   SystemOptions options;
   options.settings_path = settings;
   options.vocabulary_path = OrbVocabularyPath();
-  options.sensor = SensorType::kRgbd;
+  options.sensor = sensor;
   options.deterministic = deterministic;
 
   RunResult result;
   System slam(options);
   std::vector<std::pair<double, Rigid3d>> returned;
   for (const synth::SyntheticFrame& frame : HandheldSequence(kFrames).frames) {
-    const std::optional<Rigid3d> cam_from_world =
-        slam.TrackRGBD(frame.image, frame.depth_tum, frame.timestamp);
+    std::optional<Rigid3d> cam_from_world;
+    switch (sensor) {
+      case SensorType::kRgbd:
+        cam_from_world = slam.TrackRGBD(frame.image, frame.depth_tum, frame.timestamp);
+        break;
+      case SensorType::kStereo:
+        cam_from_world = slam.TrackStereo(frame.image, frame.right_image, frame.timestamp);
+        break;
+      case SensorType::kMonocular:
+        cam_from_world = slam.TrackMonocular(frame.image, frame.timestamp);
+        break;
+    }
     if (cam_from_world) returned.emplace_back(frame.timestamp, *cam_from_world);
   }
   slam.Shutdown();
   result.stats = slam.stats();
   result.trajectory = slam.FrameTrajectory();
-  const std::string path = dir.File(name);
+  const std::string path = dir.File(name + ".txt");
   slam.SaveTrajectory(path, TrajectoryFormat::kTum, /*overwrite=*/false);
   result.file = ReadBytes(path);
   result.poses_returned = static_cast<int>(returned.size());
@@ -88,17 +99,18 @@ RunResult RunRgbd(bool deterministic, const TempDir& dir, const std::string& nam
   return result;
 }
 
-eval::AteResult Ate(const Trajectory& estimate) {
+eval::AteResult Ate(const Trajectory& estimate,
+                    eval::AlignmentType alignment = eval::AlignmentType::kSE3) {
   eval::AteOptions options;
-  options.alignment = eval::AlignmentType::kSE3;
+  options.alignment = alignment;
   options.association.max_difference = 0.005;
   return eval::ComputeAte(HandheldSequence(kFrames).ground_truth, estimate, options);
 }
 
 TEST(SystemSequenceTest, DeterministicRgbdTracksAccuratelyAndReproducibly) {
   TempDir dir;
-  const RunResult a = RunRgbd(/*deterministic=*/true, dir, "a.txt");
-  const RunResult b = RunRgbd(/*deterministic=*/true, dir, "b.txt");
+  const RunResult a = RunSystem(SensorType::kRgbd, /*deterministic=*/true, dir, "a");
+  const RunResult b = RunSystem(SensorType::kRgbd, /*deterministic=*/true, dir, "b");
 
   EXPECT_EQ(a.stats.frames, kFrames);
   EXPECT_GE(a.stats.frames_tracked, 0.95 * kFrames);
@@ -122,28 +134,52 @@ TEST(SystemSequenceTest, DeterministicRgbdTracksAccuratelyAndReproducibly) {
 
   const eval::AteResult ate = Ate(a.trajectory);
   EXPECT_EQ(ate.num_matched, a.stats.frames_tracked);
-  EXPECT_LT(ate.errors.rmse, 0.02) << "ATE rmse (m)";
-  EXPECT_LT(ate.errors.max, 0.05) << "ATE max (m)";
-  RecordProperty("ate_rmse_mm", std::to_string(1e3 * ate.errors.rmse));
+  // Measured 2.7 mm / 6.1 mm (docs/system.md); about three times that as the bound.
+  EXPECT_LT(ate.errors.rmse, 0.008) << "ATE rmse (m)";
+  EXPECT_LT(ate.errors.max, 0.02) << "ATE max (m)";
   std::printf("deterministic RGB-D: %d/%d tracked, %d keyframes, %d points, ATE rmse %.2f mm "
-              "max %.2f mm, tracking %.1f ms median (extraction %.1f ms)\n",
+              "max %.2f mm, tracking %.1f ms median (extraction %.1f ms), saved vs returned <= %.2f mm\n",
               a.stats.frames_tracked, a.stats.frames, a.stats.num_keyframes,
               a.stats.num_map_points, 1e3 * ate.errors.rmse, 1e3 * ate.errors.max,
-              a.stats.tracking_ms.median, a.stats.extraction_ms.median);
+              a.stats.tracking_ms.median, a.stats.extraction_ms.median,
+              1e3 * a.max_returned_vs_saved);
 }
 
 TEST(SystemSequenceTest, ThreadedRgbdTracks) {
   TempDir dir;
-  const RunResult r = RunRgbd(/*deterministic=*/false, dir, "threaded.txt");
+  const RunResult r = RunSystem(SensorType::kRgbd, /*deterministic=*/false, dir, "threaded");
   EXPECT_EQ(r.stats.frames, kFrames);
   EXPECT_GE(r.stats.frames_tracked, 0.95 * kFrames);
   EXPECT_EQ(static_cast<int>(r.trajectory.size()), r.stats.frames_tracked);
   EXPECT_EQ(DataLines(r.file), r.stats.frames_tracked);
   const eval::AteResult ate = Ate(r.trajectory);
-  EXPECT_LT(ate.errors.rmse, 0.03) << "ATE rmse (m)";
+  EXPECT_LT(ate.errors.rmse, 0.01) << "ATE rmse (m)";
   std::printf("threaded RGB-D: %d/%d tracked, %d keyframes, ATE rmse %.2f mm\n",
               r.stats.frames_tracked, r.stats.frames, r.stats.num_keyframes,
               1e3 * ate.errors.rmse);
+}
+
+TEST(SystemSequenceTest, DeterministicStereoTracksAccuratelyAndReproducibly) {
+  // The settings carry an (identity) LEFT/RIGHT block, so the pair goes through the rectifier,
+  // then the two extractors, the pyramids and ComputeStereoMatches.
+  TempDir dir;
+  const RunResult a = RunSystem(SensorType::kStereo, /*deterministic=*/true, dir, "stereo_a");
+  const RunResult b = RunSystem(SensorType::kStereo, /*deterministic=*/true, dir, "stereo_b");
+  EXPECT_EQ(a.stats.frames, kFrames);
+  EXPECT_GE(a.stats.frames_tracked, 0.95 * kFrames);
+  EXPECT_EQ(a.stats.num_resets, 0);
+  EXPECT_GE(a.stats.num_map_points, 300);  // stereo depth reached the map
+  EXPECT_EQ(static_cast<int>(a.trajectory.size()), a.stats.frames_tracked);
+  EXPECT_EQ(DataLines(a.file), a.stats.frames_tracked);
+  EXPECT_EQ(a.file, b.file);
+  const eval::AteResult ate = Ate(a.trajectory);
+  EXPECT_LT(ate.errors.rmse, 0.008) << "ATE rmse (m)";
+  EXPECT_LT(ate.errors.max, 0.02) << "ATE max (m)";
+  std::printf("deterministic stereo: %d/%d tracked, %d keyframes, %d points, ATE rmse %.2f mm "
+              "max %.2f mm, tracking %.1f ms median (extraction %.1f ms)\n",
+              a.stats.frames_tracked, a.stats.frames, a.stats.num_keyframes,
+              a.stats.num_map_points, 1e3 * ate.errors.rmse, 1e3 * ate.errors.max,
+              a.stats.tracking_ms.median, a.stats.extraction_ms.median);
 }
 
 }  // namespace

@@ -18,31 +18,37 @@ inline std::string OrbVocabularyPath() {
   return dfslam::testing::SourceDir() + "/Vocabulary/orb.dfvoc";
 }
 
-// The suite's tum_handheld spec cut to `num_frames`.
-inline synth::SequenceSpec HandheldSpec(int num_frames) {
+// The suite's tum_handheld spec cut to `num_frames`; with `stereo`, a right camera (baseline
+// bf / fx = 7.6 cm) is rendered too (the left images are the same either way).
+inline synth::SequenceSpec HandheldSpec(int num_frames, bool stereo = false) {
   synth::SequenceSpec spec = synth::GetSuiteSequence("tum_handheld");
   spec.num_frames = num_frames;
+  spec.stereo = stereo;
   return spec;
 }
 
-// Writes the ORB-SLAM2 settings of the rendered TUM camera (640x480, RGB-D keys) to `path`, with
-// `extra` appended (e.g. "Vocabulary.path: ...\n").
-inline void WriteTumSettings(const std::string& path, const std::string& extra = "") {
-  dfslam::testing::WriteTextFile(path, synth::MakeOrbSlamSettings(HandheldSpec(1)) + extra);
+// Writes the ORB-SLAM2 settings of the rendered TUM camera (640x480, RGB-D keys; with `stereo`
+// also the identity LEFT/RIGHT rectification block and ThDepth 35) to `path`, with `extra`
+// appended (e.g. "Vocabulary.path: ...\n").
+inline void WriteTumSettings(const std::string& path, const std::string& extra = "",
+                             bool stereo = false) {
+  dfslam::testing::WriteTextFile(path,
+                                 synth::MakeOrbSlamSettings(HandheldSpec(1, stereo)) + extra);
 }
 
-// A rendered sequence in memory: colour images (BGR), TUM depth (CV_16UC1), ground truth.
+// A rendered stereo sequence in memory: colour images (BGR) of both cameras, TUM depth of the
+// left one (CV_16UC1), ground truth of the left camera.
 struct RenderedSequence {
   std::vector<synth::SyntheticFrame> frames;
   Trajectory ground_truth;
 };
 
-// Renders the first `num_frames` frames of tum_handheld once per process and keeps them.
+// Renders the first `num_frames` stereo frames of tum_handheld once per process and keeps them.
 inline const RenderedSequence& HandheldSequence(int num_frames) {
   static std::unique_ptr<RenderedSequence> cached;
   if (cached == nullptr || static_cast<int>(cached->frames.size()) != num_frames) {
     cached = std::make_unique<RenderedSequence>();
-    const synth::SyntheticSequence sequence(HandheldSpec(num_frames));
+    const synth::SyntheticSequence sequence(HandheldSpec(num_frames, /*stereo=*/true));
     for (int i = 0; i < num_frames; ++i) cached->frames.push_back(sequence.RenderFrame(i));
     cached->ground_truth = sequence.GroundTruth();
   }
