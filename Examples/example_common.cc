@@ -52,8 +52,8 @@ with Sim3). Frames that were not tracked are absent, which KITTI files cannot sh
 timestamps): prefer tum or euroc when frames may be lost.
 
 At the end it prints frames, tracked, lost, init frame, keyframes, map points, resets and the
-per-frame times (System tracking time, feature extraction included; wall time of each Track
-call, which in deterministic mode includes local mapping).
+tracking time per frame (the System's: the whole Track call, feature extraction included, and in
+deterministic mode the inline local mapping too).
 
 exit status: 0 on success; 1 on any error (bad option, missing or malformed file, settings,
 vocabulary of the other descriptor, ...), with a message on stderr naming the file or option.
@@ -154,8 +154,6 @@ std::string SummaryJson(const ExampleInfo& info, const ExampleArgs& args, const 
     << ", \"max\": " << s.tracking_ms_max << "},\n"
     << "  \"extraction_ms\": {\"median\": " << s.extraction_ms_median
     << ", \"mean\": " << s.extraction_ms_mean << "},\n"
-    << "  \"wall_ms\": {\"median\": " << s.wall_ms_median << ", \"mean\": " << s.wall_ms_mean
-    << ", \"max\": " << s.wall_ms_max << "},\n"
     << "  \"total_seconds\": " << s.total_seconds << ",\n"
     << "  \"output\": " << JsonString(args.output) << ",\n"
     << "  \"output_format\": \"" << TrajectoryFormatName(format) << "\"\n}\n";
@@ -169,10 +167,9 @@ void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFo
               s.frames_tracked, s.frames > 0 ? 100.0 * s.frames_tracked / s.frames : 0.0,
               s.frames_lost, s.init_frame, s.resets);
   std::printf("  keyframes %d, map points %d\n", s.keyframes, s.map_points);
-  std::printf("  tracking time [ms]: median %.2f, mean %.2f, max %.2f (feature extraction: median %.2f)\n",
+  std::printf("  tracking time per frame [ms]: median %.2f, mean %.2f, max %.2f (feature extraction: median %.2f)\n",
               s.tracking_ms_median, s.tracking_ms_mean, s.tracking_ms_max, s.extraction_ms_median);
-  std::printf("  wall time per Track call [ms]: median %.2f, mean %.2f, max %.2f; loop %.1f s\n",
-              s.wall_ms_median, s.wall_ms_mean, s.wall_ms_max, s.total_seconds);
+  std::printf("  frame loop %.1f s (image reading included)\n", s.total_seconds);
   std::printf("  trajectory: %d poses, %s format, written to %s\n", s.trajectory_poses,
               TrajectoryFormatName(format), args.output.c_str());
   if (format == TrajectoryFormat::kKitti && s.trajectory_poses < s.frames) {
@@ -288,14 +285,10 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args, const Da
   std::fflush(stdout);
 
   RunSummary s;
-  std::vector<double> wall_ms;
-  wall_ms.reserve(n);
   Timer total;
   for (size_t i = 0; i < n; ++i) {
     const DatasetFrame frame = reader.Read(i);
-    Timer timer;
     TrackFrame(slam, info.sensor, frame);
-    wall_ms.push_back(timer.ElapsedMs());
     if (s.init_frame < 0 && slam.state() == TrackingState::kOk) s.init_frame = static_cast<int>(i);
     if (args.progress_every > 0 && ((i + 1) % args.progress_every == 0 || i + 1 == n)) {
       const SystemStats st = slam.stats();
@@ -319,10 +312,6 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args, const Da
   s.tracking_ms_max = st.tracking_ms.max;
   s.extraction_ms_median = st.extraction_ms.median;
   s.extraction_ms_mean = st.extraction_ms.mean;
-  const SampleStats wall = Summarize(wall_ms);
-  s.wall_ms_median = wall.median;
-  s.wall_ms_mean = wall.mean;
-  s.wall_ms_max = wall.max;
   s.trajectory_poses = static_cast<int>(slam.FrameTrajectory().size());
 
   // The default name was checked before the run; named files may be replaced.

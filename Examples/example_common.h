@@ -78,10 +78,10 @@ struct RunSummary {
   int map_points = 0;        // at the end of the run
   int resets = 0;            // resets carried out by the System
   int trajectory_poses = 0;  // poses written to the trajectory file
-  double tracking_ms_median = 0.0, tracking_ms_mean = 0.0, tracking_ms_max = 0.0;  // System stats
-  double extraction_ms_median = 0.0, extraction_ms_mean = 0.0;                     // part of it
-  // Wall time of each Track* call (in deterministic mode this includes the inline local mapping).
-  double wall_ms_median = 0.0, wall_ms_mean = 0.0, wall_ms_max = 0.0;
+  // SystemStats::tracking_ms: the whole Track* call (extraction, tracking and, in deterministic
+  // mode, the inline local mapping).
+  double tracking_ms_median = 0.0, tracking_ms_mean = 0.0, tracking_ms_max = 0.0;
+  double extraction_ms_median = 0.0, extraction_ms_mean = 0.0;  // feature extraction part
   double total_seconds = 0.0;  // whole frame loop, image reading included
 };
 

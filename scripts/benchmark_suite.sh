@@ -207,7 +207,6 @@ with open(runs_file) as f:
                                          "init_frame", "keyframes", "map_points", "resets",
                                          "trajectory_poses")})
             row["tracking_ms_median"] = s["tracking_ms"]["median"]
-            row["wall_ms_median"] = s["wall_ms"]["median"]
         e = load(base + ".eval.json")
         if e:
             r = e["results"][0]
