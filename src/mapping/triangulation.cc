@@ -163,12 +163,18 @@ int CreateNewMapPoints(const std::shared_ptr<KeyFrame>& keyframe,
   TriangulationSearchOptions search;
   search.ratio = options.triangulation_ratio;
   search.check_orientation = false;  // ORB-SLAM2 builds this matcher with checkOri = false
+  if (!keyframe->HasBow()) {
+    LOG(WARNING) << "CreateNewMapPoints: keyframe " << keyframe->id() << " has no BoW; skipped";
+    return 0;
+  }
   const View view1(*keyframe);
   int created = 0;
   for (size_t n = 0; n < neighbours.size(); ++n) {
     if (n > 0 && interrupt && interrupt()) break;
     const std::shared_ptr<KeyFrame>& neighbour = neighbours[n];
-    if (neighbour->IsBad()) continue;
+    // SearchForTriangulation needs both BoW vectors; a neighbour still waiting in the queue may
+    // not have one yet (ORB-SLAM2's initialiser computes them before inserting).
+    if (neighbour->IsBad() || !neighbour->HasBow()) continue;
     const View view2(*neighbour);
     const double baseline = (view2.center - view1.center).norm();
     if (!monocular) {

@@ -110,7 +110,8 @@ int CreateMapPointsFromMatches(const std::shared_ptr<KeyFrame>& keyframe1,
 // For each of the keyframe's best covisibles (options.triangulation_neighbours[_mono]): skips
 // neighbours too close (stereo: baseline below the neighbour's stereo baseline; monocular:
 // baseline / neighbour median depth < 0.01), matches free keypoints by SearchForTriangulation
-// with FundamentalFromPoses and creates points with CreateMapPointsFromMatches. `interrupt` (may be
+// with FundamentalFromPoses and creates points with CreateMapPointsFromMatches. Needs the
+// keyframe's BoW (ProcessNewKeyFrame computes it); neighbours without BoW are skipped. `interrupt` (may be
 // empty) is asked before every neighbour but the first; true stops the step. Returns the number
 // of points created.
 int CreateNewMapPoints(const std::shared_ptr<KeyFrame>& keyframe,
