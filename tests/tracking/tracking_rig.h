@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "dfslam/map/map.h"
+#include "dfslam/map/map_point.h"
 #include "dfslam/mapping/local_mapping.h"
 #include "dfslam/tracking/tracker.h"
 #include "dfslam/vocabulary/keyframe_database.h"
@@ -52,6 +53,15 @@ class TrackingRig {
     return world_.RgbdFrame(index, cam_from_world, view, seed, with_depth);
   }
 
+  // A frame of the rig's sensor that sees nothing of the world: 600 clutter keypoints.
+  Frame ClutterFrame(uint64_t index) const {
+    if (sensor_ == SensorType::kMonocular) {
+      return Frame::Monocular(index, 0.1 * index, world_.Clutter(600, 5000 + index),
+                              world_.camera(), world_.scales());
+    }
+    return world_.ClutterRgbdFrame(index, 600, 5000 + index);
+  }
+
   // Tracks one frame and lets local mapping process what the tracker queued.
   std::optional<Rigid3d> Step(Frame frame) {
     std::optional<Rigid3d> pose = tracker_->Track(std::move(frame));
@@ -74,6 +84,45 @@ class TrackingRig {
   Map map_;
   std::unique_ptr<LocalMapper> mapper_;
   std::unique_ptr<Tracker> tracker_;
+};
+
+// Everything the tracker could change in a map, for "untouched" checks.
+struct MapSnapshot {
+  std::vector<KeyFrameId> keyframe_ids;
+  std::vector<Rigid3d> keyframe_poses;
+  std::vector<MapPointId> point_ids;
+  std::vector<Eigen::Vector3d> positions;
+  std::vector<int> visible, found, observations;
+
+  static MapSnapshot Of(const Map& map) {
+    MapSnapshot s;
+    for (const auto& kf : map.KeyFrames()) {
+      s.keyframe_ids.push_back(kf->id());
+      s.keyframe_poses.push_back(kf->cam_from_world());
+    }
+    for (const auto& p : map.MapPoints()) {
+      s.point_ids.push_back(p->id());
+      s.positions.push_back(p->position());
+      s.visible.push_back(p->visible());
+      s.found.push_back(p->found());
+      s.observations.push_back(p->NumObservations());
+    }
+    return s;
+  }
+
+  bool operator==(const MapSnapshot& o) const {
+    if (keyframe_ids != o.keyframe_ids || point_ids != o.point_ids || visible != o.visible ||
+        found != o.found || observations != o.observations) {
+      return false;
+    }
+    for (size_t i = 0; i < keyframe_poses.size(); ++i) {
+      if (keyframe_poses[i].translation != o.keyframe_poses[i].translation ||
+          keyframe_poses[i].rotation.coeffs() != o.keyframe_poses[i].rotation.coeffs()) {
+        return false;
+      }
+    }
+    return positions == o.positions;
+  }
 };
 
 // World position of the camera centre of a cam_from_world pose.

@@ -144,15 +144,43 @@ class SyntheticWorld {
   }
 
   // RGB-D frame; `with_depth` = false gives a frame whose depth image is empty (all zero).
+  // *point_of_keypoint (optional) as for View.
   Frame RgbdFrame(uint64_t index, const Rigid3d& cam_from_world, const ViewOptions& view,
-                  uint64_t seed, bool with_depth = true) const {
+                  uint64_t seed, bool with_depth = true,
+                  std::vector<int>* point_of_keypoint = nullptr) const {
     std::vector<double> z;
-    const Features f = View(cam_from_world, view, seed, nullptr, &z);
+    const Features f = View(cam_from_world, view, seed, point_of_keypoint, &z);
     cv::Mat depth(camera_.height, camera_.width, CV_32FC1, cv::Scalar(0.0f));
     for (size_t k = 0; with_depth && k < f.keypoints.size(); ++k) {
       const int u = static_cast<int>(std::lround(f.keypoints[k].pt.x));
       const int v = static_cast<int>(std::lround(f.keypoints[k].pt.y));
       depth.at<float>(v, u) = static_cast<float>(z[k]);
+    }
+    return Frame::Rgbd(index, 0.1 * index, f, camera_, scales_, depth);
+  }
+
+  // `n` keypoints that belong to no point (random positions, levels 0-3, random descriptors).
+  Features Clutter(int n, uint64_t seed) const {
+    Random random(seed);
+    Features features;
+    for (int i = 0; i < n; ++i) {
+      features.keypoints.emplace_back(static_cast<float>(random.Uniform(20, camera_.width - 20)),
+                                      static_cast<float>(random.Uniform(20, camera_.height - 20)),
+                                      31.0f, static_cast<float>(random.Uniform(0, 360)), 20.0f,
+                                      random.UniformInt(0, 3));
+    }
+    features.descriptors = RandomDescriptors(n, &random);
+    return features;
+  }
+
+  // An RGB-D frame of clutter only, every keypoint with a depth in [1, 5] m.
+  Frame ClutterRgbdFrame(uint64_t index, int n, uint64_t seed) const {
+    const Features f = Clutter(n, seed);
+    Random random(seed + 1);
+    cv::Mat depth(camera_.height, camera_.width, CV_32FC1, cv::Scalar(0.0f));
+    for (const cv::KeyPoint& kp : f.keypoints) {
+      depth.at<float>(static_cast<int>(std::lround(kp.pt.y)), static_cast<int>(std::lround(kp.pt.x))) =
+          static_cast<float>(random.Uniform(1.0, 5.0));
     }
     return Frame::Rgbd(index, 0.1 * index, f, camera_, scales_, depth);
   }

@@ -1,0 +1,206 @@
+// ORB-SLAM2's NeedNewKeyFrame conditions, one at a time, and CreateNewKeyFrame's new points.
+#include "tracking/keyframe_policy.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "dfslam/map/map_point.h"
+#include "tracking/tracking_rig.h"
+
+namespace dfslam::tracking_testing {
+namespace {
+
+using tracking::DecideKeyFrame;
+using tracking::KeyFrameDecision;
+using tracking::KeyFrameInputs;
+
+// RGB-D, mapper idle, 10 frames after the last keyframe, 5 keyframes, half the reference's
+// points tracked, enough close points tracked.
+KeyFrameInputs Base() {
+  KeyFrameInputs in;
+  in.sensor = SensorType::kRgbd;
+  in.max_frames = 30;
+  in.frame_index = 110;
+  in.last_keyframe_index = 100;
+  in.keyframes_in_map = 5;
+  in.tracked_inliers = 200;
+  in.reference_tracked = 400;
+  in.tracked_close = 150;
+  in.untracked_close = 20;
+  in.mapping_accepts = true;
+  in.mapping_queue = 0;
+  return in;
+}
+
+bool Insert(const KeyFrameInputs& in) { return DecideKeyFrame({}, in).insert; }
+
+TEST(KeyFramePolicyTest, IdleMapperInsertsWhenTrackingFallsBelowTheReferenceRatio) {
+  KeyFrameInputs in = Base();
+  EXPECT_TRUE(Insert(in));        // c1b and c2: 200 < 0.75 * 400
+  in.tracked_inliers = 300;       // not below 0.75 * 400
+  EXPECT_FALSE(Insert(in));
+  in.tracked_inliers = 299;
+  EXPECT_TRUE(Insert(in));
+}
+
+TEST(KeyFramePolicyTest, CloseDepthPointsForceAKeyFrame) {
+  KeyFrameInputs in = Base();
+  in.tracked_inliers = 390;
+  EXPECT_FALSE(Insert(in));
+  in.tracked_close = 99;   // < 100 tracked close ...
+  in.untracked_close = 71;  // ... and > 70 untracked close: bNeedToInsertClose
+  EXPECT_TRUE(Insert(in));
+  in.untracked_close = 70;
+  EXPECT_FALSE(Insert(in));
+  in.sensor = SensorType::kMonocular;  // never for monocular
+  in.tracked_close = 0;
+  in.untracked_close = 500;
+  in.tracked_inliers = 380;  // not below 0.9 * 400
+  EXPECT_FALSE(Insert(in));
+}
+
+TEST(KeyFramePolicyTest, MonocularAndSingleKeyFrameRatios) {
+  KeyFrameInputs in = Base();
+  in.sensor = SensorType::kMonocular;
+  in.tracked_inliers = 359;  // < 0.9 * 400
+  EXPECT_TRUE(Insert(in));
+  in.tracked_inliers = 360;
+  EXPECT_FALSE(Insert(in));
+  in = Base();
+  in.keyframes_in_map = 1;  // ratio 0.4
+  in.tracked_inliers = 200;
+  EXPECT_FALSE(Insert(in));
+  in.tracked_inliers = 159;
+  EXPECT_TRUE(Insert(in));
+}
+
+TEST(KeyFramePolicyTest, TooFewInliersNeverMakeAKeyFrame) {
+  KeyFrameInputs in = Base();
+  in.tracked_inliers = 15;  // c2 needs more than 15
+  EXPECT_FALSE(Insert(in));
+  in.tracked_inliers = 16;
+  EXPECT_TRUE(Insert(in));
+}
+
+TEST(KeyFramePolicyTest, BusyMapper) {
+  KeyFrameInputs in = Base();
+  in.mapping_accepts = false;
+  // c1a (30 frames) and c1c (weak) both false: nothing, not even an interrupt.
+  KeyFrameDecision d = DecideKeyFrame({}, in);
+  EXPECT_FALSE(d.insert);
+  EXPECT_FALSE(d.interrupt_ba);
+  // Weak tracking (c1c: < 0.25 * 400) on RGB-D: interrupt BA, insert while the queue is short.
+  in.tracked_inliers = 99;
+  in.mapping_queue = 2;
+  d = DecideKeyFrame({}, in);
+  EXPECT_TRUE(d.insert);
+  EXPECT_TRUE(d.interrupt_ba);
+  in.mapping_queue = 3;
+  d = DecideKeyFrame({}, in);
+  EXPECT_FALSE(d.insert);
+  EXPECT_TRUE(d.interrupt_ba);
+  // c1a: max_frames since the last keyframe; monocular only interrupts.
+  in = Base();
+  in.mapping_accepts = false;
+  in.sensor = SensorType::kMonocular;
+  in.frame_index = in.last_keyframe_index + 30;
+  d = DecideKeyFrame({}, in);
+  EXPECT_FALSE(d.insert);
+  EXPECT_TRUE(d.interrupt_ba);
+  in.frame_index -= 1;
+  EXPECT_FALSE(DecideKeyFrame({}, in).interrupt_ba);
+}
+
+TEST(KeyFramePolicyTest, StoppedMapperAndRecentRelocalization) {
+  KeyFrameInputs in = Base();
+  in.mapping_stopped = true;
+  EXPECT_FALSE(Insert(in));
+  in = Base();
+  in.last_relocalization_index = 100;
+  in.keyframes_in_map = 31;  // more keyframes than max_frames: wait max_frames frames
+  EXPECT_FALSE(Insert(in));
+  in.frame_index = 130;
+  EXPECT_TRUE(Insert(in));
+  in.frame_index = 110;
+  in.keyframes_in_map = 30;
+  EXPECT_TRUE(Insert(in));
+}
+
+TEST(KeyFramePolicyTest, MinObservationsOfReferencePoints) {
+  EXPECT_EQ(tracking::ReferenceMinObservations(1), 2);
+  EXPECT_EQ(tracking::ReferenceMinObservations(2), 2);
+  EXPECT_EQ(tracking::ReferenceMinObservations(3), 3);
+}
+
+TEST(KeyFramePolicyTest, CountClosePoints) {
+  WorldOptions world;
+  const SyntheticWorld w(world);
+  Frame frame = w.RgbdFrame(0, Rigid3d(), {}, 1);
+  int tracked = 0, untracked = 0;
+  tracking::CountClosePoints(frame, 3.0, &tracked, &untracked);
+  int close = 0;
+  for (int i = 0; i < frame.size(); ++i) {
+    close += frame.features().HasDepth(i) && frame.features().depth(i) < 3.0 ? 1 : 0;
+  }
+  EXPECT_EQ(tracked, 0);
+  EXPECT_EQ(untracked, close);
+  EXPECT_GT(close, 100);
+}
+
+// New keyframe of an RGB-D frame without associations: points for every keypoint closer than
+// close_point_depth plus one (ORB-SLAM2 creates before it tests), at least 101; all in the map,
+// observed by the keyframe, which is not yet in the map.
+TEST(KeyFramePolicyTest, StereoKeyFrameCreatesTheClosestPoints) {
+  WorldOptions world;
+  const SyntheticWorld w(world);
+  const std::unique_ptr<Vocabulary> vocabulary = w.TrainVocabulary();
+  for (const double close_depth : {1.6, 3.2}) {
+    Map map;
+    Frame frame = w.RgbdFrame(0, Rigid3d(), {}, 1);
+    frame.SetPose(Rigid3d());
+    std::vector<double> depths;
+    for (int i = 0; i < frame.size(); ++i) {
+      if (frame.features().HasDepth(i)) depths.push_back(frame.features().depth(i));
+    }
+    std::sort(depths.begin(), depths.end());
+    const int close = static_cast<int>(
+        std::lower_bound(depths.begin(), depths.end(), close_depth) - depths.begin());
+    TrackerOptions options = RigTrackerOptions(SensorType::kRgbd, DescriptorType::kOrb);
+    options.close_point_depth = close_depth;
+    int created = 0;
+    const std::shared_ptr<KeyFrame> keyframe =
+        tracking::CreateKeyFrame(options, *vocabulary, &map, &frame, &created);
+    ASSERT_NE(keyframe, nullptr);
+    EXPECT_EQ(created, std::min<int>(std::max(close, 100) + 1, depths.size())) << close_depth;
+    EXPECT_EQ(static_cast<int>(map.NumMapPoints()), created);
+    EXPECT_EQ(map.NumKeyFrames(), 0u);
+    EXPECT_TRUE(keyframe->HasBow());
+    EXPECT_EQ(keyframe->TrackedMapPoints(1), created);
+    for (int i = 0; i < frame.size(); ++i) {
+      if (frame.features().HasDepth(i) && frame.features().depth(i) < close_depth) {
+        ASSERT_NE(frame.map_point(i), nullptr);
+        EXPECT_EQ(keyframe->GetMapPoint(i), frame.map_point(i));
+        EXPECT_EQ(frame.map_point(i)->IndexInKeyFrame(keyframe->id()), i);
+      }
+    }
+  }
+}
+
+// Along a motion the policy makes keyframes; a static camera makes none.
+TEST(KeyFramePolicyTest, KeyFramesFollowMotion) {
+  WorldOptions world;
+  TrackingRig rig(world, SensorType::kRgbd);
+  for (int k = 0; k < 40; ++k) ASSERT_TRUE(rig.Step(rig.MakeFrame(k, Rigid3d())));
+  EXPECT_EQ(rig.map().NumKeyFrames(), 1u);
+  for (int k = 40; k < 100; ++k) {
+    const double t = (k - 40) / 59.0;
+    ASSERT_TRUE(rig.Step(rig.MakeFrame(k, CameraPose(Eigen::Vector3d(2.0 * t, 0, 0), 10.0 * t))));
+  }
+  const std::vector<std::shared_ptr<KeyFrame>> keyframes = rig.map().KeyFrames();
+  EXPECT_GE(keyframes.size(), 4u);
+  for (size_t i = 1; i < keyframes.size(); ++i) EXPECT_GE(keyframes[i]->frame_index(), 41u);
+}
+
+}  // namespace
+}  // namespace dfslam::tracking_testing
