@@ -44,7 +44,13 @@ ProcessNewKeyFrameResult ProcessNewKeyFrame(const std::shared_ptr<KeyFrame>& key
   const std::vector<std::shared_ptr<MapPoint>> matches = keyframe->MapPointMatches();
   for (int i = 0; i < static_cast<int>(matches.size()); ++i) {
     const std::shared_ptr<MapPoint>& point = matches[i];
-    if (point == nullptr || point->IsBad()) continue;
+    if (point == nullptr) continue;
+    if (point->IsBad()) {
+      // Culled or fused since the tracker matched it: free the keypoint for triangulation.
+      keyframe->EraseMapPointMatch(i);
+      ++result.bad_points_dropped;
+      continue;
+    }
     if (!point->IsInKeyFrame(keyframe->id())) {
       point->AddObservation(keyframe, i);
       point->UpdateNormalAndDepth();

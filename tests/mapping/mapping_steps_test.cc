@@ -35,6 +35,9 @@ TEST(ProcessNewKeyFrameTest, AssociatesTrackedPointsAndConnects) {
   }
   map.EraseMapPoint(points.back()->id());
   points.back()->SetBadFlag();
+  // A point culled after the tracker matched it (kf2 is not its observer, so it keeps the link).
+  points[0]->SetBadFlag();
+  map.EraseMapPoint(points[0]->id());
   const auto made_by_tracker = AddObservedPoint(&map, world, ids.back(), {&kf2});
   ASSERT_NE(made_by_tracker, nullptr);
 
@@ -42,15 +45,17 @@ TEST(ProcessNewKeyFrameTest, AssociatesTrackedPointsAndConnects) {
   RecentMapPoints recent;
   const ProcessNewKeyFrameResult result =
       ProcessNewKeyFrame(kf2.keyframe, vocabulary.get(), &map, &recent);
-  EXPECT_EQ(result.observations_added, 49);
+  EXPECT_EQ(result.observations_added, 48);
   EXPECT_EQ(result.recent_points_added, 1);
+  EXPECT_EQ(result.bad_points_dropped, 1);
+  EXPECT_EQ(kf2.keyframe->GetMapPoint(kf2.index_of.at(ids[0])), nullptr);
   ASSERT_EQ(recent.size(), 1u);
   EXPECT_EQ(recent.front(), made_by_tracker);
   EXPECT_TRUE(kf2.keyframe->HasBow());
   EXPECT_EQ(map.GetKeyFrame(kf2.keyframe->id()), kf2.keyframe);
-  EXPECT_EQ(points[0]->NumObservations(), 3);
-  EXPECT_EQ(kf2.keyframe->Weight(kf0.keyframe->id()), 49);
-  EXPECT_EQ(kf0.keyframe->Weight(kf2.keyframe->id()), 49);
+  EXPECT_EQ(points[1]->NumObservations(), 3);
+  EXPECT_EQ(kf2.keyframe->Weight(kf0.keyframe->id()), 48);
+  EXPECT_EQ(kf0.keyframe->Weight(kf2.keyframe->id()), 48);
   EXPECT_EQ(kf2.keyframe->parent(), kf0.keyframe);  // ties: the smaller id
 }
 
