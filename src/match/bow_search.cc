@@ -33,28 +33,28 @@ int KeyFrameFrameImpl(const KeyFrame& keyframe, const Frame& frame,
 
   RotationHistogram histogram;
   int count = 0;
-  ForEachCommonNode(
-      keyframe.feature_vector(), frame.feature_vector(),
-      [&](const std::vector<int>& kf_indices, const std::vector<int>& f_indices) {
-        for (int i_kf : kf_indices) {
-          const std::shared_ptr<MapPoint>& point = kf_points[i_kf];
-          if (point == nullptr || point->IsBad()) continue;
-          const typename D::Element* d_kf = Row<D>(kf_desc, i_kf);
-          BestTwo best;
-          for (int i_f : f_indices) {
-            if ((*matches)[i_f] != nullptr) continue;
-            best.Add(RowDistance<D>(d_kf, Row<D>(f_desc, i_f)), i_f);
-          }
-          if (!(best.best <= thresholds.strict)) continue;
-          if (!PassesRatio(best.best, best.second, options.ratio)) continue;
-          (*matches)[best.best_index] = point;
-          ++count;
-          if (options.check_orientation) {
-            histogram.Add(kf_features.undistorted(i_kf).angle,
-                          f_features.undistorted(best.best_index).angle, best.best_index);
-          }
-        }
-      });
+  ForEachCommonNode(keyframe.feature_vector(), frame.feature_vector(),
+                    [&](const std::vector<int>& kf_indices, const std::vector<int>& f_indices) {
+                      for (int i_kf : kf_indices) {
+                        const std::shared_ptr<MapPoint>& point = kf_points[i_kf];
+                        if (point == nullptr || point->IsBad()) continue;
+                        const typename D::Element* d_kf = Row<D>(kf_desc, i_kf);
+                        BestTwo best;
+                        for (int i_f : f_indices) {
+                          if ((*matches)[i_f] != nullptr) continue;
+                          best.Add(RowDistance<D>(d_kf, Row<D>(f_desc, i_f)), i_f);
+                        }
+                        if (!(best.best <= thresholds.strict)) continue;
+                        if (!PassesRatio(best.best, best.second, options.ratio)) continue;
+                        (*matches)[best.best_index] = point;
+                        ++count;
+                        if (options.check_orientation) {
+                          histogram.Add(kf_features.undistorted(i_kf).angle,
+                                        f_features.undistorted(best.best_index).angle,
+                                        best.best_index);
+                        }
+                      }
+                    });
   if (options.check_orientation) {
     for (int i : histogram.Rejected()) {
       (*matches)[i] = nullptr;
@@ -79,29 +79,29 @@ int KeyFrameKeyFrameImpl(const KeyFrame& keyframe1, const KeyFrame& keyframe2,
 
   RotationHistogram histogram;
   int count = 0;
-  ForEachCommonNode(
-      keyframe1.feature_vector(), keyframe2.feature_vector(),
-      [&](const std::vector<int>& indices1, const std::vector<int>& indices2) {
-        for (int i1 : indices1) {
-          const std::shared_ptr<MapPoint>& p1 = points1[i1];
-          if (p1 == nullptr || p1->IsBad()) continue;
-          const typename D::Element* d1 = Row<D>(desc1, i1);
-          BestTwo best;
-          for (int i2 : indices2) {
-            const std::shared_ptr<MapPoint>& p2 = points2[i2];
-            if (matched2[i2] || p2 == nullptr || p2->IsBad()) continue;
-            best.Add(RowDistance<D>(d1, Row<D>(desc2, i2)), i2);
-          }
-          if (!(best.best < thresholds.strict)) continue;
-          if (!PassesRatio(best.best, best.second, options.ratio)) continue;
-          (*matches)[i1] = points2[best.best_index];
-          matched2[best.best_index] = 1;
-          ++count;
-          if (options.check_orientation) {
-            histogram.Add(f1.undistorted(i1).angle, f2.undistorted(best.best_index).angle, i1);
-          }
-        }
-      });
+  ForEachCommonNode(keyframe1.feature_vector(), keyframe2.feature_vector(),
+                    [&](const std::vector<int>& indices1, const std::vector<int>& indices2) {
+                      for (int i1 : indices1) {
+                        const std::shared_ptr<MapPoint>& p1 = points1[i1];
+                        if (p1 == nullptr || p1->IsBad()) continue;
+                        const typename D::Element* d1 = Row<D>(desc1, i1);
+                        BestTwo best;
+                        for (int i2 : indices2) {
+                          const std::shared_ptr<MapPoint>& p2 = points2[i2];
+                          if (matched2[i2] || p2 == nullptr || p2->IsBad()) continue;
+                          best.Add(RowDistance<D>(d1, Row<D>(desc2, i2)), i2);
+                        }
+                        if (!(best.best < thresholds.strict)) continue;
+                        if (!PassesRatio(best.best, best.second, options.ratio)) continue;
+                        (*matches)[i1] = points2[best.best_index];
+                        matched2[best.best_index] = 1;
+                        ++count;
+                        if (options.check_orientation) {
+                          histogram.Add(f1.undistorted(i1).angle,
+                                        f2.undistorted(best.best_index).angle, i1);
+                        }
+                      }
+                    });
   if (options.check_orientation) {
     for (int i1 : histogram.Rejected()) {
       (*matches)[i1] = nullptr;
@@ -120,8 +120,7 @@ void CheckCommon(const SearchThresholds& thresholds, const BowSearchOptions& opt
 }  // namespace
 
 int SearchByBow(const KeyFrame& keyframe, const Frame& frame, const SearchThresholds& thresholds,
-                const BowSearchOptions& options,
-                std::vector<std::shared_ptr<MapPoint>>* matches) {
+                const BowSearchOptions& options, std::vector<std::shared_ptr<MapPoint>>* matches) {
   CHECK(matches != nullptr);
   CheckCommon(thresholds, options);
   CHECK(keyframe.HasBow()) << "SearchByBow: keyframe " << keyframe.id() << " has no BoW";

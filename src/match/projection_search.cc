@@ -53,8 +53,7 @@ int LocalMapImpl(const std::vector<ProjectedMapPoint>& candidates,
     if (candidate.point == nullptr || candidate.point->IsBad()) continue;
     const FrustumProjection& proj = candidate.projection;
     const int level = proj.predicted_level;
-    const double base =
-        proj.viewing_cos > 0.998 ? options.narrow_radius : options.wide_radius;
+    const double base = proj.viewing_cos > 0.998 ? options.narrow_radius : options.wide_radius;
     const double radius = base * options.radius_factor * features.LevelScale(level);
     const std::vector<int> indices =
         features.FeaturesInArea(proj.u, proj.v, radius, level - 1, level);
@@ -95,8 +94,8 @@ int FrameToFrameImpl(const Frame& last, const SearchThresholds& thresholds,
   const Rigid3d cam_from_world = current->cam_from_world();
   // Current camera centre in the last camera's frame: its z tells forward / backward motion.
   const Eigen::Vector3d center_in_last = last.cam_from_world() * current->CameraCenter();
-  const bool mono = current->sensor() == SensorType::kMonocular ||
-                    last.sensor() == SensorType::kMonocular;
+  const bool mono =
+      current->sensor() == SensorType::kMonocular || last.sensor() == SensorType::kMonocular;
   const double baseline = cur.camera().Baseline();
   const bool forward = !mono && center_in_last.z() > baseline;
   const bool backward = !mono && -center_in_last.z() > baseline;

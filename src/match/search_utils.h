@@ -5,15 +5,14 @@
 
 #include <array>
 #include <limits>
-#include <vector>
-
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "dfslam/feature/descriptors.h"
 #include "dfslam/feature/distance.h"
 #include "dfslam/match/searches.h"
-#include "dfslam/vocabulary/bow_vector.h"
 #include "dfslam/util/logging.h"
+#include "dfslam/vocabulary/bow_vector.h"
 
 namespace dfslam::match_internal {
 
@@ -78,9 +77,7 @@ struct BestTwo {
 };
 
 // The ratio test of ORB-SLAM2: best < ratio * second (a missing second best passes).
-inline bool PassesRatio(double best, double second, double ratio) {
-  return best < ratio * second;
-}
+inline bool PassesRatio(double best, double second, double ratio) { return best < ratio * second; }
 
 // Calls fn(features1, features2) for every vocabulary node present in both feature vectors
 // (both sorted by node id: one lockstep walk, as ORB-SLAM2's SearchByBoW).

@@ -136,8 +136,7 @@ StereoMatches StereoImpl(const Features& left, const ImagePyramid& left_pyramid,
     const double min_u = kl.pt.x - max_disparity;
     const double max_u = kl.pt.x - min_disparity;
     if (max_u < 0.0) continue;
-    const int ir =
-        BestRightCandidate<D>(left, il, right, by_row[row], min_u, max_u, max_distance);
+    const int ir = BestRightCandidate<D>(left, il, right, by_row[row], min_u, max_u, max_distance);
     if (ir < 0) continue;
     const SadResult sad =
         RefineBySad(kl, right.keypoints[ir].pt.x, left_pyramid, right_pyramid, options);

@@ -1,10 +1,9 @@
 // Epipolar-constrained BoW search for new map points (ORB-SLAM2
 // ORBmatcher::SearchForTriangulation and LocalMapping::ComputeF12).
+#include <Eigen/Geometry>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "dfslam/match/searches.h"
 #include "match/search_utils.h"
@@ -108,9 +107,11 @@ std::vector<std::pair<int, int>> TriangulationImpl(const KeyFrame& keyframe1,
 
 }  // namespace
 
-std::vector<std::pair<int, int>> SearchForTriangulation(
-    const KeyFrame& keyframe1, const KeyFrame& keyframe2, const Eigen::Matrix3d& fundamental2_from_1,
-    const SearchThresholds& thresholds, const TriangulationSearchOptions& options) {
+std::vector<std::pair<int, int>> SearchForTriangulation(const KeyFrame& keyframe1,
+                                                        const KeyFrame& keyframe2,
+                                                        const Eigen::Matrix3d& fundamental2_from_1,
+                                                        const SearchThresholds& thresholds,
+                                                        const TriangulationSearchOptions& options) {
   std::string why;
   CHECK(thresholds.Check(&why)) << "SearchThresholds: " << why;
   CHECK(options.Check(&why)) << "TriangulationSearchOptions: " << why;

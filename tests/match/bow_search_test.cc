@@ -38,8 +38,8 @@ class BowSearchTest : public ::testing::TestWithParam<DescriptorType> {
     training.branching = 8;
     training.depth = 2;
     training.num_threads = 1;
-    vocabulary_ = Vocabulary::Train(
-        GetParam(), {v1_.features.descriptors, v2_.features.descriptors}, training);
+    vocabulary_ = Vocabulary::Train(GetParam(),
+                                    {v1_.features.descriptors, v2_.features.descriptors}, training);
   }
 
   // Points seen by both views (the ones a search between them can find).
@@ -169,8 +169,8 @@ TEST_P(BowSearchTest, InitializationMatchesLevelZeroPoints) {
   const Frame f2 = scene_->MonocularFrame(v2_, 2);
   std::vector<Eigen::Vector2d> previous;
   std::vector<int> matches12;
-  const int n = SearchForInitialization(f1.features(), f2.features(),
-                                        DefaultThresholds(GetParam()), {}, &previous, &matches12);
+  const int n = SearchForInitialization(f1.features(), f2.features(), DefaultThresholds(GetParam()),
+                                        {}, &previous, &matches12);
   ASSERT_EQ(matches12.size(), static_cast<size_t>(f1.size()));
   int count = 0, correct = 0, expected = 0;
   std::set<int> used;
@@ -236,8 +236,8 @@ TEST(FundamentalFromPosesTest, TrueCorrespondencesSatisfyTheEpipolarConstraint) 
   const Rigid3d cam1_from_world = PoseAt({0.1, -0.2, 0.0}, 5.0);
   const Rigid3d cam2_from_world = PoseAt({0.5, 0.1, 0.3}, -8.0);
   const Eigen::Matrix3d f = FundamentalFromPoses(cam1_from_world, cam2_from_world, camera);
-  for (const Eigen::Vector3d& x : {Eigen::Vector3d(0.3, 0.2, 6.0), Eigen::Vector3d(-1, 1, 4),
-                                   Eigen::Vector3d(2, -1, 9)}) {
+  for (const Eigen::Vector3d& x :
+       {Eigen::Vector3d(0.3, 0.2, 6.0), Eigen::Vector3d(-1, 1, 4), Eigen::Vector3d(2, -1, 9)}) {
     const Eigen::Vector2d u1 = camera.Project(cam1_from_world * x);
     const Eigen::Vector2d u2 = camera.Project(cam2_from_world * x);
     const Eigen::Vector3d line = f * u1.homogeneous();
@@ -257,8 +257,8 @@ TEST_P(BowSearchTest, TriangulationFindsEpipolarMatches) {
   const Eigen::Matrix3d f21 =
       FundamentalFromPoses(kf1->cam_from_world(), kf2->cam_from_world(), scene_->camera());
   TriangulationSearchOptions options;
-  const auto pairs = SearchForTriangulation(*kf1, *kf2, f21, DefaultThresholds(GetParam()),
-                                            options);
+  const auto pairs =
+      SearchForTriangulation(*kf1, *kf2, f21, DefaultThresholds(GetParam()), options);
   int correct = 0;
   std::set<int> used;
   for (size_t k = 0; k < pairs.size(); ++k) {
@@ -299,7 +299,9 @@ TEST_P(BowSearchTest, TriangulationFindsEpipolarMatches) {
 
 INSTANTIATE_TEST_SUITE_P(BothDescriptors, BowSearchTest,
                          ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),
-                         [](const auto& info) { return std::string(DescriptorTypeName(info.param)); });
+                         [](const auto& info) {
+                           return std::string(DescriptorTypeName(info.param));
+                         });
 
 }  // namespace
 }  // namespace dfslam

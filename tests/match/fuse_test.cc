@@ -87,8 +87,9 @@ TEST_P(FuseTest, MergesDuplicatesKeepingTheBetterObservedPoint) {
       loses.emplace_back(a, NewPoint(*scene_, p, &map_, kf(1), view(1)));
       ++expect_b_lost;
     } else if (kind == 1 && SeenBy(p, {3, 4})) {
-      keeps.emplace_back(a, NewPoint(*scene_, p, &map_, {keyframes_[1], keyframes_[3], keyframes_[4]},
-                                     {&views_[1], &views_[3], &views_[4]}));
+      keeps.emplace_back(a,
+                         NewPoint(*scene_, p, &map_, {keyframes_[1], keyframes_[3], keyframes_[4]},
+                                  {&views_[1], &views_[3], &views_[4]}));
       ++expect_b_kept;
     } else {
       added.push_back(a);
@@ -158,7 +159,9 @@ TEST_P(FuseTest, SkipsPointsOutsideTheViewOrWithWrongDescriptors) {
 
 INSTANTIATE_TEST_SUITE_P(BothDescriptors, FuseTest,
                          ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),
-                         [](const auto& info) { return std::string(DescriptorTypeName(info.param)); });
+                         [](const auto& info) {
+                           return std::string(DescriptorTypeName(info.param));
+                         });
 
 }  // namespace
 }  // namespace dfslam

@@ -65,11 +65,11 @@ struct SceneOptions {
   DescriptorType type = DescriptorType::kOrb;
   int num_points = 400;
   int num_distractors = 150;
-  double pixel_noise = 0.3;   // keypoint position noise (std, level-0 pixels)
-  int flipped_bits = 6;       // ORB: bits flipped per view
-  double float_noise = 0.015; // TFeat: noise std per component before renormalising
-  double angle_noise = 2.0;   // keypoint angle noise (std, degrees)
-  int max_octave = 3;         // point octaves uniform in 0..max_octave
+  double pixel_noise = 0.3;    // keypoint position noise (std, level-0 pixels)
+  int flipped_bits = 6;        // ORB: bits flipped per view
+  double float_noise = 0.015;  // TFeat: noise std per component before renormalising
+  double angle_noise = 2.0;    // keypoint angle noise (std, degrees)
+  int max_octave = 3;          // point octaves uniform in 0..max_octave
   uint64_t seed = 7;
 };
 
@@ -116,9 +116,8 @@ class Scene {
       if (!camera_.InImage(uv, 20.0)) continue;
       const float x = static_cast<float>(uv.x() + rng_.Gaussian(0.0, options_.pixel_noise));
       const float y = static_cast<float>(uv.y() + rng_.Gaussian(0.0, options_.pixel_noise));
-      float angle = static_cast<float>(
-          std::fmod(angles_[p] + rotation_deg + rng_.Gaussian(0.0, options_.angle_noise) + 720.0,
-                    360.0));
+      float angle = static_cast<float>(std::fmod(
+          angles_[p] + rotation_deg + rng_.Gaussian(0.0, options_.angle_noise) + 720.0, 360.0));
       view.keypoint_of_point[p] = static_cast<int>(view.features.keypoints.size());
       view.features.keypoints.emplace_back(x, y, 31.0f * static_cast<float>(scales_[octaves_[p]]),
                                            angle, 50.0f, octaves_[p]);
@@ -205,16 +204,16 @@ struct SceneMap {
   std::vector<std::shared_ptr<MapPoint>> point_of_scene;  // null where no keyframe sees it
 };
 
-inline std::shared_ptr<KeyFrame> AddKeyFrame(const Scene& scene, const View& view,
-                                             uint64_t index, Map* map, bool stereo = false) {
+inline std::shared_ptr<KeyFrame> AddKeyFrame(const Scene& scene, const View& view, uint64_t index,
+                                             Map* map, bool stereo = false) {
   const Frame frame = stereo ? scene.StereoFrame(view, index) : scene.MonocularFrame(view, index);
   std::shared_ptr<KeyFrame> kf = map->NewKeyFrame(frame);
   map->AddKeyFrame(kf);
   return kf;
 }
 
-inline void BuildSceneMap(const Scene& scene, const std::vector<const View*>& views,
-                          SceneMap* out, bool stereo = false) {
+inline void BuildSceneMap(const Scene& scene, const std::vector<const View*>& views, SceneMap* out,
+                          bool stereo = false) {
   for (size_t k = 0; k < views.size(); ++k) {
     out->keyframes.push_back(AddKeyFrame(scene, *views[k], k, &out->map, stereo));
   }

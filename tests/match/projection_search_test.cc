@@ -109,9 +109,8 @@ TEST_P(ProjectionSearchTest, LocalMapStereoChecksRightCoordinate) {
     if (r >= 0.0) r += 20.0;
   }
   Frame wrong = scene_->StereoFrame(shifted, 3);
-  EXPECT_EQ(SearchLocalMapByProjection(Candidates(wrong), DefaultThresholds(GetParam()), {},
-                                       &wrong),
-            0);
+  EXPECT_EQ(
+      SearchLocalMapByProjection(Candidates(wrong), DefaultThresholds(GetParam()), {}, &wrong), 0);
   Frame right = scene_->StereoFrame(v3_, 3);
   SearchLocalMapByProjection(Candidates(right), DefaultThresholds(GetParam()), {}, &right);
   EXPECT_GE(ScoreFrame(map_, v3_, right).Recall(), 0.95);
@@ -258,7 +257,7 @@ TEST_P(ProjectionSearchTest, LocalMapRatioTestAndThreshold) {
     return n == 1 && frame.map_point(0) == c.point;
   };
   const double a = type == DescriptorType::kOrb ? 20 : 0.40;
-  const double b = type == DescriptorType::kOrb ? 22 : 0.44;  // a > 0.8 * b
+  const double b = type == DescriptorType::kOrb ? 22 : 0.44;     // a > 0.8 * b
   const double small = type == DescriptorType::kOrb ? 10 : 0.2;  // < 0.8 * b
   EXPECT_FALSE(run({level, level}, {a, b}));
   EXPECT_TRUE(run({level, level - 1}, {a, b}));
@@ -276,7 +275,9 @@ TEST_P(ProjectionSearchTest, LocalMapRatioTestAndThreshold) {
 
 INSTANTIATE_TEST_SUITE_P(BothDescriptors, ProjectionSearchTest,
                          ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),
-                         [](const auto& info) { return std::string(DescriptorTypeName(info.param)); });
+                         [](const auto& info) {
+                           return std::string(DescriptorTypeName(info.param));
+                         });
 
 }  // namespace
 }  // namespace dfslam

@@ -1,4 +1,6 @@
 // The rotation-consistency histogram and the options checks.
+#include "match/search_utils.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -6,7 +8,6 @@
 #include <string>
 
 #include "dfslam/match/searches.h"
-#include "match/search_utils.h"
 
 namespace dfslam {
 namespace {
@@ -15,10 +16,10 @@ using match_internal::RotationHistogram;
 
 TEST(RotationHistogramTest, BinsOfTwelveDegreesWrapAround) {
   EXPECT_EQ(RotationHistogram::BinOf(10.0, 10.0), 0);
-  EXPECT_EQ(RotationHistogram::BinOf(1.0, 359.0), 0);    // +2 degrees
-  EXPECT_EQ(RotationHistogram::BinOf(359.0, 1.0), 0);    // -2 degrees -> 358 -> bin 30 -> 0
-  EXPECT_EQ(RotationHistogram::BinOf(100.0, 88.0), 1);   // 12 degrees
-  EXPECT_EQ(RotationHistogram::BinOf(0.0, 90.0), 23);    // 270 / 12 = 22.5 -> 23
+  EXPECT_EQ(RotationHistogram::BinOf(1.0, 359.0), 0);   // +2 degrees
+  EXPECT_EQ(RotationHistogram::BinOf(359.0, 1.0), 0);   // -2 degrees -> 358 -> bin 30 -> 0
+  EXPECT_EQ(RotationHistogram::BinOf(100.0, 88.0), 1);  // 12 degrees
+  EXPECT_EQ(RotationHistogram::BinOf(0.0, 90.0), 23);   // 270 / 12 = 22.5 -> 23
   EXPECT_EQ(RotationHistogram::BinOf(180.0, 0.0), 15);
   for (double a = 0.0; a < 360.0; a += 7.3) {
     for (double b = 0.0; b < 360.0; b += 11.1) {
@@ -52,7 +53,7 @@ TEST(RotationHistogramTest, KeepsTheThreeMostPopulatedBins) {
 TEST(RotationHistogramTest, DropsBinsBelowTenPercentOfTheBest) {
   RotationHistogram h;
   for (int k = 0; k < 100; ++k) h.Add(0.0f, 0.0f, k);
-  for (int k = 0; k < 9; ++k) h.Add(60.0f, 0.0f, 100 + k);    // 9 < 10% of 100
+  for (int k = 0; k < 9; ++k) h.Add(60.0f, 0.0f, 100 + k);  // 9 < 10% of 100
   for (int k = 0; k < 5; ++k) h.Add(120.0f, 0.0f, 200 + k);
   const std::vector<int> rejected = h.Rejected();
   EXPECT_EQ(rejected.size(), 14u);  // second below 10%: only the best bin stays

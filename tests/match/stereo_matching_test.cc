@@ -66,11 +66,11 @@ Camera StereoCamera() {
 }
 
 struct Errors {
-  std::vector<double> disparity;        // |estimated - true| (level-0 px)
-  std::vector<double> level_disparity;  // the same in pixels of the keypoint's level
-  std::vector<double> level0_disparity; // keypoints of level 0 only
-  std::vector<double> depth;            // |estimated - true| / true
-  int evaluated = 0;                    // left keypoints away from band borders
+  std::vector<double> disparity;         // |estimated - true| (level-0 px)
+  std::vector<double> level_disparity;   // the same in pixels of the keypoint's level
+  std::vector<double> level0_disparity;  // keypoints of level 0 only
+  std::vector<double> depth;             // |estimated - true| / true
+  int evaluated = 0;                     // left keypoints away from band borders
 };
 
 // Errors of the matched left keypoints at least `margin` pixels (times the level scale) away
@@ -172,9 +172,9 @@ TEST_P(StereoMatchingTest, SubPixelDisparityAndDepth) {
   no_gate.outlier_factor = 1e9;
   StereoMatchOptions median_gate;
   median_gate.outlier_factor = 1.0;
-  const int all = ComputeStereoMatches(left, left_pyramid, right, right_pyramid, camera,
-                                       thresholds, no_gate)
-                      .num_matches;
+  const int all =
+      ComputeStereoMatches(left, left_pyramid, right, right_pyramid, camera, thresholds, no_gate)
+          .num_matches;
   const int half = ComputeStereoMatches(left, left_pyramid, right, right_pyramid, camera,
                                         thresholds, median_gate)
                        .num_matches;
@@ -211,7 +211,9 @@ TEST(StereoMatchingLimitsTest, MinimumDepthLimitsDisparity) {
 
 INSTANTIATE_TEST_SUITE_P(BothDescriptors, StereoMatchingTest,
                          ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),
-                         [](const auto& info) { return std::string(DescriptorTypeName(info.param)); });
+                         [](const auto& info) {
+                           return std::string(DescriptorTypeName(info.param));
+                         });
 
 }  // namespace
 }  // namespace dfslam

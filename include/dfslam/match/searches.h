@@ -60,8 +60,8 @@ struct ProjectedMapPoint {
 };
 
 struct LocalMapSearchOptions {
-  double ratio = 0.8;         // ratio test (ORB-SLAM2 Tracking::SearchLocalPoints: 0.8)
-  double radius_factor = 1.0; // window multiplier: 1, 3 for RGB-D, 5 just after relocalization
+  double ratio = 0.8;          // ratio test (ORB-SLAM2 Tracking::SearchLocalPoints: 0.8)
+  double radius_factor = 1.0;  // window multiplier: 1, 3 for RGB-D, 5 just after relocalization
   // Window radius before radius_factor and the level scale: this when viewing_cos > 0.998, else
   // wide_radius (ORB-SLAM2 RadiusByViewingCos: 2.5 / 4.0).
   double narrow_radius = 2.5;
@@ -79,7 +79,9 @@ int SearchLocalMapByProjection(const std::vector<ProjectedMapPoint>& candidates,
                                const LocalMapSearchOptions& options, Frame* frame);
 
 struct FrameToFrameSearchOptions {
-  double radius = 15.0;  // window (level-0 pixels, times the level scale); ORB-SLAM2: 15 mono, 7 stereo/RGB-D
+  // Window (level-0 pixels, times the last keypoint's level scale); ORB-SLAM2: 15 monocular,
+  // 7 stereo / RGB-D.
+  double radius = 15.0;
   bool check_orientation = true;  // rotation histogram (ORB-SLAM2: true)
   bool Check(std::string* why) const;
 };
@@ -93,8 +95,8 @@ int SearchByProjection(const Frame& last, const SearchThresholds& thresholds,
                        const FrameToFrameSearchOptions& options, Frame* current);
 
 struct KeyFrameProjectionSearchOptions {
-  double radius = 10.0;          // window (times the level scale); ORB-SLAM2 relocalization: 10 / 3
-  double max_distance = 100.0;   // descriptor distance cap (ORB-SLAM2 passes ORBdist 100 / 64)
+  double radius = 10.0;         // window (times the level scale); ORB-SLAM2 relocalization: 10 / 3
+  double max_distance = 100.0;  // descriptor distance cap (ORB-SLAM2 passes ORBdist 100 / 64)
   bool check_orientation = true;
   bool Check(std::string* why) const;
 };
@@ -118,8 +120,7 @@ struct BowSearchOptions {
 // points are matched to frame keypoints below `strict` with the ratio test. Returns one entry per
 // frame keypoint (null: no match) in *matches and the number of matches. Does not modify `frame`.
 int SearchByBow(const KeyFrame& keyframe, const Frame& frame, const SearchThresholds& thresholds,
-                const BowSearchOptions& options,
-                std::vector<std::shared_ptr<MapPoint>>* matches);
+                const BowSearchOptions& options, std::vector<std::shared_ptr<MapPoint>>* matches);
 
 // Keyframe-to-keyframe BoW search (loop closing: ORB-SLAM2 SearchByBoW(KeyFrame*, KeyFrame*,
 // vector<MapPoint*>&)): matches map points of keyframe1 to map points of keyframe2.
@@ -132,8 +133,8 @@ int SearchByBow(const KeyFrame& keyframe1, const KeyFrame& keyframe2,
 // Initialisation and stereo
 
 struct InitializationSearchOptions {
-  double ratio = 0.9;          // ORB-SLAM2 monocular initialisation: 0.9
-  double window = 100.0;       // search radius around the previous match position (pixels)
+  double ratio = 0.9;     // ORB-SLAM2 monocular initialisation: 0.9
+  double window = 100.0;  // search radius around the previous match position (pixels)
   bool check_orientation = true;
   bool Check(std::string* why) const;
 };
@@ -156,7 +157,8 @@ struct StereoMatchOptions {
   // (ORB-SLAM2: 2).
   double row_tolerance = 2.0;
   // Sub-pixel refinement: SAD over an 11x11 window (half width 5) along +-5 pixels at the
-  // keypoint's level, then a parabola through the best three costs (ORB-SLAM2 ComputeStereoMatches).
+  // keypoint's level, then a parabola through the best three costs (ORB-SLAM2
+  // ComputeStereoMatches).
   int sad_half_window = 5;
   int sad_search_half_range = 5;
   // Matches whose SAD is above median * outlier_factor (ORB-SLAM2: 1.5 * 1.4) are rejected.
@@ -204,8 +206,9 @@ struct TriangulationSearchOptions {
 // ORB-SLAM2 has none here, ratio = 1 switches it off. Both keyframes must have BoW.
 // Returns (index1, index2) pairs ordered by index1.
 std::vector<std::pair<int, int>> SearchForTriangulation(
-    const KeyFrame& keyframe1, const KeyFrame& keyframe2, const Eigen::Matrix3d& fundamental2_from_1,
-    const SearchThresholds& thresholds, const TriangulationSearchOptions& options = {});
+    const KeyFrame& keyframe1, const KeyFrame& keyframe2,
+    const Eigen::Matrix3d& fundamental2_from_1, const SearchThresholds& thresholds,
+    const TriangulationSearchOptions& options = {});
 
 // The fundamental matrix mapping points of keyframe1 to epipolar lines in keyframe2 (undistorted
 // pixels; both keyframes share `camera`).
