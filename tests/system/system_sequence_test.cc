@@ -13,7 +13,11 @@
 #include <utility>
 #include <vector>
 
+#include <opencv2/imgproc.hpp>
+
 #include "dfslam/eval/ate.h"
+#include "dfslam/feature/extractor.h"
+#include "dfslam/vocabulary/vocabulary.h"
 #include "dfslam/system/system.h"
 #include "system_test_support.h"
 #include "testing/test_support.h"
@@ -180,6 +184,68 @@ TEST(SystemSequenceTest, DeterministicStereoTracksAccuratelyAndReproducibly) {
               a.stats.frames_tracked, a.stats.frames, a.stats.num_keyframes,
               a.stats.num_map_points, 1e3 * ate.errors.rmse, 1e3 * ate.errors.max,
               a.stats.tracking_ms.median, a.stats.extraction_ms.median);
+}
+
+TEST(SystemSequenceTest, TFeatRgbdTracks) {
+  // The descriptor override switches extractor, vocabulary type and thresholds together. A small
+  // TFeat vocabulary (k = 10, L = 3) is trained here on a few frames so the test does not depend
+  // on a shipped TFeat vocabulary. TFeat extraction is slow (~250 ms per 1000 keypoints here), so
+  // 700 features and 36 frames: more than Camera.fps frames, so at least one keyframe after the
+  // first is made and mapped with float descriptors.
+  constexpr int kTFeatFrames = 36;
+  constexpr int kTFeatFeatures = 700;
+  const std::string model = dfslam::testing::SourceDir() + "/models/tfeat.onnx";
+  const auto& frames = HandheldSequence(kFrames).frames;
+  FeatureExtractorOptions extractor_options;
+  extractor_options.descriptor = DescriptorType::kTFeat;
+  extractor_options.tfeat.model_path = model;
+  extractor_options.detector.num_features = kTFeatFeatures;
+  auto extractor = FeatureExtractor::Create(extractor_options);
+  std::vector<Descriptors> training;
+  for (int i = 0; i < kTFeatFrames; i += 12) {
+    cv::Mat gray;
+    cv::cvtColor(frames[i].image, gray, cv::COLOR_RGB2GRAY);
+    training.push_back(extractor->Extract(gray).descriptors);
+  }
+  VocabularyTrainingOptions training_options;
+  training_options.branching = 10;
+  training_options.depth = 3;
+  training_options.num_threads = 1;
+  TempDir dir;
+  Vocabulary::Train(DescriptorType::kTFeat, training, training_options)
+      ->Save(dir.File("tfeat.dfvoc"), /*overwrite=*/false);
+
+  std::string settings = synth::MakeOrbSlamSettings(system_testing::HandheldSpec(1));
+  const std::string features_key = "ORBextractor.nFeatures: 1000";
+  ASSERT_NE(settings.find(features_key), std::string::npos);
+  settings.replace(settings.find(features_key), features_key.size(),
+                   "ORBextractor.nFeatures: " + std::to_string(kTFeatFeatures));
+  dfslam::testing::WriteTextFile(dir.File("settings.yaml"), settings);
+  SystemOptions options;
+  options.settings_path = dir.File("settings.yaml");
+  options.vocabulary_path = dir.File("tfeat.dfvoc");
+  options.sensor = SensorType::kRgbd;
+  options.descriptor = DescriptorType::kTFeat;
+  options.descriptor_model = model;
+  options.deterministic = true;
+  System slam(options);
+  EXPECT_EQ(slam.descriptor_type(), DescriptorType::kTFeat);
+  for (int i = 0; i < kTFeatFrames; ++i) {
+    slam.TrackRGBD(frames[i].image, frames[i].depth_tum, frames[i].timestamp);
+  }
+  slam.Shutdown();
+  const SystemStats stats = slam.stats();
+  EXPECT_GE(stats.frames_tracked, 0.95 * kTFeatFrames);
+  EXPECT_GE(stats.num_keyframes, 2);
+  EXPECT_GE(stats.num_map_points, 300);
+  const Trajectory trajectory = slam.FrameTrajectory();
+  EXPECT_EQ(static_cast<int>(trajectory.size()), stats.frames_tracked);
+  const eval::AteResult ate = Ate(trajectory);
+  EXPECT_LT(ate.errors.rmse, 0.008) << "ATE rmse (m)";
+  std::printf("deterministic TFeat RGB-D: %d/%d tracked, %d keyframes, %d points, ATE rmse %.2f "
+              "mm, tracking %.1f ms median (extraction %.1f ms)\n",
+              stats.frames_tracked, stats.frames, stats.num_keyframes, stats.num_map_points,
+              1e3 * ate.errors.rmse, stats.tracking_ms.median, stats.extraction_ms.median);
 }
 
 }  // namespace
