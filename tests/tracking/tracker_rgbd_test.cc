@@ -82,8 +82,8 @@ TEST_P(RgbdTrackingTest, TracksSixtyFramesOfMotion) {
               "%zu points\n",
               DescriptorTypeName(GetParam()), final_error, max_error, final_rotation_deg,
               rig.map().NumKeyFrames(), rig.map().NumMapPoints());
-  EXPECT_LT(final_error, 0.03);
-  EXPECT_LT(max_error, 0.04);
+  EXPECT_LT(final_error, 0.02);
+  EXPECT_LT(max_error, 0.03);
   EXPECT_LT(final_rotation_deg, 0.5);
   // Keyframes were made as the camera moved, and the trajectory records chain to them.
   EXPECT_GE(rig.map().NumKeyFrames(), 3u);
@@ -97,6 +97,54 @@ TEST_P(RgbdTrackingTest, TracksSixtyFramesOfMotion) {
       records.back().cam_from_reference * records.back().reference->cam_from_world();
   EXPECT_LT((from_record.translation - final_pose.translation).norm(), 1e-9);
 }
+
+// Stereo frames (right coordinates instead of a depth image; motion window 7 instead of 15),
+// and RGB-D with ORB-SLAM2's localisation-mode visual-odometry points switched on.
+struct Variant {
+  SensorType sensor;
+  bool visual_odometry_points;
+};
+
+class SensorVariantTest : public ::testing::TestWithParam<Variant> {};
+
+TEST_P(SensorVariantTest, TracksSixtyFramesOfMotion) {
+  WorldOptions world;
+  TrackerOptions options = RigTrackerOptions(GetParam().sensor, world.type);
+  options.steps.visual_odometry_points = GetParam().visual_odometry_points;
+  TrackingRig rig(world, GetParam().sensor, &options);
+  for (int k = 0; k < 60; ++k) {
+    ASSERT_TRUE(rig.Step(rig.MakeFrame(k, MotionPose(k)))) << "frame " << k << " not tracked";
+    // Temporary points never reach the map or survive into the last frame (which may hold
+    // points local mapping culled after the frame was tracked: those are bad).
+    const Frame& last = *rig.tracker().last_frame();
+    for (int i = 0; i < last.size(); ++i) {
+      const std::shared_ptr<MapPoint>& point = last.map_point(i);
+      if (point == nullptr || point->IsBad()) continue;
+      ASSERT_EQ(rig.map().GetMapPoint(point->id()), point) << k;
+    }
+  }
+  const Rigid3d final_pose = rig.tracker().last_frame()->cam_from_world();
+  const double final_error = (Center(final_pose) - Center(MotionPose(59))).norm();
+  std::printf("[%s%s] final position error %.4f m, %zu keyframes, %zu points\n",
+              SensorTypeName(GetParam().sensor),
+              GetParam().visual_odometry_points ? " + VO points" : "", final_error,
+              rig.map().NumKeyFrames(), rig.map().NumMapPoints());
+  EXPECT_LT(final_error, 0.02);
+  for (const auto& point : rig.map().MapPoints()) {
+    ASSERT_GE(point->NumObservations(), 1);
+    for (const Observation& observation : point->Observations()) {
+      ASSERT_NE(rig.map().GetKeyFrame(observation.keyframe->id()), nullptr);
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Sensors, SensorVariantTest,
+                         ::testing::Values(Variant{SensorType::kStereo, false},
+                                           Variant{SensorType::kRgbd, true}),
+                         [](const auto& info) {
+                           return std::string(SensorTypeName(info.param.sensor)) +
+                                  (info.param.visual_odometry_points ? "_vo_points" : "");
+                         });
 
 INSTANTIATE_TEST_SUITE_P(Descriptors, RgbdTrackingTest,
                          ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),

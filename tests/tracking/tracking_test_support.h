@@ -159,6 +159,18 @@ class SyntheticWorld {
     return Frame::Rgbd(index, 0.1 * index, f, camera_, scales_, depth);
   }
 
+  // Rectified stereo frame: right x = u - bf / z from the noisy depth of each keypoint.
+  Frame StereoFrame(uint64_t index, const Rigid3d& cam_from_world, const ViewOptions& view,
+                    uint64_t seed) const {
+    std::vector<double> z;
+    const Features f = View(cam_from_world, view, seed, nullptr, &z);
+    std::vector<double> right_x(f.keypoints.size());
+    for (size_t k = 0; k < f.keypoints.size(); ++k) {
+      right_x[k] = camera_.RightX(f.keypoints[k].pt.x, z[k]);
+    }
+    return Frame::Stereo(index, 0.1 * index, f, camera_, scales_, right_x, z);
+  }
+
   // `n` keypoints that belong to no point (random positions, levels 0-3, random descriptors).
   Features Clutter(int n, uint64_t seed) const {
     Random random(seed);
