@@ -115,9 +115,9 @@ LocalBundleAdjustmentSummary LocalBundleAdjustment(const std::shared_ptr<KeyFram
   summary.observations = static_cast<int>(problem.observations.size());
   if (problem.observations.empty()) return summary;
   std::vector<bool> outlier;
-  summary.result = BundleAdjust(keyframe->camera(), LevelSigma2Of(keyframe->features()),
-                                &problem.poses, problem.pose_fixed, &problem.points,
-                                problem.observations, &outlier, options);
+  summary.result =
+      BundleAdjust(keyframe->camera(), LevelSigma2Of(keyframe->features()), &problem.poses,
+                   problem.pose_fixed, &problem.points, problem.observations, &outlier, options);
   summary.ran = true;
 
   std::lock_guard<std::mutex> lock(map->update_mutex());

@@ -1,9 +1,10 @@
 // Keyframe insertion, recent point culling, neighbour fusion and keyframe culling (ORB-SLAM2
 // LocalMapping::ProcessNewKeyFrame, MapPointCulling, SearchInNeighbors, KeyFrameCulling).
+#include "dfslam/mapping/mapping_steps.h"
+
 #include <algorithm>
 #include <set>
 
-#include "dfslam/mapping/mapping_steps.h"
 #include "dfslam/match/searches.h"
 #include "dfslam/util/logging.h"
 
@@ -77,8 +78,8 @@ int CullRecentMapPoints(const KeyFrame& current, const LocalMappingOptions& opti
   for (auto it = recent->begin(); it != recent->end();) {
     const std::shared_ptr<MapPoint>& point = *it;
     // Ids count keyframes; a point made by a later keyframe (not yet processed) is not judged.
-    const double age = static_cast<double>(current.id()) -
-                       static_cast<double>(point->first_keyframe_id());
+    const double age =
+        static_cast<double>(current.id()) - static_cast<double>(point->first_keyframe_id());
     bool cull = false;
     if (point->IsBad()) {
       it = recent->erase(it);
@@ -106,8 +107,8 @@ int CullRecentMapPoints(const KeyFrame& current, const LocalMappingOptions& opti
 
 // ---- 4 ------------------------------------------------------------------------------------------
 
-int SearchInNeighbors(const std::shared_ptr<KeyFrame>& keyframe,
-                      const LocalMappingOptions& options, Map* map) {
+int SearchInNeighbors(const std::shared_ptr<KeyFrame>& keyframe, const LocalMappingOptions& options,
+                      Map* map) {
   CHECK(keyframe != nullptr && map != nullptr);
   const bool monocular = options.sensor == SensorType::kMonocular;
   const int num_neighbours = monocular ? options.fuse_neighbours_mono : options.fuse_neighbours;
@@ -128,7 +129,8 @@ int SearchInNeighbors(const std::shared_ptr<KeyFrame>& keyframe,
   FuseOptions fuse;  // radius 3, as ORB-SLAM2's local mapping
   int fused = 0;
   // The keyframe's points into each target.
-  const std::vector<std::shared_ptr<MapPoint>> own = DistinctLivePoints(keyframe->MapPointMatches());
+  const std::vector<std::shared_ptr<MapPoint>> own =
+      DistinctLivePoints(keyframe->MapPointMatches());
   for (const auto& target : targets) fused += Fuse(target, own, options.thresholds, fuse, map);
 
   // The targets' points into the keyframe.

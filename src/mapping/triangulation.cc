@@ -159,7 +159,8 @@ int CreateNewMapPoints(const std::shared_ptr<KeyFrame>& keyframe,
   const bool monocular = options.sensor == SensorType::kMonocular;
   const int num_neighbours =
       monocular ? options.triangulation_neighbours_mono : options.triangulation_neighbours;
-  const std::vector<std::shared_ptr<KeyFrame>> neighbours = keyframe->BestCovisibles(num_neighbours);
+  const std::vector<std::shared_ptr<KeyFrame>> neighbours =
+      keyframe->BestCovisibles(num_neighbours);
   TriangulationSearchOptions search;
   search.ratio = options.triangulation_ratio;
   search.check_orientation = false;  // ORB-SLAM2 builds this matcher with checkOri = false
@@ -189,8 +190,7 @@ int CreateNewMapPoints(const std::shared_ptr<KeyFrame>& keyframe,
         FundamentalFromPoses(view1.cam_from_world, view2.cam_from_world, keyframe->camera());
     const std::vector<std::pair<int, int>> matches = SearchForTriangulation(
         *keyframe, *neighbour, fundamental2_from_1, options.thresholds, search);
-    created +=
-        CreateFromMatches(keyframe, view1, neighbour, view2, matches, checks, map, recent);
+    created += CreateFromMatches(keyframe, view1, neighbour, view2, matches, checks, map, recent);
   }
   VLOG(2) << "keyframe " << keyframe->id() << ": " << created << " new points from "
           << neighbours.size() << " neighbours";

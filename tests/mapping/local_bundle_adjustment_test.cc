@@ -37,7 +37,8 @@ double PoseError(const std::vector<BuiltKeyFrame>& kfs, const std::vector<Rigid3
 double PointRmse(const std::vector<std::shared_ptr<MapPoint>>& points,
                  const std::vector<Eigen::Vector3d>& truth) {
   double sum = 0.0;
-  for (size_t i = 0; i < points.size(); ++i) sum += (points[i]->position() - truth[i]).squaredNorm();
+  for (size_t i = 0; i < points.size(); ++i)
+    sum += (points[i]->position() - truth[i]).squaredNorm();
   return std::sqrt(sum / static_cast<double>(points.size()));
 }
 
@@ -193,8 +194,8 @@ TEST(LocalBundleAdjustmentTest, MonocularWindowConvergesWithFixedObserversUntouc
   const double point_after = PointRmse(scene.points, scene.truth_points);
   EXPECT_LT(pose_after, pose_before / 100.0) << pose_before << " -> " << pose_after;
   EXPECT_LT(point_after, point_before / 100.0) << point_before << " -> " << point_after;
-  std::printf("mono local BA: pose error %.3g -> %.3g, point RMSE %.3g -> %.3g m\n",
-              pose_before, pose_after, point_before, point_after);
+  std::printf("mono local BA: pose error %.3g -> %.3g, point RMSE %.3g -> %.3g m\n", pose_before,
+              pose_after, point_before, point_after);
 }
 
 TEST(LocalBundleAdjustmentTest, SkipsWithoutFreeKeyFrameAndWhenAborted) {
@@ -203,7 +204,8 @@ TEST(LocalBundleAdjustmentTest, SkipsWithoutFreeKeyFrameAndWhenAborted) {
   Map lone;
   SyntheticWorld world(2);
   const std::vector<int> ids = world.AddPoints(30, kBoxLo, kBoxHi);
-  const BuiltKeyFrame only = MakeSceneKeyFrame(&lone, &world, View(CamFromWorldAt({0, 0, 0}), ids), 0);
+  const BuiltKeyFrame only =
+      MakeSceneKeyFrame(&lone, &world, View(CamFromWorldAt({0, 0, 0}), ids), 0);
   for (int id : ids) AddObservedPoint(&lone, world, id, {&only});
   const LocalBundleAdjustmentSummary skipped =
       LocalBundleAdjustment(only.keyframe, LocalBundleAdjustmentOptions(), &lone);

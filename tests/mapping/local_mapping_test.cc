@@ -1,5 +1,7 @@
 // LocalMapper: deterministic ProcessQueue (same input, same map) and the threaded Run() with the
 // stop / release / reset / finish handshake.
+#include "dfslam/mapping/local_mapping.h"
+
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -8,7 +10,6 @@
 #include <thread>
 #include <tuple>
 
-#include "dfslam/mapping/local_mapping.h"
 #include "dfslam/mapping/mapping_steps.h"
 #include "dfslam/util/error.h"
 #include "mapping/mapping_test_scene.h"
@@ -97,10 +98,10 @@ MapDump Dump(const Map& map) {
   MapDump dump;
   for (const auto& kf : map.KeyFrames()) {
     const Rigid3d pose = kf->cam_from_world();
-    dump.keyframes.push_back({kf->id(),
-                              {pose.rotation.w(), pose.rotation.x(), pose.rotation.y(),
-                               pose.rotation.z(), pose.translation.x(), pose.translation.y(),
-                               pose.translation.z()}});
+    dump.keyframes.push_back(
+        {kf->id(),
+         {pose.rotation.w(), pose.rotation.x(), pose.rotation.y(), pose.rotation.z(),
+          pose.translation.x(), pose.translation.y(), pose.translation.z()}});
   }
   for (const auto& p : map.MapPoints()) {
     std::vector<std::pair<KeyFrameId, int>> obs;
@@ -145,12 +146,13 @@ TEST(LocalMapperTest, DeterministicProcessQueueGivesIdenticalMaps) {
   EXPECT_EQ(a.stats.keyframes_processed, Sequence::kNumKeyFrames);
   // The processed keyframe is never culled by its own step: every one reaches the callback.
   EXPECT_EQ(a.callbacks, Sequence::kNumKeyFrames);
-  std::printf("deterministic run: %d created, %d culled points, %d culled keyframes, %d BA, "
-              "%zu points, %zu keyframes\n", a.stats.points_created, a.stats.points_culled,
-              a.stats.keyframes_culled, a.stats.local_ba_runs, a.dump.points.size(),
-              a.dump.keyframes.size());
+  std::printf(
+      "deterministic run: %d created, %d culled points, %d culled keyframes, %d BA, "
+      "%zu points, %zu keyframes\n",
+      a.stats.points_created, a.stats.points_culled, a.stats.keyframes_culled,
+      a.stats.local_ba_runs, a.dump.points.size(), a.dump.keyframes.size());
   EXPECT_GT(a.stats.points_created, 50);  // points entering view are triangulated (70 measured)
-  EXPECT_GE(a.stats.local_ba_runs, 3);     // from the third keyframe on
+  EXPECT_GE(a.stats.local_ba_runs, 3);    // from the third keyframe on
   EXPECT_GT(a.dump.points.size(), 250u);  // 304 measured
   EXPECT_TRUE(a.dump == b.dump);
   EXPECT_EQ(a.stats.points_created, b.stats.points_created);
@@ -227,7 +229,8 @@ TEST(LocalMapperTest, ThreadedRunHandshakeWithoutDeadlock) {
     }
   });
   tracker.join();
-  ASSERT_TRUE(WaitFor([&] { return mapper.stats().keyframes_processed == Sequence::kNumKeyFrames; }));
+  ASSERT_TRUE(
+      WaitFor([&] { return mapper.stats().keyframes_processed == Sequence::kNumKeyFrames; }));
   EXPECT_GT(mapper.stats().points_created, 50);
   EXPECT_GE(mapper.stats().local_ba_runs, 1);
 

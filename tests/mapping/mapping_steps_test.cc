@@ -1,7 +1,8 @@
 // ProcessNewKeyFrame, CullRecentMapPoints, SearchInNeighbors and CullKeyFrames on synthetic maps.
+#include "dfslam/mapping/mapping_steps.h"
+
 #include <gtest/gtest.h>
 
-#include "dfslam/mapping/mapping_steps.h"
 #include "mapping/mapping_test_scene.h"
 
 namespace dfslam {
@@ -22,8 +23,10 @@ TEST(ProcessNewKeyFrameTest, AssociatesTrackedPointsAndConnects) {
   SyntheticWorld world(11);
   Map map;
   const std::vector<int> ids = world.AddPoints(50, kBoxLo, kBoxHi);
-  const BuiltKeyFrame kf0 = MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0, 0, 0}), ids), 0);
-  const BuiltKeyFrame kf1 = MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0.3, 0, 0}), ids), 1);
+  const BuiltKeyFrame kf0 =
+      MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0, 0, 0}), ids), 0);
+  const BuiltKeyFrame kf1 =
+      MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0.3, 0, 0}), ids), 1);
   std::vector<std::shared_ptr<MapPoint>> points;
   for (int id : ids) points.push_back(AddObservedPoint(&map, world, id, {&kf0, &kf1}));
   // The tracker matched the points in a new keyframe (keyframe side only), and created one more
@@ -119,7 +122,8 @@ struct CullingScene {
     for (int k = 0; k < 5; ++k) {
       std::vector<int> seen = shared;
       if (k >= 3) seen.insert(seen.end(), pair_only.begin(), pair_only.end());
-      kfs.push_back(MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0.25 * k, 0, 0}), seen), k));
+      kfs.push_back(
+          MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0.25 * k, 0, 0}), seen), k));
     }
     std::vector<const BuiltKeyFrame*> views;
     for (const auto& kf : kfs) views.push_back(&kf);
@@ -138,7 +142,8 @@ TEST(CullKeyFramesTest, CullsRedundantKeyFramesKeepsOthersAndTheFirst) {
   EXPECT_FALSE(IsRedundantKeyFrame(*scene.kfs[3].keyframe, options));  // 100 of 160 redundant
 
   KeyFrameDatabase database(16);
-  for (const auto& kf : scene.kfs) database.Add(kf.keyframe->id(), BowVector::FromWeights({{1, 1.0}}));
+  for (const auto& kf : scene.kfs)
+    database.Add(kf.keyframe->id(), BowVector::FromWeights({{1, 1.0}}));
   const int culled = CullKeyFrames(scene.kfs[4].keyframe, options, &scene.map, &database);
   // 1 goes (points seen by 0, 2, 3, 4), then 2 (0, 3, 4 remain: still 3 others), then 3 keeps its
   // 60 pair-only points and the shared ones have only 3 observers left.
@@ -170,8 +175,8 @@ TEST(CullKeyFramesTest, FinerScaleObservationsAreNotRedundant) {
   for (int id : coarse) fine.push_back(world.AddPoint(world.point(id).position, 1));
   std::vector<BuiltKeyFrame> kfs;
   for (int k = 0; k < 5; ++k) {
-    kfs.push_back(MakeSceneKeyFrame(&map, &world,
-                                    View(CamFromWorldAt({0.25 * k, 0, 0}), k == 2 ? fine : coarse), k));
+    kfs.push_back(MakeSceneKeyFrame(
+        &map, &world, View(CamFromWorldAt({0.25 * k, 0, 0}), k == 2 ? fine : coarse), k));
   }
   for (size_t j = 0; j < coarse.size(); ++j) {
     const auto p = map.NewMapPoint(world.point(coarse[j]).position, kfs[0].keyframe);
@@ -215,7 +220,8 @@ TEST(SearchInNeighborsTest, FusesDuplicatePointsAndAddsMissingObservations) {
     map.AddMapPoint(duplicate);
   }
   // Give keyframe 2 a covisibility link through 20 shared observations of originals 40..59.
-  for (int j = 40; j < 60; ++j) Associate(kfs[2].keyframe, kfs[2].index_of.at(ids[j]), originals[j]);
+  for (int j = 40; j < 60; ++j)
+    Associate(kfs[2].keyframe, kfs[2].index_of.at(ids[j]), originals[j]);
   for (auto& kf : kfs) kf.keyframe->UpdateConnections();
   ASSERT_EQ(map.NumMapPoints(), 120u);
 

@@ -42,7 +42,8 @@ inline std::vector<double> SceneScales() {
 
 // Camera at `center` looking along +z, turned by `yaw` radians about the world y axis.
 inline Rigid3d CamFromWorldAt(const Eigen::Vector3d& center, double yaw = 0.0) {
-  const Eigen::Quaterniond world_from_cam_rotation(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY()));
+  const Eigen::Quaterniond world_from_cam_rotation(
+      Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY()));
   return Rigid3d(world_from_cam_rotation, center).Inverse();
 }
 
@@ -65,10 +66,10 @@ class SyntheticWorld {
                              int octave = 0) {
     std::vector<int> ids;
     for (int i = 0; i < n; ++i) {
-      ids.push_back(AddPoint(Eigen::Vector3d(random_.Uniform(lo.x(), hi.x()),
-                                             random_.Uniform(lo.y(), hi.y()),
-                                             random_.Uniform(lo.z(), hi.z())),
-                             octave));
+      ids.push_back(
+          AddPoint(Eigen::Vector3d(random_.Uniform(lo.x(), hi.x()), random_.Uniform(lo.y(), hi.y()),
+                                   random_.Uniform(lo.z(), hi.z())),
+                   octave));
     }
     return ids;
   }
@@ -101,15 +102,15 @@ class SyntheticWorld {
 
 struct ViewSpec {
   Rigid3d cam_from_world;
-  std::vector<int> points;            // world points to put as keypoints (if visible)
-  int num_distractors = 0;            // extra keypoints with random descriptors
-  bool stereo = false;                // keypoints get right x and depth
+  std::vector<int> points;                       // world points to put as keypoints (if visible)
+  int num_distractors = 0;                       // extra keypoints with random descriptors
+  bool stereo = false;                           // keypoints get right x and depth
   std::map<int, Eigen::Vector2d> pixel_offsets;  // world id -> pixel error added to its keypoint
-  int flipped_bits = 0;               // descriptor bits flipped per keypoint (noise)
+  int flipped_bits = 0;                          // descriptor bits flipped per keypoint (noise)
 };
 
-inline ViewSpec View(const Rigid3d& cam_from_world, std::vector<int> points, int num_distractors = 0,
-                     bool stereo = false, int flipped_bits = 0) {
+inline ViewSpec View(const Rigid3d& cam_from_world, std::vector<int> points,
+                     int num_distractors = 0, bool stereo = false, int flipped_bits = 0) {
   ViewSpec spec;
   spec.cam_from_world = cam_from_world;
   spec.points = std::move(points);
@@ -166,9 +167,9 @@ inline BuiltKeyFrame MakeSceneKeyFrame(Map* map, SyntheticWorld* world, const Vi
     depth.push_back(-1.0);
   }
   const double t = 0.1 * static_cast<double>(frame_index);
-  Frame frame = spec.stereo ? Frame::Stereo(frame_index, t, features, camera, SceneScales(),
-                                            right_x, depth)
-                            : Frame::Monocular(frame_index, t, features, camera, SceneScales());
+  Frame frame = spec.stereo
+                    ? Frame::Stereo(frame_index, t, features, camera, SceneScales(), right_x, depth)
+                    : Frame::Monocular(frame_index, t, features, camera, SceneScales());
   frame.SetPose(spec.cam_from_world);
   built.keyframe = map->NewKeyFrame(frame);
   if (add_to_map) map->AddKeyFrame(built.keyframe);

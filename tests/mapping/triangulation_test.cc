@@ -75,7 +75,8 @@ TEST(CreateNewMapPointsTest, TriangulatesUnmatchedKeypointsOfKnownPoints) {
     ASSERT_TRUE(scene.kf1.world_of.count(i1));
     const int world_id = scene.kf1.world_of.at(i1);
     if (scene.kf0.world_of.count(i0) && scene.kf0.world_of.at(i0) == world_id) ++correct;
-    max_error = std::max(max_error, (point->position() - scene.world.point(world_id).position).norm());
+    max_error =
+        std::max(max_error, (point->position() - scene.world.point(world_id).position).norm());
     EXPECT_EQ(point->reference_keyframe(), scene.kf1.keyframe);
     EXPECT_FALSE(point->descriptor().empty());
     EXPECT_NEAR(point->normal().norm(), 1.0, 0.01);
@@ -142,7 +143,8 @@ TEST(TriangulateMatchTest, RejectsLowParallaxWrongMatchesAndPointsBehind) {
   SyntheticWorld world(3);
   Map map;
   const int id = world.AddPoint({0.2, 0.1, 6.0});
-  const BuiltKeyFrame v0 = MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0, 0, 0}), {id}), 0);
+  const BuiltKeyFrame v0 =
+      MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0, 0, 0}), {id}), 0);
   const BuiltKeyFrame v1 =
       MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0.001, 0, 0}), {id}), 1);
   EXPECT_FALSE(TriangulateMatch(*v1.keyframe, 0, *v0.keyframe, 0).has_value());
@@ -158,7 +160,8 @@ TEST(TriangulateMatchTest, RejectsLowParallaxWrongMatchesAndPointsBehind) {
   // Scale consistency: the same place at octave 0 in one view and octave 0 or 7 in the other.
   const int fine = world.AddPoint({-0.3, 0.2, 7.0}, 0);
   const int coarse = world.AddPoint(world.point(fine).position, 7);
-  const BuiltKeyFrame o0 = MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0, 0, 0}), {fine}), 4);
+  const BuiltKeyFrame o0 =
+      MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0, 0, 0}), {fine}), 4);
   const BuiltKeyFrame o1 =
       MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0.5, 0, 0}), {fine, coarse}), 5);
   EXPECT_TRUE(TriangulateMatch(*o1.keyframe, 0, *o0.keyframe, 0).has_value());

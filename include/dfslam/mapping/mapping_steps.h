@@ -62,8 +62,8 @@ struct ProcessNewKeyFrameResult {
 // Computes the keyframe's BoW (if `vocabulary` is not null and it has none), adds this keyframe
 // as an observer of every non-bad point the tracker associated with it (then refreshes the
 // point's normal, depth range and descriptor) and clears associations to points that went bad
-// since the tracker matched them (ORB-SLAM2 leaves them); points that already list this keyframe as an
-// observer were created by the tracker (stereo / RGB-D) and go to `recent`. Then
+// since the tracker matched them (ORB-SLAM2 leaves them); points that already list this keyframe as
+// an observer were created by the tracker (stereo / RGB-D) and go to `recent`. Then
 // UpdateConnections and Map::AddKeyFrame (a no-op if already added).
 ProcessNewKeyFrameResult ProcessNewKeyFrame(const std::shared_ptr<KeyFrame>& keyframe,
                                             const Vocabulary* vocabulary, Map* map,
@@ -83,10 +83,10 @@ int CullRecentMapPoints(const KeyFrame& current, const LocalMappingOptions& opti
 
 // Constants of the triangulation checks (ORB-SLAM2 CreateNewMapPoints).
 struct TriangulationChecks {
-  double max_cos_parallax = 0.9998;  // monocular pairs need cos(parallax) below this
-  double chi2_mono = 5.991;          // reprojection gate (squared px / sigma^2), 2 dof
-  double chi2_stereo = 7.8;          // ... with the right-image coordinate, 3 dof
-  double scale_consistency = 1.5;    // ratioDist vs ratioOctave within this * scale_factor
+  double max_cos_parallax = 0.9998;        // monocular pairs need cos(parallax) below this
+  double chi2_mono = 5.991;                // reprojection gate (squared px / sigma^2), 2 dof
+  double chi2_stereo = 7.8;                // ... with the right-image coordinate, 3 dof
+  double scale_consistency = 1.5;          // ratioDist vs ratioOctave within this * scale_factor
   double min_baseline_depth_ratio = 0.01;  // monocular: baseline / median depth of the neighbour
 };
 
@@ -113,9 +113,9 @@ int CreateMapPointsFromMatches(const std::shared_ptr<KeyFrame>& keyframe1,
 // neighbours too close (stereo: baseline below the neighbour's stereo baseline; monocular:
 // baseline / neighbour median depth < 0.01), matches free keypoints by SearchForTriangulation
 // with FundamentalFromPoses and creates points with CreateMapPointsFromMatches. Needs the
-// keyframe's BoW (ProcessNewKeyFrame computes it); neighbours without BoW are skipped. `interrupt` (may be
-// empty) is asked before every neighbour but the first; true stops the step. Returns the number
-// of points created.
+// keyframe's BoW (ProcessNewKeyFrame computes it); neighbours without BoW are skipped. `interrupt`
+// (may be empty) is asked before every neighbour but the first; true stops the step. Returns the
+// number of points created.
 int CreateNewMapPoints(const std::shared_ptr<KeyFrame>& keyframe,
                        const LocalMappingOptions& options, Map* map, RecentMapPoints* recent,
                        const InterruptCheck& interrupt = {},
@@ -128,8 +128,8 @@ int CreateNewMapPoints(const std::shared_ptr<KeyFrame>& keyframe,
 // keyframe's points into every target, then every target's points into the keyframe (Fuse,
 // radius 3), refreshes the descriptor, normal and depth of the keyframe's points and calls
 // UpdateConnections. Returns the number of fused or added observations reported by Fuse.
-int SearchInNeighbors(const std::shared_ptr<KeyFrame>& keyframe,
-                      const LocalMappingOptions& options, Map* map);
+int SearchInNeighbors(const std::shared_ptr<KeyFrame>& keyframe, const LocalMappingOptions& options,
+                      Map* map);
 
 // ---- 5a. LocalBundleAdjustment ----------------------------------------------------------------
 
