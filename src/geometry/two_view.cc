@@ -4,6 +4,7 @@
 #include "dfslam/geometry/two_view.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <thread>
@@ -292,6 +293,8 @@ bool TwoViewOptions::Check(std::string* why) const {
     problem << "ransac_iterations must be >= 1 (got " << ransac_iterations << ")";
   } else if (!(h_selection_ratio >= 0.0 && h_selection_ratio <= 1.0)) {
     problem << "h_selection_ratio must be in [0, 1] (got " << h_selection_ratio << ")";
+  } else if (!(h_inlier_fraction >= 0.0) || std::isnan(h_inlier_fraction)) {
+    problem << "h_inlier_fraction must be >= 0 (got " << h_inlier_fraction << ")";
   } else if (!(min_parallax_deg >= 0.0 && min_parallax_deg < 180.0)) {
     problem << "min_parallax_deg must be in [0, 180) (got " << min_parallax_deg << ")";
   } else if (min_triangulated < 0) {
@@ -379,7 +382,8 @@ TwoViewResult ReconstructTwoView(const Eigen::Matrix3d& K, const std::vector<Eig
     result.failure = "no model found: neither H nor F has inliers";
     return result;
   }
-  result.used_homography = result.score_h / total > options.h_selection_ratio;
+  result.used_homography = result.score_h / total > options.h_selection_ratio ||
+                           h.score.num_inliers >= options.h_inlier_fraction * f.score.num_inliers;
   ModelScore chosen = result.used_homography ? h.score : f.score;
   result.points_in_cam1.assign(n, Eigen::Vector3d::Zero());
   result.triangulated.assign(n, false);

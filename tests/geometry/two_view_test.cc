@@ -132,14 +132,16 @@ const Rigid3d kSidewaysForward = Motion(5.0, {0.2, 1.0, 0.1}, {0.4, 0.05, 0.2});
 // With 1 px noise in BOTH images the point-to-epipolar-line distance has about twice the
 // variance the 3.841 gate assumes for sigma = 1, so only ~83% of the true matches are F inliers
 // (ORB-SLAM2 behaves the same); ">= 90% triangulated" is asserted against the model's inliers.
+// For H the 2-D transfer error has twice the variance the 5.991 gate assumes: ~78% pass.
 // Point errors are relative to the true point in baseline units (|t| = 1); a rotation error of
 // 0.4 deg against 5.5 deg of parallax alone moves depths by ~7%, hence the looser bound for H.
-void ExpectAccurate(const Scene& scene, const TwoViewResult& r, double max_median_point_error) {
+void ExpectAccurate(const Scene& scene, const TwoViewResult& r, double max_median_point_error,
+                    double min_true_inlier_fraction) {
   const Accuracy a = Evaluate(scene, r);
   EXPECT_LT(a.rotation_deg, 0.5);
   EXPECT_LT(a.translation_deg, 2.0);
   EXPECT_GE(r.num_triangulated, 0.9 * r.num_inliers);
-  EXPECT_GE(a.triangulated_inlier_fraction, 0.75);
+  EXPECT_GE(a.triangulated_inlier_fraction, min_true_inlier_fraction);
   EXPECT_LE(a.triangulated_outliers, 3);
   EXPECT_LT(a.median_point_error, max_median_point_error);
   EXPECT_GT(r.parallax_deg, 1.0);
@@ -163,7 +165,7 @@ TEST(TwoViewTest, GeneralSceneChoosesFundamental) {
     ExpectConsistent(r, scene.pixels1.size());
     EXPECT_FALSE(r.used_homography);
     EXPECT_LT(r.score_h / (r.score_h + r.score_f), 0.40);
-    ExpectAccurate(scene, r, 0.04);
+    ExpectAccurate(scene, r, 0.04, 0.75);
   }
 }
 
@@ -172,7 +174,9 @@ TEST(TwoViewTest, GeneralSceneChoosesFundamental) {
 // ORB-SLAM2's ambiguity test rightly refuses it). Sideways motion in front of a tilted plane leaves
 // one valid solution.
 TEST(TwoViewTest, PlanarSceneChoosesHomography) {
-  for (uint64_t seed = 1; seed <= 4; ++seed) {
+  // R_H sits near 0.40 on planes; h_inlier_fraction must rescue the scenes where it falls below.
+  int chosen_by_inlier_rule = 0;
+  for (uint64_t seed = 1; seed <= 12; ++seed) {
     SCOPED_TRACE("scene seed " + std::to_string(seed));
     SceneSpec spec;
     spec.cam2_from_cam1 = Motion(5.0, {0.2, 1.0, 0.1}, {0.5, 0.0, 0.0});
@@ -185,8 +189,26 @@ TEST(TwoViewTest, PlanarSceneChoosesHomography) {
     ASSERT_TRUE(r.success) << r.failure;
     ExpectConsistent(r, scene.pixels1.size());
     EXPECT_TRUE(r.used_homography);
-    ExpectAccurate(scene, r, 0.10);
+    ExpectAccurate(scene, r, 0.10, 0.65);
+    if (r.score_h / (r.score_h + r.score_f) <= 0.40) ++chosen_by_inlier_rule;
   }
+  EXPECT_GE(chosen_by_inlier_rule, 2);
+}
+
+// ORB-SLAM2's rule alone (h_inlier_fraction disabled) takes F on such a plane, whose motion is
+// unreliable; scene seed 5 has R_H = 0.395.
+TEST(TwoViewTest, PlaneWithoutInlierRuleFallsToFundamental) {
+  SceneSpec spec;
+  spec.cam2_from_cam1 = Motion(5.0, {0.2, 1.0, 0.1}, {0.5, 0.0, 0.0});
+  spec.planar = true;
+  spec.plane_normal = Eigen::Vector3d(0.6, 0.0, 1.0).normalized();
+  spec.outlier_fraction = 0.2;
+  spec.seed = 5;
+  const Scene scene = MakeScene(spec);
+  TwoViewOptions options;
+  options.h_inlier_fraction = 2.0;
+  EXPECT_FALSE(ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2, options).used_homography);
+  EXPECT_TRUE(ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2).used_homography);
 }
 
 // The twin ambiguity above must fail safely (no false map), not pick one of the two.
@@ -282,6 +304,12 @@ TEST(TwoViewOptionsTest, CheckNamesTheField) {
   o = {};
   o.h_selection_ratio = 1.5;
   expect_bad(o, "h_selection_ratio");
+  o = {};
+  o.h_inlier_fraction = -1;
+  expect_bad(o, "h_inlier_fraction");
+  o = {};
+  o.refine_iterations = -1;
+  expect_bad(o, "refine_iterations");
   o = {};
   o.min_parallax_deg = -1;
   expect_bad(o, "min_parallax_deg");

@@ -13,6 +13,14 @@
 // second best, triangulates enough points and has enough parallax (ORB-SLAM2's checks against
 // low-parallax and ambiguous solutions). The translation has unit norm (monocular scale is free).
 //
+// Three additions to ORB-SLAM2, each with an option to turn it off (see docs/two_view.md): the
+// RANSAC winners are re-fitted on their inliers (refine_iterations), a chosen F is polished on the
+// Sampson error before its hypotheses are checked (refine_motion), and H is also chosen when it
+// explains most of F's inliers (h_inlier_fraction; F is degenerate on planes). `failure` starts
+// with a fixed phrase: "too few matches", "no model found", "degenerate homography",
+// "no parallax" (H of a rotating/static camera), "parallax too low", "too few triangulated
+// points", "too few good points", "ambiguous motion".
+//
 // Pure Eigen, stateless, deterministic for a seed. Pixels are UNDISTORTED pixels of one camera K.
 #ifndef DFSLAM_GEOMETRY_TWO_VIEW_H_
 #define DFSLAM_GEOMETRY_TWO_VIEW_H_
@@ -31,6 +39,10 @@ struct TwoViewOptions {
   int ransac_iterations = 200;    // minimal sets drawn (ORB-SLAM2: 200)
   uint64_t seed = 0;              // RANSAC sampling seed
   double h_selection_ratio = 0.40;  // choose H when S_H / (S_H + S_F) > this (ORB-SLAM2: 0.40)
+  // Also choose H when its inliers are at least this fraction of F's: F is degenerate on a
+  // (near-)planar scene and then gives a wrong motion that can pass every check; planar scenes
+  // score R_H just under 0.40 about 1 time in 10 here. Not in ORB-SLAM2; a value > 1 disables it.
+  double h_inlier_fraction = 0.8;
   double min_parallax_deg = 1.0;  // median-ish parallax required (ORB-SLAM2: 1.0)
   int min_triangulated = 50;      // points with good geometry required (ORB-SLAM2: 50)
   // Ambiguity: the second-best hypothesis must have fewer good points than this fraction of the
