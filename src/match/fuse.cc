@@ -1,5 +1,6 @@
 // Map point fusion (ORB-SLAM2 ORBmatcher::Fuse(KeyFrame*, vector<MapPoint*>, th)): projects
 // points into a keyframe and merges each with the keypoint it lands on, or adds the observation.
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <string>
@@ -47,7 +48,7 @@ bool ProjectForFuse(const MapPoint& point, const Rigid3d& cam_from_world,
     return false;
   }
   if (ray.dot(point.normal()) < kMinViewingCos * distance) return false;
-  out->level = point.PredictScale(distance);
+  out->level = std::clamp(point.PredictScale(distance), 0, features.num_levels() - 1);
   return true;
 }
 

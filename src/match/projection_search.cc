@@ -1,6 +1,7 @@
 // Searches by projection of the tracker (ORB-SLAM2 ORBmatcher::SearchByProjection, three
 // overloads): local map -> frame, last frame -> frame (motion model), keyframe -> frame
 // (relocalization).
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <string>
@@ -30,6 +31,11 @@ bool TakenByMapPoint(const Frame& frame, const std::vector<char>& matched_now, i
   return p != nullptr && p->NumObservations() > 0;
 }
 
+// A predicted level inside the frame's pyramid (points and frames normally share it).
+int ClampLevel(int level, const FrameFeatures& features) {
+  return std::clamp(level, 0, features.num_levels() - 1);
+}
+
 // The point's representative descriptor as a row of D, or null when it has none (yet) or it is
 // of another type. Copies the Descriptors (the cv::Mat header shares the data) so the pointer
 // stays valid while `holder` lives.
@@ -52,7 +58,7 @@ int LocalMapImpl(const std::vector<ProjectedMapPoint>& candidates,
   for (const ProjectedMapPoint& candidate : candidates) {
     if (candidate.point == nullptr || candidate.point->IsBad()) continue;
     const FrustumProjection& proj = candidate.projection;
-    const int level = proj.predicted_level;
+    const int level = ClampLevel(proj.predicted_level, features);
     const double base = proj.viewing_cos > 0.998 ? options.narrow_radius : options.wide_radius;
     const double radius = base * options.radius_factor * features.LevelScale(level);
     const std::vector<int> indices =
@@ -113,7 +119,7 @@ int FrameToFrameImpl(const Frame& last, const SearchThresholds& thresholds,
     const Eigen::Vector2d uv = camera.Project(in_cam);
     if (!cur.bounds().Contains(uv.x(), uv.y())) continue;
     const int last_level = prev.undistorted(i).octave;
-    const double radius = options.radius * cur.LevelScale(last_level);
+    const double radius = options.radius * cur.LevelScale(ClampLevel(last_level, cur));
     std::vector<int> indices;
     if (forward) {
       indices = cur.FeaturesInArea(uv.x(), uv.y(), radius, last_level, -1);
@@ -173,7 +179,7 @@ int KeyFrameToFrameImpl(const KeyFrame& keyframe,
     if (distance < point->MinDistanceInvariance() || distance > point->MaxDistanceInvariance()) {
       continue;
     }
-    const int level = point->PredictScale(distance);
+    const int level = ClampLevel(point->PredictScale(distance), cur);
     const double radius = options.radius * cur.LevelScale(level);
     const std::vector<int> indices =
         cur.FeaturesInArea(uv.x(), uv.y(), radius, level - 1, level + 1);
