@@ -3,7 +3,8 @@
 //   1. ProcessNewKeyFrame: BoW, associate the tracked points (add observations, normals,
 //      descriptors), remember the new points for culling, UpdateConnections, add to the map.
 //   2. CullRecentMapPoints: drop recent points found in < 25% of the frames that predicted them,
-//      or seen by < 2 (mono) / 3 keyframes two keyframes after creation; forget them after three.
+//      or with <= 2 (mono) / 3 observations two keyframes after creation (a stereo observation
+//      counts twice, as ORB-SLAM2); forget them after three.
 //   3. CreateNewMapPoints: triangulate unmatched keypoints against the best covisibles
 //      (SearchForTriangulation; parallax, positive depth, reprojection and scale checks).
 //   4. If the queue is empty: SearchInNeighbors (Fuse both ways with first and second neighbours,
@@ -102,7 +103,8 @@ class LocalMapper {
   void Release();  // resumes after a stop and drops the queued keyframes (as ORB-SLAM2)
 
   // Reset: empties the queue and the recent-points list. In threaded mode blocks until the
-  // thread has done it; in deterministic mode does it at once.
+  // thread has done it (also while it is stopped, unlike ORB-SLAM2); without a running Run()
+  // (deterministic mode) does it at once.
   void RequestReset();
   void RequestFinish();
   bool IsFinished() const;
