@@ -41,13 +41,15 @@ Normalized Normalize(const std::vector<Eigen::Vector2d>& pixels) {
   const double sx = deviation.x() > 0.0 ? 1.0 / deviation.x() : 1.0;
   const double sy = deviation.y() > 0.0 ? 1.0 / deviation.y() : 1.0;
   out.points.reserve(n);
-  for (const Eigen::Vector2d& p : pixels) out.points.emplace_back(sx * (p.x() - mean.x()), sy * (p.y() - mean.y()));
+  for (const Eigen::Vector2d& p : pixels)
+    out.points.emplace_back(sx * (p.x() - mean.x()), sy * (p.y() - mean.y()));
   out.transform << sx, 0, -sx * mean.x(), 0, sy, -sy * mean.y(), 0, 0, 1;
   return out;
 }
 
 // DLT on already normalised points, using the matches listed in `indices`.
-Eigen::Matrix3d HomographyDlt(const std::vector<Eigen::Vector2d>& p1, const std::vector<Eigen::Vector2d>& p2,
+Eigen::Matrix3d HomographyDlt(const std::vector<Eigen::Vector2d>& p1,
+                              const std::vector<Eigen::Vector2d>& p2,
                               const std::vector<int>& indices) {
   Eigen::MatrixXd a(2 * indices.size(), 9);
   for (size_t r = 0; r < indices.size(); ++r) {
@@ -65,7 +67,8 @@ Eigen::Matrix3d HomographyDlt(const std::vector<Eigen::Vector2d>& p1, const std:
 
 // 8-point algorithm with rank-2 enforcement on already normalised points.
 Eigen::Matrix3d FundamentalEightPoint(const std::vector<Eigen::Vector2d>& p1,
-                                      const std::vector<Eigen::Vector2d>& p2, const std::vector<int>& indices) {
+                                      const std::vector<Eigen::Vector2d>& p2,
+                                      const std::vector<int>& indices) {
   // At least 9 rows so that the full V of the SVD is 9x9 for the minimal set too.
   const size_t rows = std::max<size_t>(indices.size(), 9);
   Eigen::MatrixXd a = Eigen::MatrixXd::Zero(rows, 9);
@@ -90,8 +93,9 @@ std::vector<int> AllIndices(size_t n) {
   return all;
 }
 
-void CheckMatchSizes(const std::vector<Eigen::Vector2d>& pixels1, const std::vector<Eigen::Vector2d>& pixels2,
-                     size_t min_size, const char* function) {
+void CheckMatchSizes(const std::vector<Eigen::Vector2d>& pixels1,
+                     const std::vector<Eigen::Vector2d>& pixels2, size_t min_size,
+                     const char* function) {
   if (pixels1.size() != pixels2.size()) {
     std::ostringstream msg;
     msg << "pixels1 has " << pixels1.size() << " entries but pixels2 has " << pixels2.size();
@@ -104,7 +108,8 @@ void CheckMatchSizes(const std::vector<Eigen::Vector2d>& pixels1, const std::vec
   }
   for (size_t i = 0; i < pixels1.size(); ++i) {
     if (!pixels1[i].allFinite() || !pixels2[i].allFinite()) {
-      throw InvalidArgument(DescribeProblem(function, "pixels[" + std::to_string(i) + "]", "not finite"));
+      throw InvalidArgument(
+          DescribeProblem(function, "pixels[" + std::to_string(i) + "]", "not finite"));
     }
   }
 }
@@ -147,9 +152,11 @@ void RefineOnInliers(int iterations, const Fit& fit, const Score& score, RansacM
   }
 }
 
-RansacModel RansacHomography(const Normalized& n1, const Normalized& n2, const std::vector<std::vector<int>>& sets,
+RansacModel RansacHomography(const Normalized& n1, const Normalized& n2,
+                             const std::vector<std::vector<int>>& sets,
                              const std::vector<Eigen::Vector2d>& pixels1,
-                             const std::vector<Eigen::Vector2d>& pixels2, double sigma, int refine_iterations) {
+                             const std::vector<Eigen::Vector2d>& pixels2, double sigma,
+                             int refine_iterations) {
   RansacModel best;
   best.score.inliers.assign(pixels1.size(), false);
   const Eigen::Matrix3d t2_inv = n2.transform.inverse();
@@ -161,9 +168,12 @@ RansacModel RansacHomography(const Normalized& n1, const Normalized& n2, const s
   RefineOnInliers(
       refine_iterations,
       [&](const std::vector<int>& inliers) {
-        return Eigen::Matrix3d(t2_inv * HomographyDlt(n1.points, n2.points, inliers) * n1.transform);
+        return Eigen::Matrix3d(t2_inv * HomographyDlt(n1.points, n2.points, inliers) *
+                               n1.transform);
       },
-      [&](const Eigen::Matrix3d& h) { return two_view_internal::ScoreHomography(h, pixels1, pixels2, sigma); },
+      [&](const Eigen::Matrix3d& h) {
+        return two_view_internal::ScoreHomography(h, pixels1, pixels2, sigma);
+      },
       &best);
   return best;
 }
@@ -184,10 +194,12 @@ RansacModel RansacFundamental(const Normalized& n1, const Normalized& n2,
   RefineOnInliers(
       refine_iterations,
       [&](const std::vector<int>& inliers) {
-        return Eigen::Matrix3d(n2.transform.transpose() * FundamentalEightPoint(n1.points, n2.points, inliers) *
-                               n1.transform);
+        return Eigen::Matrix3d(n2.transform.transpose() *
+                               FundamentalEightPoint(n1.points, n2.points, inliers) * n1.transform);
       },
-      [&](const Eigen::Matrix3d& f) { return two_view_internal::ScoreFundamental(f, pixels1, pixels2, sigma); },
+      [&](const Eigen::Matrix3d& f) {
+        return two_view_internal::ScoreFundamental(f, pixels1, pixels2, sigma);
+      },
       &best);
   return best;
 }
@@ -199,20 +211,22 @@ RansacModel RansacFundamental(const Normalized& n1, const Normalized& n2,
 // 10% of the inliers, which means the refinement went astray.
 void RefineFundamentalMotion(const Eigen::Matrix3d& K, const std::vector<Eigen::Vector2d>& pixels1,
                              const std::vector<Eigen::Vector2d>& pixels2, double sigma,
-                             std::vector<two_view_internal::Motion>* hypotheses, ModelScore* score) {
+                             std::vector<two_view_internal::Motion>* hypotheses,
+                             ModelScore* score) {
   constexpr int kRounds = 3;
   constexpr int kIterations = 20;
   constexpr double kMinKeptInliers = 0.9;
   two_view_internal::Motion motion = hypotheses->front();
   ModelScore current = *score;
   for (int round = 0; round < kRounds; ++round) {
-    motion = two_view_internal::RefineEpipolarMotion(motion, K, pixels1, pixels2, current.inliers, sigma,
-                                                     kIterations);
-    current = two_view_internal::ScoreFundamental(two_view_internal::FundamentalFromMotion(motion, K), pixels1,
-                                                  pixels2, sigma);
+    motion = two_view_internal::RefineEpipolarMotion(motion, K, pixels1, pixels2, current.inliers,
+                                                     sigma, kIterations);
+    current = two_view_internal::ScoreFundamental(
+        two_view_internal::FundamentalFromMotion(motion, K), pixels1, pixels2, sigma);
   }
   if (!(current.num_inliers >= kMinKeptInliers * score->num_inliers)) return;
-  *hypotheses = two_view_internal::DecomposeFundamental(two_view_internal::FundamentalFromMotion(motion, K), K);
+  *hypotheses = two_view_internal::DecomposeFundamental(
+      two_view_internal::FundamentalFromMotion(motion, K), K);
   *score = std::move(current);
 }
 
@@ -229,7 +243,8 @@ void CheckCalibration(const Eigen::Matrix3d& K) {
 
 namespace two_view_internal {
 
-ModelScore ScoreHomography(const Eigen::Matrix3d& h2_from_1, const std::vector<Eigen::Vector2d>& pixels1,
+ModelScore ScoreHomography(const Eigen::Matrix3d& h2_from_1,
+                           const std::vector<Eigen::Vector2d>& pixels1,
                            const std::vector<Eigen::Vector2d>& pixels2, double sigma) {
   const size_t n = pixels1.size();
   ModelScore out;
@@ -314,8 +329,8 @@ bool TwoViewOptions::Check(std::string* why) const {
 }
 
 Eigen::Vector3d TriangulateDlt(const Eigen::Matrix<double, 3, 4>& projection1,
-                               const Eigen::Matrix<double, 3, 4>& projection2, const Eigen::Vector2d& pixel1,
-                               const Eigen::Vector2d& pixel2) {
+                               const Eigen::Matrix<double, 3, 4>& projection2,
+                               const Eigen::Vector2d& pixel1, const Eigen::Vector2d& pixel2) {
   Eigen::Matrix4d a;
   a.row(0) = pixel1.x() * projection1.row(2) - projection1.row(0);
   a.row(1) = pixel1.y() * projection1.row(2) - projection1.row(1);
@@ -331,8 +346,9 @@ Eigen::Matrix3d ComputeHomography(const std::vector<Eigen::Vector2d>& pixels1,
   CheckMatchSizes(pixels1, pixels2, 4, "ComputeHomography");
   const Normalized n1 = Normalize(pixels1);
   const Normalized n2 = Normalize(pixels2);
-  const Eigen::Matrix3d h =
-      n2.transform.inverse() * HomographyDlt(n1.points, n2.points, AllIndices(pixels1.size())) * n1.transform;
+  const Eigen::Matrix3d h = n2.transform.inverse() *
+                            HomographyDlt(n1.points, n2.points, AllIndices(pixels1.size())) *
+                            n1.transform;
   return h / h.norm();
 }
 
@@ -341,14 +357,16 @@ Eigen::Matrix3d ComputeFundamental(const std::vector<Eigen::Vector2d>& pixels1,
   CheckMatchSizes(pixels1, pixels2, 8, "ComputeFundamental");
   const Normalized n1 = Normalize(pixels1);
   const Normalized n2 = Normalize(pixels2);
-  const Eigen::Matrix3d f = n2.transform.transpose() *
-                            FundamentalEightPoint(n1.points, n2.points, AllIndices(pixels1.size())) *
-                            n1.transform;
+  const Eigen::Matrix3d f =
+      n2.transform.transpose() *
+      FundamentalEightPoint(n1.points, n2.points, AllIndices(pixels1.size())) * n1.transform;
   return f / f.norm();
 }
 
-TwoViewResult ReconstructTwoView(const Eigen::Matrix3d& K, const std::vector<Eigen::Vector2d>& pixels1,
-                                 const std::vector<Eigen::Vector2d>& pixels2, const TwoViewOptions& options) {
+TwoViewResult ReconstructTwoView(const Eigen::Matrix3d& K,
+                                 const std::vector<Eigen::Vector2d>& pixels1,
+                                 const std::vector<Eigen::Vector2d>& pixels2,
+                                 const TwoViewOptions& options) {
   std::string why;
   if (!options.Check(&why)) throw InvalidArgument(DescribeProblem("TwoViewOptions", "", why));
   CheckCalibration(K);
@@ -361,13 +379,15 @@ TwoViewResult ReconstructTwoView(const Eigen::Matrix3d& K, const std::vector<Eig
   }
   const Normalized n1 = Normalize(pixels1);
   const Normalized n2 = Normalize(pixels2);
-  const std::vector<std::vector<int>> sets = DrawMinimalSets(n, options.ransac_iterations, options.seed);
+  const std::vector<std::vector<int>> sets =
+      DrawMinimalSets(n, options.ransac_iterations, options.seed);
 
   // H and F are independent given the sets, so threading cannot change the result.
   RansacModel h, f;
   if (options.use_threads) {
     std::thread f_thread([&] {
-      f = RansacFundamental(n1, n2, sets, pixels1, pixels2, options.sigma, options.refine_iterations);
+      f = RansacFundamental(n1, n2, sets, pixels1, pixels2, options.sigma,
+                            options.refine_iterations);
     });
     h = RansacHomography(n1, n2, sets, pixels1, pixels2, options.sigma, options.refine_iterations);
     f_thread.join();
@@ -398,12 +418,14 @@ TwoViewResult ReconstructTwoView(const Eigen::Matrix3d& K, const std::vector<Eig
     }
   } else {
     hypotheses = two_view_internal::DecomposeFundamental(f.model, K);
-    if (options.refine_motion) RefineFundamentalMotion(K, pixels1, pixels2, options.sigma, &hypotheses, &chosen);
+    if (options.refine_motion)
+      RefineFundamentalMotion(K, pixels1, pixels2, options.sigma, &hypotheses, &chosen);
   }
   result.num_inliers = chosen.num_inliers;
-  two_view_internal::SelectMotion(hypotheses, K, pixels1, pixels2, chosen.inliers,
-                                  result.used_homography ? options.ambiguity_ratio_h : options.ambiguity_ratio_f,
-                                  options, &result);
+  two_view_internal::SelectMotion(
+      hypotheses, K, pixels1, pixels2, chosen.inliers,
+      result.used_homography ? options.ambiguity_ratio_h : options.ambiguity_ratio_f, options,
+      &result);
   VLOG(1) << "two-view: S_H " << result.score_h << " S_F " << result.score_f << " -> "
           << (result.used_homography ? "H" : "F") << (result.success ? " accepted" : " rejected: ")
           << result.failure;

@@ -28,7 +28,8 @@ struct ModelScore {
 };
 
 // Symmetric transfer score of h2_from_1 (pixels2 ~ H pixels1), ORB-SLAM2's CheckHomography.
-ModelScore ScoreHomography(const Eigen::Matrix3d& h2_from_1, const std::vector<Eigen::Vector2d>& pixels1,
+ModelScore ScoreHomography(const Eigen::Matrix3d& h2_from_1,
+                           const std::vector<Eigen::Vector2d>& pixels1,
                            const std::vector<Eigen::Vector2d>& pixels2, double sigma);
 // Symmetric epipolar score of F (x2^T F x1 = 0), ORB-SLAM2's CheckFundamental.
 ModelScore ScoreFundamental(const Eigen::Matrix3d& f21, const std::vector<Eigen::Vector2d>& pixels1,
@@ -36,8 +37,8 @@ ModelScore ScoreFundamental(const Eigen::Matrix3d& f21, const std::vector<Eigen:
 
 // Result of checking one motion hypothesis by triangulating the inlier matches.
 struct HypothesisCheck {
-  int num_good = 0;             // inliers that triangulate consistently (any parallax)
-  double parallax_deg = 0.0;    // the element min(50, n-1) of the parallaxes sorted descending
+  int num_good = 0;           // inliers that triangulate consistently (any parallax)
+  double parallax_deg = 0.0;  // the element min(50, n-1) of the parallaxes sorted descending
   std::vector<Eigen::Vector3d> points_in_cam1;  // one per match
   std::vector<bool> triangulated;               // good and with parallax (cos < kLowParallaxCos)
 };
@@ -45,8 +46,8 @@ struct HypothesisCheck {
 // ORB-SLAM2's CheckRT: cam2 = R cam1 + t.
 HypothesisCheck CheckMotion(const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation,
                             const Eigen::Matrix3d& K, const std::vector<Eigen::Vector2d>& pixels1,
-                            const std::vector<Eigen::Vector2d>& pixels2, const std::vector<bool>& inliers,
-                            double max_squared_error);
+                            const std::vector<Eigen::Vector2d>& pixels2,
+                            const std::vector<bool>& inliers, double max_squared_error);
 
 // A motion hypothesis (cam2 = rotation * cam1 + translation, |translation| = 1).
 struct Motion {
@@ -63,20 +64,20 @@ std::vector<Motion> DecomposeFundamental(const Eigen::Matrix3d& f21, const Eigen
 // F = K^-T [t]x R K^-1 of a motion.
 Eigen::Matrix3d FundamentalFromMotion(const Motion& motion, const Eigen::Matrix3d& K);
 
-// Levenberg-Marquardt on the Huber-robustified Sampson errors (pixels) of the inlier matches over the
-// 5-dof essential manifold (rotation and unit translation), starting from `motion`. The
+// Levenberg-Marquardt on the Huber-robustified Sampson errors (pixels) of the inlier matches over
+// the 5-dof essential manifold (rotation and unit translation), starting from `motion`. The
 // essential matrix is the same for all 4 hypotheses of one F, so any of them is a valid start.
 Motion RefineEpipolarMotion(const Motion& motion, const Eigen::Matrix3d& K,
                             const std::vector<Eigen::Vector2d>& pixels1,
-                            const std::vector<Eigen::Vector2d>& pixels2, const std::vector<bool>& inliers,
-                            double huber_px, int iterations);
+                            const std::vector<Eigen::Vector2d>& pixels2,
+                            const std::vector<bool>& inliers, double huber_px, int iterations);
 
 // Checks every hypothesis and applies the acceptance rules (enough good points relative to the
 // inliers, parallax, one clear winner with second best < ambiguity_ratio * best). Fills result.
 void SelectMotion(const std::vector<Motion>& hypotheses, const Eigen::Matrix3d& K,
-                  const std::vector<Eigen::Vector2d>& pixels1, const std::vector<Eigen::Vector2d>& pixels2,
-                  const std::vector<bool>& inliers, double ambiguity_ratio, const TwoViewOptions& options,
-                  TwoViewResult* result);
+                  const std::vector<Eigen::Vector2d>& pixels1,
+                  const std::vector<Eigen::Vector2d>& pixels2, const std::vector<bool>& inliers,
+                  double ambiguity_ratio, const TwoViewOptions& options, TwoViewResult* result);
 
 }  // namespace dfslam::two_view_internal
 

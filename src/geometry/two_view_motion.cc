@@ -21,7 +21,8 @@ bool IsFinite(const Eigen::Vector3d& v) { return v.allFinite(); }
 double SquaredReprojectionError(const Eigen::Matrix3d& K, const Eigen::Vector3d& point_in_cam,
                                 const Eigen::Vector2d& pixel) {
   const double inv_z = 1.0 / point_in_cam.z();
-  const double u = K(0, 0) * point_in_cam.x() * inv_z + K(0, 1) * point_in_cam.y() * inv_z + K(0, 2);
+  const double u =
+      K(0, 0) * point_in_cam.x() * inv_z + K(0, 1) * point_in_cam.y() * inv_z + K(0, 2);
   const double v = K(1, 1) * point_in_cam.y() * inv_z + K(1, 2);
   return (Eigen::Vector2d(u, v) - pixel).squaredNorm();
 }
@@ -30,8 +31,8 @@ double SquaredReprojectionError(const Eigen::Matrix3d& K, const Eigen::Vector3d&
 
 HypothesisCheck CheckMotion(const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation,
                             const Eigen::Matrix3d& K, const std::vector<Eigen::Vector2d>& pixels1,
-                            const std::vector<Eigen::Vector2d>& pixels2, const std::vector<bool>& inliers,
-                            double max_squared_error) {
+                            const std::vector<Eigen::Vector2d>& pixels2,
+                            const std::vector<bool>& inliers, double max_squared_error) {
   const size_t n = pixels1.size();
   HypothesisCheck check;
   check.points_in_cam1.assign(n, Eigen::Vector3d::Zero());
@@ -141,17 +142,17 @@ std::vector<Motion> DecomposeFundamental(const Eigen::Matrix3d& f21, const Eigen
 }
 
 void SelectMotion(const std::vector<Motion>& hypotheses, const Eigen::Matrix3d& K,
-                  const std::vector<Eigen::Vector2d>& pixels1, const std::vector<Eigen::Vector2d>& pixels2,
-                  const std::vector<bool>& inliers, double ambiguity_ratio, const TwoViewOptions& options,
-                  TwoViewResult* result) {
+                  const std::vector<Eigen::Vector2d>& pixels1,
+                  const std::vector<Eigen::Vector2d>& pixels2, const std::vector<bool>& inliers,
+                  double ambiguity_ratio, const TwoViewOptions& options, TwoViewResult* result) {
   CHECK(!hypotheses.empty());
   const double max_squared_error = 4.0 * options.sigma * options.sigma;
   std::vector<HypothesisCheck> checks;
   checks.reserve(hypotheses.size());
   size_t best = 0;
   for (size_t i = 0; i < hypotheses.size(); ++i) {
-    checks.push_back(CheckMotion(hypotheses[i].rotation, hypotheses[i].translation, K, pixels1, pixels2,
-                                 inliers, max_squared_error));
+    checks.push_back(CheckMotion(hypotheses[i].rotation, hypotheses[i].translation, K, pixels1,
+                                 pixels2, inliers, max_squared_error));
     if (checks[i].num_good > checks[best].num_good) best = i;
   }
   int second_good = 0;
@@ -170,8 +171,8 @@ void SelectMotion(const std::vector<Motion>& hypotheses, const Eigen::Matrix3d& 
     why << "too few triangulated points: " << winner.num_good << " < min_triangulated "
         << options.min_triangulated;
   } else if (!(winner.num_good > options.min_good_fraction * num_inliers)) {
-    why << "too few good points: " << winner.num_good << " of " << num_inliers << " inliers (need > "
-        << options.min_good_fraction << ")";
+    why << "too few good points: " << winner.num_good << " of " << num_inliers
+        << " inliers (need > " << options.min_good_fraction << ")";
   } else if (!(second_good < ambiguity_ratio * winner.num_good)) {
     why << "ambiguous motion: second best hypothesis has " << second_good << " good points vs "
         << winner.num_good;

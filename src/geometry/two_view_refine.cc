@@ -32,15 +32,17 @@ Motion Perturb(const Motion& motion, const Eigen::Matrix<double, 3, 2>& basis,
                const Eigen::Matrix<double, kParams, 1>& delta) {
   const Eigen::Vector3d w = delta.head<3>();
   const double angle = w.norm();
-  const Eigen::Matrix3d increment =
-      angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d increment = angle > 0
+                                        ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
+                                        : Eigen::Matrix3d::Identity();
   return {increment * motion.rotation, (motion.translation + basis * delta.tail<2>()).normalized()};
 }
 
 // Sampson errors of the inliers, in pixels.
 Eigen::VectorXd SampsonResiduals(const Motion& motion, const Eigen::Matrix3d& K,
                                  const std::vector<Eigen::Vector2d>& pixels1,
-                                 const std::vector<Eigen::Vector2d>& pixels2, const std::vector<int>& inliers) {
+                                 const std::vector<Eigen::Vector2d>& pixels2,
+                                 const std::vector<int>& inliers) {
   const Eigen::Matrix3d f = FundamentalFromMotion(motion, K);
   Eigen::VectorXd residuals(inliers.size());
   for (size_t k = 0; k < inliers.size(); ++k) {
@@ -81,8 +83,8 @@ Eigen::Matrix3d FundamentalFromMotion(const Motion& motion, const Eigen::Matrix3
 
 Motion RefineEpipolarMotion(const Motion& motion, const Eigen::Matrix3d& K,
                             const std::vector<Eigen::Vector2d>& pixels1,
-                            const std::vector<Eigen::Vector2d>& pixels2, const std::vector<bool>& inliers,
-                            double huber_px, int iterations) {
+                            const std::vector<Eigen::Vector2d>& pixels2,
+                            const std::vector<bool>& inliers, double huber_px, int iterations) {
   std::vector<int> used;
   for (size_t i = 0; i < inliers.size(); ++i) {
     if (inliers[i]) used.push_back(static_cast<int>(i));
@@ -99,21 +101,26 @@ Motion RefineEpipolarMotion(const Motion& motion, const Eigen::Matrix3d& K,
     for (int p = 0; p < kParams; ++p) {
       Eigen::Matrix<double, kParams, 1> delta = Eigen::Matrix<double, kParams, 1>::Zero();
       delta(p) = kStep;
-      const Eigen::VectorXd plus = SampsonResiduals(Perturb(current, basis, delta), K, pixels1, pixels2, used);
-      const Eigen::VectorXd minus = SampsonResiduals(Perturb(current, basis, -delta), K, pixels1, pixels2, used);
+      const Eigen::VectorXd plus =
+          SampsonResiduals(Perturb(current, basis, delta), K, pixels1, pixels2, used);
+      const Eigen::VectorXd minus =
+          SampsonResiduals(Perturb(current, basis, -delta), K, pixels1, pixels2, used);
       jacobian.col(p) = (plus - minus) / (2 * kStep);
     }
     // Iteratively reweighted: Huber weights limit the pull of the few outliers among the inliers.
     const Eigen::VectorXd weights = HuberWeights(residuals, huber_px);
-    const Eigen::Matrix<double, kParams, kParams> jtj = jacobian.transpose() * weights.asDiagonal() * jacobian;
-    const Eigen::Matrix<double, kParams, 1> jtr = jacobian.transpose() * weights.cwiseProduct(residuals);
+    const Eigen::Matrix<double, kParams, kParams> jtj =
+        jacobian.transpose() * weights.asDiagonal() * jacobian;
+    const Eigen::Matrix<double, kParams, 1> jtr =
+        jacobian.transpose() * weights.cwiseProduct(residuals);
     bool improved = false;
     for (int attempt = 0; attempt < 10 && !improved; ++attempt) {
       Eigen::Matrix<double, kParams, kParams> damped = jtj;
       damped.diagonal() *= 1.0 + lambda;
       const Eigen::Matrix<double, kParams, 1> delta = damped.ldlt().solve(-jtr);
       const Motion candidate = Perturb(current, basis, delta);
-      const Eigen::VectorXd candidate_residuals = SampsonResiduals(candidate, K, pixels1, pixels2, used);
+      const Eigen::VectorXd candidate_residuals =
+          SampsonResiduals(candidate, K, pixels1, pixels2, used);
       const double candidate_cost = HuberCost(candidate_residuals, huber_px);
       if (std::isfinite(candidate_cost) && candidate_cost < cost) {
         const double relative_decrease = (cost - candidate_cost) / cost;

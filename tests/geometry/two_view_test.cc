@@ -1,12 +1,12 @@
 #include "dfslam/geometry/two_view.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/random.h"
@@ -29,7 +29,9 @@ Eigen::Vector2d Project(const Eigen::Matrix3d& K, const Eigen::Vector3d& point_i
   return (K * point_in_cam).hnormalized();
 }
 
-bool InImage(const Eigen::Vector2d& p) { return p.x() >= 0 && p.x() < kWidth && p.y() >= 0 && p.y() < kHeight; }
+bool InImage(const Eigen::Vector2d& p) {
+  return p.x() >= 0 && p.x() < kWidth && p.y() >= 0 && p.y() < kHeight;
+}
 
 // A synthetic two-view scene with exact answers.
 struct Scene {
@@ -65,19 +67,23 @@ Scene MakeScene(const SceneSpec& spec) {
     const Eigen::Vector3d point2 = spec.cam2_from_cam1 * point1;
     if (point2.z() <= 0.1 || !InImage(Project(K, point2))) continue;
     scene.points_in_cam1.push_back(point1);
-    const Eigen::Vector2d noise1(random.Gaussian(0, spec.noise_px), random.Gaussian(0, spec.noise_px));
-    const Eigen::Vector2d noise2(random.Gaussian(0, spec.noise_px), random.Gaussian(0, spec.noise_px));
+    const Eigen::Vector2d noise1(random.Gaussian(0, spec.noise_px),
+                                 random.Gaussian(0, spec.noise_px));
+    const Eigen::Vector2d noise2(random.Gaussian(0, spec.noise_px),
+                                 random.Gaussian(0, spec.noise_px));
     scene.pixels1.push_back(pixel + noise1);
     scene.pixels2.push_back(Project(K, point2) + noise2);
     const bool outlier = random.Uniform() < spec.outlier_fraction;
-    if (outlier) scene.pixels2.back() = Eigen::Vector2d(random.Uniform(0, kWidth), random.Uniform(0, kHeight));
+    if (outlier)
+      scene.pixels2.back() = Eigen::Vector2d(random.Uniform(0, kWidth), random.Uniform(0, kHeight));
     scene.is_outlier.push_back(outlier);
   }
   return scene;
 }
 
 Rigid3d Motion(double angle_deg, const Eigen::Vector3d& axis, const Eigen::Vector3d& translation) {
-  return Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(angle_deg * kDegToRad, axis.normalized())), translation);
+  return Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(angle_deg * kDegToRad, axis.normalized())),
+                 translation);
 }
 
 // Accuracy of an accepted reconstruction against the scene's ground truth.
@@ -93,8 +99,10 @@ struct Accuracy {
 Accuracy Evaluate(const Scene& scene, const TwoViewResult& r) {
   Accuracy a;
   const Rigid3d& truth = scene.cam2_from_cam1;
-  a.rotation_deg = RotationAngle(r.cam2_from_cam1.rotation * truth.rotation.conjugate()) / kDegToRad;
-  const double cos_t = r.cam2_from_cam1.translation.normalized().dot(truth.translation.normalized());
+  a.rotation_deg =
+      RotationAngle(r.cam2_from_cam1.rotation * truth.rotation.conjugate()) / kDegToRad;
+  const double cos_t =
+      r.cam2_from_cam1.translation.normalized().dot(truth.translation.normalized());
   a.translation_deg = std::acos(std::clamp(cos_t, -1.0, 1.0)) / kDegToRad;
   const double scale = 1.0 / truth.translation.norm();
   int inliers = 0, triangulated = 0;
@@ -145,11 +153,12 @@ void ExpectAccurate(const Scene& scene, const TwoViewResult& r, double max_media
   EXPECT_LE(a.triangulated_outliers, 3);
   EXPECT_LT(a.median_point_error, max_median_point_error);
   EXPECT_GT(r.parallax_deg, 1.0);
-  std::printf("  rotation %.3f deg, translation %.3f deg, triangulated %d of %d inliers (%.1f%% of true "
-              "inliers, %d outliers), median point error %.2f%%, parallax %.2f deg\n",
-              a.rotation_deg, a.translation_deg, r.num_triangulated, r.num_inliers,
-              100 * a.triangulated_inlier_fraction, a.triangulated_outliers, 100 * a.median_point_error,
-              r.parallax_deg);
+  std::printf(
+      "  rotation %.3f deg, translation %.3f deg, triangulated %d of %d inliers (%.1f%% of true "
+      "inliers, %d outliers), median point error %.2f%%, parallax %.2f deg\n",
+      a.rotation_deg, a.translation_deg, r.num_triangulated, r.num_inliers,
+      100 * a.triangulated_inlier_fraction, a.triangulated_outliers, 100 * a.median_point_error,
+      r.parallax_deg);
 }
 
 TEST(TwoViewTest, GeneralSceneChoosesFundamental) {
@@ -207,7 +216,8 @@ TEST(TwoViewTest, PlaneWithoutInlierRuleFallsToFundamental) {
   const Scene scene = MakeScene(spec);
   TwoViewOptions options;
   options.h_inlier_fraction = 2.0;
-  EXPECT_FALSE(ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2, options).used_homography);
+  EXPECT_FALSE(
+      ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2, options).used_homography);
   EXPECT_TRUE(ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2).used_homography);
 }
 
@@ -246,7 +256,8 @@ TEST(TwoViewTest, NearlyStaticCameraNeverInitialises) {
     const Scene scene = MakeScene(spec);
     TwoViewOptions options;
     options.seed = seed;
-    const TwoViewResult r = ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2, options);
+    const TwoViewResult r =
+        ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2, options);
     EXPECT_FALSE(r.success) << "seed " << seed << " parallax " << r.parallax_deg;
     EXPECT_NE(r.failure.find("parallax"), std::string::npos) << r.failure;
   }
@@ -337,7 +348,8 @@ void ExpectIdentical(const TwoViewResult& a, const TwoViewResult& b) {
   EXPECT_EQ(a.cam2_from_cam1.ToMatrix(), b.cam2_from_cam1.ToMatrix());
   EXPECT_EQ(a.triangulated, b.triangulated);
   ASSERT_EQ(a.points_in_cam1.size(), b.points_in_cam1.size());
-  for (size_t i = 0; i < a.points_in_cam1.size(); ++i) EXPECT_EQ(a.points_in_cam1[i], b.points_in_cam1[i]);
+  for (size_t i = 0; i < a.points_in_cam1.size(); ++i)
+    EXPECT_EQ(a.points_in_cam1[i], b.points_in_cam1[i]);
 }
 
 TEST(TwoViewTest, DeterministicForASeedWithOrWithoutThreads) {
@@ -347,16 +359,20 @@ TEST(TwoViewTest, DeterministicForASeedWithOrWithoutThreads) {
   const Scene scene = MakeScene(spec);
   TwoViewOptions options;
   options.seed = 42;
-  const TwoViewResult first = ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2, options);
-  const TwoViewResult again = ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2, options);
+  const TwoViewResult first =
+      ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2, options);
+  const TwoViewResult again =
+      ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2, options);
   options.use_threads = false;
-  const TwoViewResult inline_run = ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2, options);
+  const TwoViewResult inline_run =
+      ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2, options);
   ASSERT_TRUE(first.success) << first.failure;
   ExpectIdentical(first, again);
   ExpectIdentical(first, inline_run);
   // Another seed draws other sets (other scores) but still finds the motion.
   options.seed = 43;
-  const TwoViewResult other = ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2, options);
+  const TwoViewResult other =
+      ReconstructTwoView(Calibration(), scene.pixels1, scene.pixels2, options);
   ASSERT_TRUE(other.success) << other.failure;
   EXPECT_NE(other.score_f, first.score_f);
   EXPECT_LT(Evaluate(scene, other).rotation_deg, 0.5);
@@ -378,7 +394,8 @@ TEST(TwoViewTest, HomographyExactOnNoiseFreePlane) {
   const std::vector<Eigen::Vector2d> p2(scene.pixels2.begin(), scene.pixels2.begin() + 4);
   const Eigen::Matrix3d h4 = ComputeHomography(p1, p2);
   for (size_t i = 0; i < scene.pixels1.size(); ++i) {
-    EXPECT_LT(((h4 * scene.pixels1[i].homogeneous()).hnormalized() - scene.pixels2[i]).norm(), 1e-6);
+    EXPECT_LT(((h4 * scene.pixels1[i].homogeneous()).hnormalized() - scene.pixels2[i]).norm(),
+              1e-6);
   }
 }
 
@@ -401,7 +418,8 @@ TEST(TwoViewTest, FundamentalExactOnNoiseFreeScene) {
   const Eigen::Vector3d t = scene.cam2_from_cam1.translation;
   Eigen::Matrix3d tx;
   tx << 0, -t.z(), t.y(), t.z(), 0, -t.x(), -t.y(), t.x(), 0;
-  Eigen::Matrix3d truth = K.inverse().transpose() * tx * scene.cam2_from_cam1.rotation.toRotationMatrix() * K.inverse();
+  Eigen::Matrix3d truth =
+      K.inverse().transpose() * tx * scene.cam2_from_cam1.rotation.toRotationMatrix() * K.inverse();
   truth /= truth.norm();
   EXPECT_LT(std::min((f - truth).norm(), (f + truth).norm()), 1e-7);
 }
@@ -410,18 +428,21 @@ TEST(TwoViewTest, TriangulateDltExactOnNoiseFreeData) {
   Random random(7);
   const Eigen::Matrix3d K = Calibration();
   for (int trial = 0; trial < 100; ++trial) {
-    const Rigid3d cam1_from_world = Motion(random.Uniform(0, 30), {random.Gaussian(), random.Gaussian(), 1.0},
-                                           {random.Gaussian(), random.Gaussian(), random.Gaussian()});
+    const Rigid3d cam1_from_world =
+        Motion(random.Uniform(0, 30), {random.Gaussian(), random.Gaussian(), 1.0},
+               {random.Gaussian(), random.Gaussian(), random.Gaussian()});
     const Rigid3d cam2_from_world =
         Motion(random.Uniform(0, 10), {random.Gaussian(), 1.0, random.Gaussian()},
                Eigen::Vector3d(random.Uniform(0.2, 1.0), random.Gaussian(0, 0.2), 0.0)) *
         cam1_from_world;
-    const Eigen::Vector3d point_in_cam1(random.Uniform(-2, 2), random.Uniform(-2, 2), random.Uniform(2, 8));
+    const Eigen::Vector3d point_in_cam1(random.Uniform(-2, 2), random.Uniform(-2, 2),
+                                        random.Uniform(2, 8));
     const Eigen::Vector3d point_in_world = cam1_from_world.Inverse() * point_in_cam1;
     const Eigen::Matrix<double, 3, 4> p1 = K * cam1_from_world.ToMatrix3x4();
     const Eigen::Matrix<double, 3, 4> p2 = K * cam2_from_world.ToMatrix3x4();
-    const Eigen::Vector3d x = TriangulateDlt(p1, p2, (p1 * point_in_world.homogeneous()).hnormalized(),
-                                             (p2 * point_in_world.homogeneous()).hnormalized());
+    const Eigen::Vector3d x =
+        TriangulateDlt(p1, p2, (p1 * point_in_world.homogeneous()).hnormalized(),
+                       (p2 * point_in_world.homogeneous()).hnormalized());
     EXPECT_LT((x - point_in_world).norm(), 1e-8 * point_in_world.norm()) << "trial " << trial;
   }
 }
@@ -434,8 +455,10 @@ TEST(TwoViewInternalTest, ScoresCountExactInliersAndGates) {
   const Scene scene = MakeScene(spec);
   const Eigen::Matrix3d f = ComputeFundamental(scene.pixels1, scene.pixels2);
   std::vector<Eigen::Vector2d> pixels2 = scene.pixels2;
-  pixels2[0] += Eigen::Vector2d(0, 50);  // far off its epipolar line (the lines are nearly horizontal)
-  const two_view_internal::ModelScore s = two_view_internal::ScoreFundamental(f, scene.pixels1, pixels2, 1.0);
+  pixels2[0] +=
+      Eigen::Vector2d(0, 50);  // far off its epipolar line (the lines are nearly horizontal)
+  const two_view_internal::ModelScore s =
+      two_view_internal::ScoreFundamental(f, scene.pixels1, pixels2, 1.0);
   EXPECT_FALSE(s.inliers[0]);
   EXPECT_EQ(s.num_inliers, 29);
   // Every exact inlier scores the full 2 x 5.991; the outlier at most one direction's share.

@@ -35,9 +35,9 @@
 namespace dfslam {
 
 struct TwoViewOptions {
-  double sigma = 1.0;             // keypoint noise in pixels (ORB-SLAM2: 1.0, level-0 keypoints)
-  int ransac_iterations = 200;    // minimal sets drawn (ORB-SLAM2: 200)
-  uint64_t seed = 0;              // RANSAC sampling seed
+  double sigma = 1.0;               // keypoint noise in pixels (ORB-SLAM2: 1.0, level-0 keypoints)
+  int ransac_iterations = 200;      // minimal sets drawn (ORB-SLAM2: 200)
+  uint64_t seed = 0;                // RANSAC sampling seed
   double h_selection_ratio = 0.40;  // choose H when S_H / (S_H + S_F) > this (ORB-SLAM2: 0.40)
   // Also choose H when its inliers are at least this fraction of F's: F is degenerate on a
   // (near-)planar scene and then gives a wrong motion that can pass every check; planar scenes
@@ -65,14 +65,14 @@ struct TwoViewOptions {
 
 struct TwoViewResult {
   bool success = false;
-  std::string failure;       // why it failed (for logs), empty on success
+  std::string failure;  // why it failed (for logs), empty on success
   bool used_homography = false;
   double score_h = 0.0;
   double score_f = 0.0;
-  int num_inliers = 0;       // inliers of the chosen model
-  int num_triangulated = 0;  // entries with triangulated[i] == true
-  double parallax_deg = 0.0; // parallax of the accepted solution
-  Rigid3d cam2_from_cam1;    // |translation| = 1
+  int num_inliers = 0;                          // inliers of the chosen model (after refinement)
+  int num_triangulated = 0;                     // entries with triangulated[i] == true
+  double parallax_deg = 0.0;                    // parallax of the accepted solution
+  Rigid3d cam2_from_cam1;                       // |translation| = 1
   std::vector<Eigen::Vector3d> points_in_cam1;  // one per match (valid where triangulated)
   std::vector<bool> triangulated;               // one per match
 };
