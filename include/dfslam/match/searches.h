@@ -188,8 +188,11 @@ StereoMatches ComputeStereoMatches(const Features& left, const ImagePyramid& lef
 // Local mapping
 
 struct TriangulationSearchOptions {
-  double ratio = 0.6;  // ORB-SLAM2 LocalMapping::CreateNewMapPoints: 0.6
-  bool check_orientation = true;
+  // Ratio test (ours: ORB-SLAM2 LocalMapping::CreateNewMapPoints builds its matcher with 0.6
+  // but SearchForTriangulation never applies it); 1 switches it off.
+  double ratio = 0.6;
+  // Rotation histogram; ORB-SLAM2 CreateNewMapPoints builds this matcher with checkOri = false.
+  bool check_orientation = false;
   // Keypoints of keyframe2 (when neither keypoint has depth) whose squared distance to the
   // epipole is below this times their level's scale factor are skipped (ORB-SLAM2: 100 *
   // mvScaleFactors[octave]).
