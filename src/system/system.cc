@@ -122,13 +122,14 @@ System::Impl::Impl(const SystemOptions& opts)
   mapper = std::make_unique<LocalMapper>(
       map.get(), vocabulary.get(), database.get(),
       system_internal::LocalMappingOptionsFromSettings(settings, sensor));
-  tracker = std::make_unique<Tracker>(map.get(), vocabulary.get(), database.get(), mapper.get(),
-                                      system_internal::TrackerOptionsFromSettings(settings, sensor));
+  tracker =
+      std::make_unique<Tracker>(map.get(), vocabulary.get(), database.get(), mapper.get(),
+                                system_internal::TrackerOptionsFromSettings(settings, sensor));
   if (!deterministic) mapping_thread = std::thread([this] { mapper->Run(); });
 
   LOG(INFO) << "System: " << SensorTypeName(sensor) << ", descriptor "
-            << DescriptorTypeName(settings.descriptor) << ", vocabulary " << vocabulary_path
-            << " (" << vocabulary->size() << " words), "
+            << DescriptorTypeName(settings.descriptor) << ", vocabulary " << vocabulary_path << " ("
+            << vocabulary->size() << " words), "
             << (deterministic ? "deterministic (local mapping inline)"
                               : "local mapping in its own thread");
 }
@@ -156,8 +157,8 @@ std::optional<Rigid3d> System::Impl::Monocular(const cv::Mat& image, double time
   const Timer extraction;
   const Features features = extractor->Extract(gray);
   const double extraction_ms = extraction.ElapsedMs();
-  Frame frame = Frame::Monocular(next_frame_index++, timestamp, features, camera,
-                                 extractor->level_scales());
+  Frame frame =
+      Frame::Monocular(next_frame_index++, timestamp, features, camera, extractor->level_scales());
   return Finish(std::move(frame), total, extraction_ms);
 }
 
@@ -191,8 +192,8 @@ std::optional<Rigid3d> System::Impl::Stereo(const cv::Mat& left_in, const cv::Ma
   BeginFrame(left, "TrackStereo: left image", timestamp, "TrackStereo");
   CheckImage(right, "TrackStereo: right image", left.size());
   if (right.type() != left.type()) {
-    throw InvalidArgument(DescribeProblem("", "TrackStereo: right image",
-                                          "must have the type of the left image"));
+    throw InvalidArgument(
+        DescribeProblem("", "TrackStereo: right image", "must have the type of the left image"));
   }
   const cv::Mat left_gray = ToGray(left, settings.rgb);
   const cv::Mat right_gray = ToGray(right, settings.rgb);
@@ -206,9 +207,8 @@ std::optional<Rigid3d> System::Impl::Stereo(const cv::Mat& left_in, const cv::Ma
     right_result = Extract(right_extractor.get(), right_gray, &pyramid_options);
   } else {
     // The two extractors are independent objects; the right one runs on a second thread.
-    std::future<ExtractedImage> right_future =
-        std::async(std::launch::async, Extract, right_extractor.get(), right_gray,
-                   &pyramid_options);
+    std::future<ExtractedImage> right_future = std::async(
+        std::launch::async, Extract, right_extractor.get(), right_gray, &pyramid_options);
     left_result = Extract(extractor.get(), left_gray, &pyramid_options);
     right_result = right_future.get();
   }

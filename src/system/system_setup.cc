@@ -3,7 +3,6 @@
 
 #include <cmath>
 #include <cstdio>
-
 #include <opencv2/imgproc.hpp>
 
 #include "dfslam/util/error.h"
@@ -32,12 +31,18 @@ namespace {
 
 std::string TypeName(int type) {
   switch (type) {
-    case CV_8UC1: return "CV_8UC1";
-    case CV_8UC3: return "CV_8UC3";
-    case CV_8UC4: return "CV_8UC4";
-    case CV_16UC1: return "CV_16UC1";
-    case CV_32FC1: return "CV_32FC1";
-    default: return "OpenCV type " + std::to_string(type);
+    case CV_8UC1:
+      return "CV_8UC1";
+    case CV_8UC3:
+      return "CV_8UC3";
+    case CV_8UC4:
+      return "CV_8UC4";
+    case CV_16UC1:
+      return "CV_16UC1";
+    case CV_32FC1:
+      return "CV_32FC1";
+    default:
+      return "OpenCV type " + std::to_string(type);
   }
 }
 
@@ -119,18 +124,18 @@ void CheckImage(const cv::Mat& image, const std::string& what, const cv::Size& e
         "", what, "must be CV_8UC1 (grey) or CV_8UC3 (colour), got " + TypeName(image.type())));
   }
   if (expected.area() > 0 && image.size() != expected) {
-    throw InvalidArgument(DescribeProblem(
-        "", what,
-        "must be " + SizeText(expected) + " (Camera.width x Camera.height), got " +
-            SizeText(image.size())));
+    throw InvalidArgument(DescribeProblem("", what,
+                                          "must be " + SizeText(expected) +
+                                              " (Camera.width x Camera.height), got " +
+                                              SizeText(image.size())));
   }
 }
 
 void CheckDepth(const cv::Mat& depth, const std::string& what, const cv::Size& image_size) {
   if (depth.empty()) throw InvalidArgument(DescribeProblem("", what, "is empty"));
   if (depth.type() != CV_16UC1 && depth.type() != CV_32FC1) {
-    throw InvalidArgument(DescribeProblem(
-        "", what, "must be CV_16UC1 or CV_32FC1, got " + TypeName(depth.type())));
+    throw InvalidArgument(
+        DescribeProblem("", what, "must be CV_16UC1 or CV_32FC1, got " + TypeName(depth.type())));
   }
   if (depth.size() != image_size) {
     throw InvalidArgument(DescribeProblem("", what,
@@ -147,10 +152,10 @@ void CheckTimestamp(const std::optional<double>& previous, double timestamp,
                                           "must be finite, got " + FormatTimestamp(timestamp)));
   }
   if (previous && !(timestamp > *previous)) {
-    throw InvalidArgument(DescribeProblem(
-        "", caller + ": timestamp",
-        "must be larger than the previous frame's " + FormatTimestamp(*previous) + ", got " +
-            FormatTimestamp(timestamp)));
+    throw InvalidArgument(DescribeProblem("", caller + ": timestamp",
+                                          "must be larger than the previous frame's " +
+                                              FormatTimestamp(*previous) + ", got " +
+                                              FormatTimestamp(timestamp)));
   }
 }
 

@@ -4,10 +4,9 @@
 #ifndef DFSLAM_SRC_SYSTEM_SYSTEM_SETUP_H_
 #define DFSLAM_SRC_SYSTEM_SYSTEM_SETUP_H_
 
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
-
-#include <opencv2/core.hpp>
 
 #include "dfslam/feature/extractor.h"
 #include "dfslam/io/settings.h"

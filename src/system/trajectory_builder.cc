@@ -19,8 +19,7 @@ std::optional<Rigid3d> RecordCamFromWorld(const FrameRecord& record) {
     std::shared_ptr<KeyFrame> parent = keyframe->parent();
     if (parent == nullptr) {
       LOG(ERROR) << "culled keyframe " << keyframe->id()
-                 << " has no parent; using its last pose for the frame at t = "
-                 << record.timestamp;
+                 << " has no parent; using its last pose for the frame at t = " << record.timestamp;
       break;
     }
     cam_from_keyframe = cam_from_keyframe * keyframe->cam_from_parent();
@@ -46,8 +45,9 @@ Trajectory KeyFrameTrajectoryOf(const Map& map) {
     if (keyframe->IsBad()) continue;
     trajectory.push_back({keyframe->timestamp(), keyframe->world_from_cam()});
   }
-  std::stable_sort(trajectory.begin(), trajectory.end(),
-                   [](const TimedPose& a, const TimedPose& b) { return a.timestamp < b.timestamp; });
+  std::stable_sort(
+      trajectory.begin(), trajectory.end(),
+      [](const TimedPose& a, const TimedPose& b) { return a.timestamp < b.timestamp; });
   return trajectory;
 }
 

@@ -7,18 +7,17 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <opencv2/imgproc.hpp>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include <opencv2/imgproc.hpp>
-
 #include "dfslam/eval/ate.h"
 #include "dfslam/feature/extractor.h"
-#include "dfslam/vocabulary/vocabulary.h"
 #include "dfslam/system/system.h"
+#include "dfslam/vocabulary/vocabulary.h"
 #include "system_test_support.h"
 #include "testing/test_support.h"
 
@@ -37,6 +36,7 @@ struct RunResult {
   Trajectory trajectory;
   std::string file;  // bytes of the saved TUM trajectory
   int poses_returned = 0;
+  int keyframe_poses = 0;              // KeyFrameTrajectory() size
   double max_returned_vs_saved = 0.0;  // |returned - saved| position (m), same frame
 };
 
@@ -56,7 +56,8 @@ int DataLines(const std::string& text) {
   return n;
 }
 
-RunResult RunSystem(SensorType sensor, bool deterministic, const TempDir& dir, const std::string& name) {
+RunResult RunSystem(SensorType sensor, bool deterministic, const TempDir& dir,
+                    const std::string& name, int num_frames = kFrames) {
   const std::string settings = dir.File(name + ".yaml");
   WriteTumSettings(settings, "", /*stereo=*/sensor == SensorType::kStereo);
   SystemOptions options;
@@ -68,7 +69,9 @@ RunResult RunSystem(SensorType sensor, bool deterministic, const TempDir& dir, c
   RunResult result;
   System slam(options);
   std::vector<std::pair<double, Rigid3d>> returned;
-  for (const synth::SyntheticFrame& frame : HandheldSequence(kFrames).frames) {
+  const std::vector<synth::SyntheticFrame>& frames = HandheldSequence(kFrames).frames;
+  for (int i = 0; i < num_frames; ++i) {
+    const synth::SyntheticFrame& frame = frames[i];
     std::optional<Rigid3d> cam_from_world;
     switch (sensor) {
       case SensorType::kRgbd:
@@ -86,6 +89,7 @@ RunResult RunSystem(SensorType sensor, bool deterministic, const TempDir& dir, c
   slam.Shutdown();
   result.stats = slam.stats();
   result.trajectory = slam.FrameTrajectory();
+  result.keyframe_poses = static_cast<int>(slam.KeyFrameTrajectory().size());
   const std::string path = dir.File(name + ".txt");
   slam.SaveTrajectory(path, TrajectoryFormat::kTum, /*overwrite=*/false);
   result.file = ReadBytes(path);
@@ -129,6 +133,7 @@ TEST(SystemSequenceTest, DeterministicRgbdTracksAccuratelyAndReproducibly) {
   EXPECT_EQ(static_cast<int>(a.trajectory.size()), a.stats.frames_tracked);
   EXPECT_EQ(DataLines(a.file), a.stats.frames_tracked);
   EXPECT_EQ(a.poses_returned, a.stats.frames_tracked);
+  EXPECT_EQ(a.keyframe_poses, a.stats.num_keyframes);
   EXPECT_LT(a.max_returned_vs_saved, 0.02);
 
   // Byte-identical trajectories from two deterministic runs.
@@ -141,12 +146,12 @@ TEST(SystemSequenceTest, DeterministicRgbdTracksAccuratelyAndReproducibly) {
   // Measured 2.7 mm / 6.1 mm (docs/system.md); about three times that as the bound.
   EXPECT_LT(ate.errors.rmse, 0.008) << "ATE rmse (m)";
   EXPECT_LT(ate.errors.max, 0.02) << "ATE max (m)";
-  std::printf("deterministic RGB-D: %d/%d tracked, %d keyframes, %d points, ATE rmse %.2f mm "
-              "max %.2f mm, tracking %.1f ms median (extraction %.1f ms), saved vs returned <= %.2f mm\n",
-              a.stats.frames_tracked, a.stats.frames, a.stats.num_keyframes,
-              a.stats.num_map_points, 1e3 * ate.errors.rmse, 1e3 * ate.errors.max,
-              a.stats.tracking_ms.median, a.stats.extraction_ms.median,
-              1e3 * a.max_returned_vs_saved);
+  std::printf(
+      "deterministic RGB-D: %d/%d tracked, %d keyframes, %d points, ATE rmse %.2f mm "
+      "max %.2f mm, tracking %.1f ms median (extraction %.1f ms), saved vs returned <= %.2f mm\n",
+      a.stats.frames_tracked, a.stats.frames, a.stats.num_keyframes, a.stats.num_map_points,
+      1e3 * ate.errors.rmse, 1e3 * ate.errors.max, a.stats.tracking_ms.median,
+      a.stats.extraction_ms.median, 1e3 * a.max_returned_vs_saved);
 }
 
 TEST(SystemSequenceTest, ThreadedRgbdTracks) {
@@ -159,8 +164,44 @@ TEST(SystemSequenceTest, ThreadedRgbdTracks) {
   const eval::AteResult ate = Ate(r.trajectory);
   EXPECT_LT(ate.errors.rmse, 0.01) << "ATE rmse (m)";
   std::printf("threaded RGB-D: %d/%d tracked, %d keyframes, ATE rmse %.2f mm\n",
-              r.stats.frames_tracked, r.stats.frames, r.stats.num_keyframes,
-              1e3 * ate.errors.rmse);
+              r.stats.frames_tracked, r.stats.frames, r.stats.num_keyframes, 1e3 * ate.errors.rmse);
+}
+
+TEST(SystemSequenceTest, ThreadedResetDropsTheMapAndReinitialises) {
+  TempDir dir;
+  WriteTumSettings(dir.File("settings.yaml"));
+  SystemOptions options;
+  options.settings_path = dir.File("settings.yaml");
+  options.vocabulary_path = OrbVocabularyPath();
+  options.sensor = SensorType::kRgbd;
+  options.deterministic = false;
+  System slam(options);
+  const auto& frames = HandheldSequence(kFrames).frames;
+  for (int i = 0; i < 10; ++i) {
+    slam.TrackRGBD(frames[i].image, frames[i].depth_tum, frames[i].timestamp);
+  }
+  ASSERT_EQ(slam.state(), TrackingState::kOk);
+  ASSERT_GE(slam.stats().num_keyframes, 1);
+  slam.Reset();  // threaded: waits for the local-mapping thread to drop its queue
+  EXPECT_EQ(slam.state(), TrackingState::kNoImagesYet);
+  EXPECT_EQ(slam.stats().num_keyframes, 0);
+  EXPECT_EQ(slam.stats().num_map_points, 0);
+  EXPECT_TRUE(slam.FrameTrajectory().empty());
+  EXPECT_TRUE(slam.KeyFrameTrajectory().empty());
+  // After a reset the timestamps may start over; the map is rebuilt from the next frame.
+  for (int i = 0; i < 10; ++i) {
+    slam.TrackRGBD(frames[i + 20].image, frames[i + 20].depth_tum, frames[i].timestamp);
+  }
+  slam.Shutdown();
+  const SystemStats stats = slam.stats();
+  EXPECT_EQ(stats.frames, 20);
+  EXPECT_EQ(stats.num_resets, 1);
+  EXPECT_GE(stats.frames_tracked, 19);
+  const Trajectory trajectory = slam.FrameTrajectory();
+  EXPECT_GE(trajectory.size(), 9u);  // only frames after the reset
+  EXPECT_LE(trajectory.size(), 10u);
+  // The new map's world frame is the first post-reset camera.
+  EXPECT_LT(trajectory.front().world_from_cam.translation.norm(), 1e-9);
 }
 
 TEST(SystemSequenceTest, DeterministicStereoTracksAccuratelyAndReproducibly) {
@@ -179,11 +220,24 @@ TEST(SystemSequenceTest, DeterministicStereoTracksAccuratelyAndReproducibly) {
   const eval::AteResult ate = Ate(a.trajectory);
   EXPECT_LT(ate.errors.rmse, 0.008) << "ATE rmse (m)";
   EXPECT_LT(ate.errors.max, 0.02) << "ATE max (m)";
-  std::printf("deterministic stereo: %d/%d tracked, %d keyframes, %d points, ATE rmse %.2f mm "
-              "max %.2f mm, tracking %.1f ms median (extraction %.1f ms)\n",
-              a.stats.frames_tracked, a.stats.frames, a.stats.num_keyframes,
-              a.stats.num_map_points, 1e3 * ate.errors.rmse, 1e3 * ate.errors.max,
-              a.stats.tracking_ms.median, a.stats.extraction_ms.median);
+  std::printf(
+      "deterministic stereo: %d/%d tracked, %d keyframes, %d points, ATE rmse %.2f mm "
+      "max %.2f mm, tracking %.1f ms median (extraction %.1f ms)\n",
+      a.stats.frames_tracked, a.stats.frames, a.stats.num_keyframes, a.stats.num_map_points,
+      1e3 * ate.errors.rmse, 1e3 * ate.errors.max, a.stats.tracking_ms.median,
+      a.stats.extraction_ms.median);
+}
+
+TEST(SystemSequenceTest, ThreadedStereoTracks) {
+  // Threaded mode extracts the right image on a second thread.
+  constexpr int kStereoFrames = 15;
+  TempDir dir;
+  const RunResult r =
+      RunSystem(SensorType::kStereo, /*deterministic=*/false, dir, "stereo", kStereoFrames);
+  EXPECT_EQ(r.stats.frames, kStereoFrames);
+  EXPECT_EQ(r.stats.frames_tracked, kStereoFrames);
+  EXPECT_EQ(static_cast<int>(r.trajectory.size()), r.stats.frames_tracked);
+  EXPECT_LT(Ate(r.trajectory).errors.rmse, 0.008) << "ATE rmse (m)";
 }
 
 TEST(SystemSequenceTest, TFeatRgbdTracks) {
@@ -242,10 +296,11 @@ TEST(SystemSequenceTest, TFeatRgbdTracks) {
   EXPECT_EQ(static_cast<int>(trajectory.size()), stats.frames_tracked);
   const eval::AteResult ate = Ate(trajectory);
   EXPECT_LT(ate.errors.rmse, 0.008) << "ATE rmse (m)";
-  std::printf("deterministic TFeat RGB-D: %d/%d tracked, %d keyframes, %d points, ATE rmse %.2f "
-              "mm, tracking %.1f ms median (extraction %.1f ms)\n",
-              stats.frames_tracked, stats.frames, stats.num_keyframes, stats.num_map_points,
-              1e3 * ate.errors.rmse, stats.tracking_ms.median, stats.extraction_ms.median);
+  std::printf(
+      "deterministic TFeat RGB-D: %d/%d tracked, %d keyframes, %d points, ATE rmse %.2f "
+      "mm, tracking %.1f ms median (extraction %.1f ms)\n",
+      stats.frames_tracked, stats.frames, stats.num_keyframes, stats.num_map_points,
+      1e3 * ate.errors.rmse, stats.tracking_ms.median, stats.extraction_ms.median);
 }
 
 }  // namespace

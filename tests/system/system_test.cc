@@ -93,8 +93,8 @@ TEST_F(SystemTest, MissingVocabularyFileIsFileError) {
 }
 
 TEST_F(SystemTest, VocabularyPathAndDeterminismFromTheSettingsFile) {
-  WriteTumSettings(settings_path(), "Vocabulary.path: \"" + OrbVocabularyPath() +
-                                        "\"\nSystem.deterministic: 1\n");
+  WriteTumSettings(settings_path(),
+                   "Vocabulary.path: \"" + OrbVocabularyPath() + "\"\nSystem.deterministic: 1\n");
   SystemOptions options = RgbdOptions();
   options.vocabulary_path.clear();
   options.deterministic.reset();
@@ -145,7 +145,8 @@ TEST_F(SystemTest, ComponentOptionsFromSettings) {
 
 TEST_F(SystemTest, InvalidImagesAreInvalidArgument) {
   System slam(RgbdOptions());
-  std::string m = ThrownMessage<InvalidArgument>([&] { slam.TrackRGBD(cv::Mat(), NoDepth(), 1.0); });
+  std::string m =
+      ThrownMessage<InvalidArgument>([&] { slam.TrackRGBD(cv::Mat(), NoDepth(), 1.0); });
   EXPECT_NE(m.find("image"), std::string::npos) << m;
   EXPECT_NE(m.find("empty"), std::string::npos) << m;
 
@@ -157,14 +158,12 @@ TEST_F(SystemTest, InvalidImagesAreInvalidArgument) {
   m = ThrownMessage<InvalidArgument>([&] { slam.TrackRGBD(Black(), cv::Mat(), 1.0); });
   EXPECT_NE(m.find("depth"), std::string::npos) << m;
 
-  m = ThrownMessage<InvalidArgument>([&] {
-    slam.TrackRGBD(Black(), cv::Mat(240, 320, CV_16UC1, cv::Scalar::all(0)), 1.0);
-  });
+  m = ThrownMessage<InvalidArgument>(
+      [&] { slam.TrackRGBD(Black(), cv::Mat(240, 320, CV_16UC1, cv::Scalar::all(0)), 1.0); });
   EXPECT_NE(m.find("320x240"), std::string::npos) << m;
 
-  m = ThrownMessage<InvalidArgument>([&] {
-    slam.TrackRGBD(cv::Mat(240, 320, CV_8UC3, cv::Scalar::all(0)), NoDepth(), 1.0);
-  });
+  m = ThrownMessage<InvalidArgument>(
+      [&] { slam.TrackRGBD(cv::Mat(240, 320, CV_8UC3, cv::Scalar::all(0)), NoDepth(), 1.0); });
   EXPECT_NE(m.find("640x480"), std::string::npos) << m;
 
   m = ThrownMessage<InvalidArgument>(
@@ -243,6 +242,22 @@ TEST_F(SystemTest, DestructorShutsDownARunningThread) {
   slam->TrackRGBD(Black(), NoDepth(), 1.0);
   slam.reset();  // must join the local-mapping thread without hanging
   SUCCEED();
+}
+
+TEST_F(SystemTest, FirstImageFixesTheSizeWhenTheSettingsLackIt) {
+  std::string text = synth::MakeOrbSlamSettings(system_testing::HandheldSpec(1));
+  for (const std::string key : {"Camera.width: 640\n", "Camera.height: 480\n"}) {
+    ASSERT_NE(text.find(key), std::string::npos) << key;
+    text.erase(text.find(key), key.size());
+  }
+  dfslam::testing::WriteTextFile(settings_path(), text);
+  System slam(RgbdOptions());
+  EXPECT_EQ(slam.settings().camera.width, 0);
+  const cv::Mat small(240, 320, CV_8UC3, cv::Scalar::all(0));
+  EXPECT_NO_THROW(slam.TrackRGBD(small, cv::Mat(240, 320, CV_16UC1, cv::Scalar::all(0)), 1.0));
+  const std::string m =
+      ThrownMessage<InvalidArgument>([&] { slam.TrackRGBD(Black(), NoDepth(), 2.0); });
+  EXPECT_NE(m.find("320x240"), std::string::npos) << m;
 }
 
 TEST_F(SystemTest, MonocularAndStereoValidateTheirImages) {

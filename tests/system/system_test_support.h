@@ -32,8 +32,7 @@ inline synth::SequenceSpec HandheldSpec(int num_frames, bool stereo = false) {
 // appended (e.g. "Vocabulary.path: ...\n").
 inline void WriteTumSettings(const std::string& path, const std::string& extra = "",
                              bool stereo = false) {
-  dfslam::testing::WriteTextFile(path,
-                                 synth::MakeOrbSlamSettings(HandheldSpec(1, stereo)) + extra);
+  dfslam::testing::WriteTextFile(path, synth::MakeOrbSlamSettings(HandheldSpec(1, stereo)) + extra);
 }
 
 // A rendered stereo sequence in memory: colour images (BGR) of both cameras, TUM depth of the

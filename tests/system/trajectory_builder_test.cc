@@ -38,8 +38,8 @@ std::shared_ptr<KeyFrame> AddKeyFrame(Map& map, uint64_t index, const Rigid3d& c
   Features features;
   features.descriptors.type = DescriptorType::kOrb;
   features.descriptors.data.create(0, kOrbDescriptorBytes, CV_8UC1);
-  Frame frame = Frame::Monocular(index, 0.1 * static_cast<double>(index), features,
-                                 TestCamera(), {1.0, 1.2});
+  Frame frame =
+      Frame::Monocular(index, 0.1 * static_cast<double>(index), features, TestCamera(), {1.0, 1.2});
   frame.SetPose(cam_from_world);
   std::shared_ptr<KeyFrame> keyframe = map.NewKeyFrame(frame);
   map.AddKeyFrame(keyframe);
