@@ -13,15 +13,27 @@ namespace {
 
 Rigid3d Pose(int k) { return CameraPose(Eigen::Vector3d(0.04 * k, 0.0, 0.0), 0.3 * k); }
 
+// One 50-frame RGB-D run shared by the tests (they only read its map and last frame, apart from
+// visibility counters).
 class LocalMapTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    rig_ = std::make_unique<TrackingRig>(WorldOptions(), SensorType::kRgbd);
+  static void SetUpTestSuite() {
+    rig_ = new TrackingRig(WorldOptions(), SensorType::kRgbd);
     for (int k = 0; k < 50; ++k) ASSERT_TRUE(rig_->Step(rig_->MakeFrame(k, Pose(k))));
+  }
+  static void TearDownTestSuite() {
+    delete rig_;
+    rig_ = nullptr;
+  }
+  void SetUp() override {
+    ASSERT_NE(rig_, nullptr);
+    ASSERT_EQ(rig_->tracker().state(), TrackingState::kOk);
     ASSERT_GE(rig_->map().NumKeyFrames(), 4u);
   }
-  std::unique_ptr<TrackingRig> rig_;
+  static TrackingRig* rig_;
 };
+
+TrackingRig* LocalMapTest::rig_ = nullptr;
 
 TEST_F(LocalMapTest, KeyFramesPointsAndReference) {
   Frame frame = *rig_->tracker().last_frame();

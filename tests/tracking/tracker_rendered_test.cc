@@ -1,0 +1,114 @@
+// RGB-D tracking on rendered images (dfslam::synth "tum_handheld", first 36 frames) with the real
+// feature extractor (ORB and TFeat), a vocabulary trained on the sequence's own descriptors and
+// the real LocalMapper: the whole tracking path on real keypoints and descriptors.
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <opencv2/imgproc.hpp>
+
+#include "dfslam/feature/extractor.h"
+#include "dfslam/synth/sequence.h"
+#include "testing/test_support.h"
+#include "tracking/tracking_rig.h"
+
+namespace dfslam::tracking_testing {
+namespace {
+
+constexpr int kFrames = 36;
+
+struct RenderedSequence {
+  Camera camera;
+  std::vector<cv::Mat> gray;
+  std::vector<cv::Mat> depth;                 // CV_16UC1, camera.depth_map_factor
+  std::vector<Rigid3d> cam0_from_cam;         // ground truth relative to the first camera
+};
+
+const RenderedSequence& Sequence() {
+  static const RenderedSequence* sequence = [] {
+    auto* s = new RenderedSequence;
+    synth::SequenceSpec spec = synth::GetSuiteSequence("tum_handheld");
+    spec.num_frames = kFrames;
+    const synth::SyntheticSequence rendered(spec);
+    s->camera = spec.camera;
+    Rigid3d cam0_from_world;
+    for (int i = 0; i < kFrames; ++i) {
+      const synth::SyntheticFrame f = rendered.RenderFrame(i);
+      cv::Mat gray;
+      if (f.image.channels() == 3) {
+        cv::cvtColor(f.image, gray, cv::COLOR_BGR2GRAY);
+      } else {
+        gray = f.image;
+      }
+      s->gray.push_back(gray);
+      s->depth.push_back(f.depth_tum);
+      if (i == 0) cam0_from_world = f.world_from_cam.Inverse();
+      s->cam0_from_cam.push_back(cam0_from_world * f.world_from_cam);
+    }
+    return s;
+  }();
+  return *sequence;
+}
+
+class RenderedRgbdTest : public ::testing::TestWithParam<DescriptorType> {};
+
+TEST_P(RenderedRgbdTest, TracksTheHandheldPrefix) {
+  const RenderedSequence& sequence = Sequence();
+  FeatureExtractorOptions extraction;
+  extraction.descriptor = GetParam();
+  extraction.tfeat.model_path = dfslam::testing::SourceDir() + "/models/tfeat.onnx";
+  extraction.tfeat.num_threads = 1;
+  const std::unique_ptr<FeatureExtractor> extractor = FeatureExtractor::Create(extraction);
+  std::vector<Features> features;
+  for (const cv::Mat& image : sequence.gray) features.push_back(extractor->Extract(image));
+
+  std::vector<Descriptors> training;
+  for (int i = 0; i < kFrames; i += 3) training.push_back(features[i].descriptors);
+  VocabularyTrainingOptions vocabulary_options;
+  vocabulary_options.branching = 8;
+  vocabulary_options.depth = 3;
+  vocabulary_options.num_threads = 1;
+  const std::unique_ptr<Vocabulary> vocabulary =
+      Vocabulary::Train(GetParam(), training, vocabulary_options);
+
+  const SearchThresholds thresholds = Thresholds(GetParam());
+  const double close_depth = 40.0 * sequence.camera.Baseline();  // TUM ThDepth 40
+  Map map;
+  LocalMappingOptions mapping;
+  mapping.sensor = SensorType::kRgbd;
+  mapping.thresholds = thresholds;
+  mapping.close_point_depth = close_depth;
+  LocalMapper mapper(&map, vocabulary.get(), nullptr, mapping);
+  TrackerOptions options = RigTrackerOptions(SensorType::kRgbd, GetParam());
+  options.close_point_depth = close_depth;
+  Tracker tracker(&map, vocabulary.get(), nullptr, &mapper, options);
+
+  int tracked = 0;
+  double max_error = 0.0, final_error = 0.0;
+  for (int i = 0; i < kFrames; ++i) {
+    Frame frame = Frame::Rgbd(i, i / 30.0, features[i], sequence.camera,
+                              extractor->level_scales(), sequence.depth[i]);
+    const std::optional<Rigid3d> pose = tracker.Track(std::move(frame));
+    mapper.ProcessQueue();
+    if (!pose) continue;
+    ++tracked;
+    const double error =
+        (pose->Inverse().translation - sequence.cam0_from_cam[i].translation).norm();
+    max_error = std::max(max_error, error);
+    if (i == kFrames - 1) final_error = error;
+  }
+  const double travelled = sequence.cam0_from_cam.back().translation.norm();
+  std::printf("[%s rendered] %d / %d frames tracked, final error %.4f m, max %.4f m, %.3f m from "
+              "the start, %zu keyframes, %zu points\n",
+              DescriptorTypeName(GetParam()), tracked, kFrames, final_error, max_error, travelled,
+              map.NumKeyFrames(), map.NumMapPoints());
+  EXPECT_EQ(tracked, kFrames);
+  EXPECT_LT(max_error, 0.02);
+  EXPECT_GE(map.NumKeyFrames(), 2u);
+}
+
+INSTANTIATE_TEST_SUITE_P(Descriptors, RenderedRgbdTest,
+                         ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),
+                         [](const auto& info) { return std::string(DescriptorTypeName(info.param)); });
+
+}  // namespace
+}  // namespace dfslam::tracking_testing
