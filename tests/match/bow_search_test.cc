@@ -274,12 +274,14 @@ TEST_P(BowSearchTest, TriangulationFindsEpipolarMatches) {
   EXPECT_GE(double(correct) / std::max<size_t>(pairs.size(), 1), 0.98);
   EXPECT_GE(double(correct) / Common(v1_, v2_), 0.9);
 
-  // Consistent orientations: the (optional) rotation check keeps nearly all of them.
+  // Consistent orientations: the (optional) rotation check keeps nearly all of them (it drops
+  // the ~3% whose angle difference, noise std 2.8 degrees, falls into a neighbour bin holding
+  // less than 10% of the central one).
   TriangulationSearchOptions with_rotation = options;
   with_rotation.check_orientation = true;
   EXPECT_GE(
       SearchForTriangulation(*kf1, *kf2, f21, DefaultThresholds(GetParam()), with_rotation).size(),
-      0.98 * pairs.size());
+      0.95 * pairs.size());
 
   // Keypoints already holding a map point are skipped.
   SceneMap with_points;
