@@ -53,13 +53,13 @@ ExtractedImage Extract(FeatureExtractor* extractor, const cv::Mat& gray,
 
 struct System::Impl {
   explicit Impl(const SystemOptions& options);
+  ~Impl() { Shutdown(); }  // never destroy a joinable std::thread
 
   std::optional<Rigid3d> Monocular(const cv::Mat& image, double timestamp);
   std::optional<Rigid3d> Stereo(const cv::Mat& left, const cv::Mat& right, double timestamp);
   std::optional<Rigid3d> Rgbd(const cv::Mat& image, const cv::Mat& depth, double timestamp);
 
-  // Common checks of every Track* call; fixes the image size on the first frame when the
-  // settings do not give it.
+  // Checks common to every Track* call (not shut down, image, timestamp); nothing changes.
   void BeginFrame(const cv::Mat& image, const std::string& what, double timestamp,
                   const std::string& caller);
   // Tracks the frame, runs inline mapping / a requested reset, records the statistics.
