@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -75,6 +76,19 @@ TEST_F(SystemTest, VocabularyOfTheOtherDescriptorIsModelError) {
   options.descriptor = DescriptorType::kTFeat;  // orb.dfvoc holds ORB words
   const std::string message = ThrownMessage<ModelError>([&] { System slam(options); });
   EXPECT_NE(message.find("orb.dfvoc"), std::string::npos) << message;
+}
+
+TEST_F(SystemTest, ShippedTFeatVocabularyMatchesTheTFeatDescriptor) {
+  const std::string path = dfslam::testing::SourceDir() + "/Vocabulary/tfeat.dfvoc";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
+  SystemOptions options = RgbdOptions();
+  options.vocabulary_path = path;
+  options.descriptor = DescriptorType::kTFeat;
+  options.descriptor_model = dfslam::testing::SourceDir() + "/models/tfeat.onnx";
+  System slam(options);
+  EXPECT_EQ(slam.descriptor_type(), DescriptorType::kTFeat);
+  options.descriptor = DescriptorType::kOrb;  // and the other way round
+  EXPECT_THROW(System other(options), ModelError);
 }
 
 TEST_F(SystemTest, MissingVocabularyPathIsSettingsErrorNamingFileAndKey) {
