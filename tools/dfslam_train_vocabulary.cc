@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <memory>
 #include <mutex>
@@ -35,8 +36,8 @@ constexpr const char* kUsage = R"(dfslam_train_vocabulary: bag-of-words vocabula
 
 usage:
   dfslam_train_vocabulary --output FILE [inputs] [options]     train a vocabulary
-  dfslam_train_vocabulary --evaluate FILE (--tum DIR | --euroc DIR) [options]
-                                                                measure place recognition
+  dfslam_train_vocabulary --evaluate FILE [--evaluate FILE2 ...] (--tum DIR | --euroc DIR)
+                        [options]                               measure place recognition
 
 inputs (any number, mixed; at least one):
   --images DIR          folder of photographs (png jpg jpeg ppm pgm bmp tif tiff webp),
@@ -62,13 +63,18 @@ tree (docs/vocabulary.md):
   --max-descriptors N   cluster a seeded uniform sample of at most N descriptors; the IDF
                         weights always use every descriptor (default 2000000; 0: all)
   --seed S              seed of k-means++, the sample and the photo views (default 1)
+  --shape K,L,FILE      also train a tree with branching K and depth L on the same
+                        descriptors (extracted once) and write it to FILE; repeatable. Each
+                        tree is exactly the one a separate run with --branching K --depth L
+                        would give (used to compare shapes)
   --threads N           worker threads (default 0: all cores); the tree does not depend on it
 
 output:
   --output FILE         the .dfvoc file to write (atomically)
   --overwrite           replace FILE if it exists (default: refuse)
 
-evaluation (--evaluate FILE): frames every --frame-step of the one sequence given; every
+evaluation (--evaluate FILE, repeatable: the features are extracted once and every
+vocabulary is measured on them; all must be of --descriptor's type): frames every --frame-step of the one sequence given; every
 --keyframe-step-th of them is a keyframe. For each frame that has a keyframe within --radius
 metres and --max-angle degrees of viewing direction, among keyframes more than
 --exclude-seconds away in time (a revisit), the keyframes are ranked by L1 score; top-1 is
@@ -78,6 +84,11 @@ revisit pair scores above a non-revisit pair. Needs the sequence's ground truth 
 groundtruth.txt; EuRoC state_groundtruth_estimate0/data.csv with cam0's T_BS).
   --keyframe-step N     (default 5)     --radius M (default 0.5)     --max-angle DEG (default 30)
   --exclude-seconds S   (default 5)
+  --descriptor-cache FILE  evaluation only: read the sequence's descriptors from FILE if it
+                        exists (it must hold as many frames, of --descriptor's type), else
+                        extract them and write FILE, so that later evaluations of other
+                        vocabularies skip the extraction. FILE does not record the extraction
+                        options: use one file per sequence, descriptor and option set
 
 other:
   --quiet               no progress bar
@@ -98,12 +109,19 @@ struct Args {
   double scale_factor = 1.2;
   VocabularyTrainingOptions tree;
   std::string output;
+  // Further (branching, depth, output) trees trained on the same descriptors (--shape).
+  struct Shape {
+    int branching = 0, depth = 0;
+    std::string output;
+  };
+  std::vector<Shape> shapes;
   bool overwrite = false;
-  std::string evaluate;
+  std::vector<std::string> evaluate;  // vocabularies to measure
   int keyframe_step = 5;
   double radius = 0.5;
   double max_angle = 30.0;
   double exclude_seconds = 5.0;
+  std::string descriptor_cache;  // --descriptor-cache
   bool quiet = false;
 };
 
@@ -137,6 +155,19 @@ double ParseNumber(const std::string& flag, const std::string& text, double min)
     UsageError(flag + " needs a number >= " + std::to_string(min) + ", got '" + text + "'");
   }
   return value;
+}
+
+// "K,L,FILE" of --shape.
+Args::Shape ParseShape(const std::string& text) {
+  const size_t c1 = text.find(','), c2 = c1 == std::string::npos ? c1 : text.find(',', c1 + 1);
+  if (c2 == std::string::npos || c2 + 1 >= text.size()) {
+    UsageError("--shape needs K,L,FILE, got '" + text + "'");
+  }
+  Args::Shape shape;
+  shape.branching = static_cast<int>(ParseInteger("--shape", text.substr(0, c1), 2));
+  shape.depth = static_cast<int>(ParseInteger("--shape", text.substr(c1 + 1, c2 - c1 - 1), 1));
+  shape.output = text.substr(c2 + 1);
+  return shape;
 }
 
 // Returns false for --help.
@@ -191,8 +222,10 @@ bool ParseArgs(int argc, char** argv, Args* a) {
       a->tree.num_threads = static_cast<int>(ParseInteger(flag, v, 0));
     else if (flag == "--output")
       a->output = v;
+    else if (flag == "--shape")
+      a->shapes.push_back(ParseShape(v));
     else if (flag == "--evaluate")
-      a->evaluate = v;
+      a->evaluate.push_back(v);
     else if (flag == "--keyframe-step")
       a->keyframe_step = static_cast<int>(ParseInteger(flag, v, 1));
     else if (flag == "--radius")
@@ -201,11 +234,13 @@ bool ParseArgs(int argc, char** argv, Args* a) {
       a->max_angle = ParseNumber(flag, v, 0.0);
     else if (flag == "--exclude-seconds")
       a->exclude_seconds = ParseNumber(flag, v, 0.0);
+    else if (flag == "--descriptor-cache")
+      a->descriptor_cache = v;
     else
       UsageError("unknown option '" + flag + "'");
   }
   if (a->output.empty() == a->evaluate.empty()) {
-    UsageError("give exactly one of --output FILE (train) and --evaluate FILE");
+    UsageError("give either --output FILE (train) or --evaluate FILE (one or more), not both");
   }
   const size_t inputs = a->image_dirs.size() + a->tum_dirs.size() + a->euroc_dirs.size();
   if (inputs == 0) UsageError("no input: give --images, --tum or --euroc");
@@ -214,6 +249,13 @@ bool ParseArgs(int argc, char** argv, Args* a) {
   }
   std::string why;
   if (a->output.size() && !a->tree.Check(&why)) UsageError(why);
+  for (const Args::Shape& shape : a->shapes) {
+    VocabularyTrainingOptions tree = a->tree;
+    tree.branching = shape.branching;
+    tree.depth = shape.depth;
+    if (!tree.Check(&why)) UsageError("--shape " + shape.output + ": " + why);
+  }
+  if (!a->shapes.empty() && a->output.empty()) UsageError("--shape needs --output (training)");
   return true;
 }
 
@@ -390,11 +432,50 @@ void AddSequenceTasks(const DatasetReader& reader, int step, std::vector<ImageTa
   }
 }
 
+// Trains one tree on the extracted descriptors, writes it and prints its statistics.
+void TrainOne(const Args& a, const VocabularyTrainingOptions& tree, const std::string& output,
+              const std::vector<Descriptors>& images, size_t total, ProgressBar* bar) {
+  std::error_code ec;
+  if (!a.overwrite && std::filesystem::exists(output, ec)) {
+    throw FileError(DescribeProblem(output, "", "already exists (pass --overwrite to replace it)"));
+  }
+  Timer timer;
+  const DescriptorType type = *ParseDescriptorType(a.descriptor);
+  const auto vocabulary = Vocabulary::Train(
+      type, images, tree, [bar](double f, const std::string& stage) { bar->Update(f, stage); });
+  bar->Finish();
+  std::printf("trained k=%d L=%d in %.1f s (clustered %zu descriptors)\n", tree.branching,
+              tree.depth, timer.ElapsedSeconds(),
+              tree.max_cluster_descriptors ? std::min(total, tree.max_cluster_descriptors) : total);
+  vocabulary->Save(output, a.overwrite);
+  timer.Restart();
+  const auto loaded = Vocabulary::Load(output, type);
+  const double load_s = timer.ElapsedSeconds();
+  const VocabularyUsage u = vocabulary->MeasureUsage(images);
+  std::printf("wrote %s: %zu bytes, %zu nodes; reloaded in %.1f ms\n", output.c_str(),
+              static_cast<size_t>(std::filesystem::file_size(output)), loaded->num_nodes(),
+              load_s * 1e3);
+  std::printf("words: %zu (of at most %.0f), used by the training images: %zu\n", u.words,
+              std::pow(tree.branching, tree.depth), u.words_used);
+  std::printf("leaf depth: min %d, mean %.2f, max %d\n", u.min_leaf_depth, u.mean_leaf_depth,
+              u.max_leaf_depth);
+  std::printf(
+      "balance (word-histogram entropy / log(words)): %.3f; largest word: %zu "
+      "descriptors (mean %.1f)\n",
+      u.balance, u.max_word_count, u.words ? double(u.descriptors) / u.words : 0.0);
+  std::printf("distinct words per image: %.1f\n", u.mean_words_per_image);
+  std::fflush(stdout);
+}
+
 int Train(const Args& a) {
   std::error_code ec;
-  if (!a.overwrite && std::filesystem::exists(a.output, ec)) {
-    throw FileError(
-        DescribeProblem(a.output, "", "already exists (pass --overwrite to replace it)"));
+  std::vector<std::string> outputs = {a.output};
+  for (const Args::Shape& shape : a.shapes) outputs.push_back(shape.output);
+  for (const std::string& output : outputs) {  // refuse before the long extraction
+    if (!a.overwrite && std::filesystem::exists(output, ec)) {
+      throw FileError(
+          DescribeProblem(output, "", "already exists (pass --overwrite to replace it)"));
+    }
   }
   std::vector<ImageTask> tasks;
   size_t photos = 0;
@@ -423,32 +504,14 @@ int Train(const Args& a) {
   for (const Descriptors& d : images) total += d.size();
   std::printf("descriptors: %zu (%.0f per image) in %.1f s\n", total,
               images.empty() ? 0.0 : double(total) / images.size(), timer.ElapsedSeconds());
-  timer.Restart();
-  const DescriptorType type = *ParseDescriptorType(a.descriptor);
-  const auto vocabulary = Vocabulary::Train(
-      type, images, a.tree, [&bar](double f, const std::string& stage) { bar.Update(f, stage); });
-  bar.Finish();
-  std::printf(
-      "trained k=%d L=%d in %.1f s (clustered %zu descriptors)\n", a.tree.branching, a.tree.depth,
-      timer.ElapsedSeconds(),
-      a.tree.max_cluster_descriptors ? std::min(total, a.tree.max_cluster_descriptors) : total);
-  vocabulary->Save(a.output, a.overwrite);
-  timer.Restart();
-  const auto loaded = Vocabulary::Load(a.output, type);
-  const double load_s = timer.ElapsedSeconds();
-  const VocabularyUsage u = vocabulary->MeasureUsage(images);
-  std::printf("wrote %s: %zu bytes, %zu nodes; reloaded in %.1f ms\n", a.output.c_str(),
-              static_cast<size_t>(std::filesystem::file_size(a.output)), loaded->num_nodes(),
-              load_s * 1e3);
-  std::printf("words: %zu (of at most %.0f), used by the training images: %zu\n", u.words,
-              std::pow(a.tree.branching, a.tree.depth), u.words_used);
-  std::printf("leaf depth: min %d, mean %.2f, max %d\n", u.min_leaf_depth, u.mean_leaf_depth,
-              u.max_leaf_depth);
-  std::printf(
-      "balance (word-histogram entropy / log(words)): %.3f; largest word: %zu "
-      "descriptors (mean %.1f)\n",
-      u.balance, u.max_word_count, u.words ? double(u.descriptors) / u.words : 0.0);
-  std::printf("distinct words per image: %.1f\n", u.mean_words_per_image);
+  std::vector<Args::Shape> shapes = {{a.tree.branching, a.tree.depth, a.output}};
+  shapes.insert(shapes.end(), a.shapes.begin(), a.shapes.end());
+  for (const Args::Shape& shape : shapes) {
+    VocabularyTrainingOptions tree = a.tree;
+    tree.branching = shape.branching;
+    tree.depth = shape.depth;
+    TrainOne(a, tree, shape.output, images, total, &bar);
+  }
   return 0;
 }
 
@@ -512,40 +575,42 @@ Trajectory ReadGroundTruth(const DatasetReader& reader, bool tum) {
   return truth;
 }
 
-int Evaluate(const Args& a) {
+// The frames of an evaluation sequence: their features and ground-truth poses.
+struct EvaluationFrames {
+  std::vector<ImageTask> tasks;
+  std::vector<Descriptors> images;
+  std::vector<Rigid3d> poses;
+  std::vector<bool> has_pose;
+};
+
+// Measures one vocabulary on the frames and prints its top-1 / top-5 rates and score AUC.
+void EvaluateVocabulary(const Args& a, const std::string& path, const EvaluationFrames& f) {
   const DescriptorType type = *ParseDescriptorType(a.descriptor);
   Timer timer;
-  const auto vocabulary = Vocabulary::Load(a.evaluate, type);
-  std::printf("loaded %s in %.1f ms: k=%d L=%d, %zu words\n", a.evaluate.c_str(), timer.ElapsedMs(),
+  const auto vocabulary = Vocabulary::Load(path, type);
+  std::printf("loaded %s in %.1f ms: k=%d L=%d, %zu words\n", path.c_str(), timer.ElapsedMs(),
               vocabulary->branching(), vocabulary->depth(), vocabulary->size());
-  const bool tum = !a.tum_dirs.empty();
-  const auto reader = OpenSequence(tum ? a.tum_dirs[0] : a.euroc_dirs[0], tum);
-  std::vector<ImageTask> tasks;
-  AddSequenceTasks(*reader, a.frame_step, &tasks);
-  std::vector<Rigid3d> poses;
-  const std::vector<bool> has_pose = LookUpPoses(tasks, ReadGroundTruth(*reader, tum), &poses);
-  ProgressBar bar(a.quiet);
-  const std::vector<Descriptors> images = ExtractAll(tasks, a, &bar);
-  std::vector<BowVector> bows(images.size());
+  std::vector<BowVector> bows(f.images.size());
   timer.Restart();
-  for (size_t i = 0; i < images.size(); ++i) vocabulary->Transform(images[i], &bows[i], nullptr, 0);
-  const double transform_ms = timer.ElapsedMs() / std::max<size_t>(1, images.size());
+  for (size_t i = 0; i < f.images.size(); ++i)
+    vocabulary->Transform(f.images[i], &bows[i], nullptr, 0);
+  const double transform_ms = timer.ElapsedMs() / std::max<size_t>(1, f.images.size());
   std::vector<size_t> keyframes;
-  for (size_t i = 0; i < tasks.size(); i += a.keyframe_step) {
-    if (has_pose[i]) keyframes.push_back(i);
+  for (size_t i = 0; i < f.tasks.size(); i += a.keyframe_step) {
+    if (f.has_pose[i]) keyframes.push_back(i);
   }
   const double cos_max_angle = std::cos(a.max_angle * M_PI / 180.0);
   int queries = 0, top1 = 0, top5 = 0;
   std::vector<std::pair<double, bool>> pairs;  // every eligible (query, keyframe) pair
-  for (size_t q = 0; q < tasks.size(); ++q) {
-    if (!has_pose[q]) continue;
+  for (size_t q = 0; q < f.tasks.size(); ++q) {
+    if (!f.has_pose[q]) continue;
     std::vector<std::pair<double, bool>> ranked;  // (score, is a revisit)
     bool any_revisit = false;
     for (size_t k : keyframes) {
-      if (std::abs(tasks[k].timestamp - tasks[q].timestamp) <= a.exclude_seconds) continue;
-      const double distance = (poses[k].translation - poses[q].translation).norm();
-      const Eigen::Vector3d axis_k = poses[k].rotation * Eigen::Vector3d::UnitZ();
-      const Eigen::Vector3d axis_q = poses[q].rotation * Eigen::Vector3d::UnitZ();
+      if (std::abs(f.tasks[k].timestamp - f.tasks[q].timestamp) <= a.exclude_seconds) continue;
+      const double distance = (f.poses[k].translation - f.poses[q].translation).norm();
+      const Eigen::Vector3d axis_k = f.poses[k].rotation * Eigen::Vector3d::UnitZ();
+      const Eigen::Vector3d axis_q = f.poses[q].rotation * Eigen::Vector3d::UnitZ();
       const bool revisit = distance <= a.radius && axis_k.dot(axis_q) >= cos_max_angle;
       any_revisit |= revisit;
       ranked.emplace_back(vocabulary->Score(bows[q], bows[k]), revisit);
@@ -560,13 +625,87 @@ int Evaluate(const Args& a) {
     for (size_t r = 0; r < std::min<size_t>(5, ranked.size()); ++r) in5 |= ranked[r].second;
     top5 += in5;
   }
-  std::printf("frames: %zu, keyframes: %zu, queries with a revisit: %d\n", tasks.size(),
+  std::printf("frames: %zu, keyframes: %zu, queries with a revisit: %d\n", f.tasks.size(),
               keyframes.size(), queries);
-  std::printf("top-1 correct: %d (%.1f%%), top-5: %d (%.1f%%); transform %.2f ms per frame\n",
-              top1, queries ? 100.0 * top1 / queries : 0.0, top5,
-              queries ? 100.0 * top5 / queries : 0.0, transform_ms);
+  std::printf("top-1 correct: %d (%.1f%%), top-5: %d (%.1f%%); transform %.2f ms per frame\n", top1,
+              queries ? 100.0 * top1 / queries : 0.0, top5, queries ? 100.0 * top5 / queries : 0.0,
+              transform_ms);
   std::printf("score AUC, revisit vs other pairs: %.4f (%zu pairs)\n", ScoreAuc(pairs),
               pairs.size());
+  std::fflush(stdout);
+}
+
+// Descriptor cache of --descriptor-cache: "DFDESC01", u64 image count, then per image u32 type
+// (0 orb, 1 tfeat), u32 rows, u32 columns and rows x columns elements (native endianness).
+constexpr char kCacheMagic[] = "DFDESC01";
+
+void WriteDescriptorCache(const std::string& path, const std::vector<Descriptors>& images) {
+  std::string out(kCacheMagic, 8);
+  auto put32 = [&out](uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
+  const uint64_t n = images.size();
+  out.append(reinterpret_cast<const char*>(&n), 8);
+  for (const Descriptors& d : images) {
+    put32(d.type == DescriptorType::kOrb ? 0 : 1);
+    put32(static_cast<uint32_t>(d.data.rows));
+    put32(static_cast<uint32_t>(d.data.cols));
+    const cv::Mat m = d.data.isContinuous() ? d.data : d.data.clone();
+    out.append(reinterpret_cast<const char*>(m.data), m.total() * m.elemSize());
+  }
+  WriteFileAtomically(path, out);
+}
+
+// Empty when the file does not match (wrong magic, count or type); throws on truncation.
+std::vector<Descriptors> ReadDescriptorCache(const std::string& path, size_t count,
+                                             DescriptorType type) {
+  const std::string in = ReadFileToString(path);
+  size_t at = 0;
+  auto take = [&](void* dst, size_t bytes) {
+    if (at + bytes > in.size()) throw FileError(DescribeProblem(path, "", "truncated cache"));
+    std::memcpy(dst, in.data() + at, bytes);
+    at += bytes;
+  };
+  char magic[8];
+  uint64_t n = 0;
+  take(magic, 8);
+  take(&n, 8);
+  if (std::memcmp(magic, kCacheMagic, 8) != 0 || n != count) return {};
+  std::vector<Descriptors> images(count);
+  for (Descriptors& d : images) {
+    uint32_t t = 0, rows = 0, cols = 0;
+    take(&t, 4);
+    take(&rows, 4);
+    take(&cols, 4);
+    d.type = t == 0 ? DescriptorType::kOrb : DescriptorType::kTFeat;
+    if (d.type != type || (rows > 0 && static_cast<int>(cols) != DescriptorCols(type))) return {};
+    d.data.create(static_cast<int>(rows), DescriptorCols(type), DescriptorMatType(type));
+    take(d.data.data, d.data.total() * d.data.elemSize());
+  }
+  return images;
+}
+
+int Evaluate(const Args& a) {
+  const bool tum = !a.tum_dirs.empty();
+  const auto reader = OpenSequence(tum ? a.tum_dirs[0] : a.euroc_dirs[0], tum);
+  EvaluationFrames frames;
+  AddSequenceTasks(*reader, a.frame_step, &frames.tasks);
+  frames.has_pose = LookUpPoses(frames.tasks, ReadGroundTruth(*reader, tum), &frames.poses);
+  for (const std::string& path : a.evaluate) RequireFile(path, "vocabulary");
+  const DescriptorType type = *ParseDescriptorType(a.descriptor);
+  std::error_code ec;
+  if (!a.descriptor_cache.empty() && std::filesystem::exists(a.descriptor_cache, ec)) {
+    frames.images = ReadDescriptorCache(a.descriptor_cache, frames.tasks.size(), type);
+    if (frames.images.empty()) {
+      throw FileError(DescribeProblem(a.descriptor_cache, "",
+                                      "descriptor cache of another sequence or descriptor type"));
+    }
+    std::printf("descriptors of %zu frames read from %s\n", frames.images.size(),
+                a.descriptor_cache.c_str());
+  } else {
+    ProgressBar bar(a.quiet);
+    frames.images = ExtractAll(frames.tasks, a, &bar);
+    if (!a.descriptor_cache.empty()) WriteDescriptorCache(a.descriptor_cache, frames.images);
+  }
+  for (const std::string& path : a.evaluate) EvaluateVocabulary(a, path, frames);
   return 0;
 }
 
