@@ -23,11 +23,11 @@ struct RenderedSequence {
   std::vector<Rigid3d> cam0_from_cam;         // ground truth relative to the first camera
 };
 
-const RenderedSequence& Sequence() {
-  static const RenderedSequence* sequence = [] {
+RenderedSequence* Render(const char* name, double speed_scale) {
     auto* s = new RenderedSequence;
-    synth::SequenceSpec spec = synth::GetSuiteSequence("tum_handheld");
+    synth::SequenceSpec spec = synth::GetSuiteSequence(name);
     spec.num_frames = kFrames;
+    spec.motion.speed_scale = speed_scale;
     const synth::SyntheticSequence rendered(spec);
     s->camera = spec.camera;
     Rigid3d cam0_from_world;
@@ -45,7 +45,16 @@ const RenderedSequence& Sequence() {
       s->cam0_from_cam.push_back(cam0_from_world * f.world_from_cam);
     }
     return s;
-  }();
+}
+
+const RenderedSequence& Sequence() {
+  static const RenderedSequence* sequence = Render("tum_handheld", 1.0);
+  return *sequence;
+}
+
+// Monocular initialisation needs more parallax than the slow hand-held prefix gives.
+const RenderedSequence& FastSequence() {
+  static const RenderedSequence* sequence = Render("tum_handheld", 2.5);
   return *sequence;
 }
 
@@ -104,6 +113,64 @@ TEST_P(RenderedRgbdTest, TracksTheHandheldPrefix) {
   EXPECT_EQ(tracked, kFrames);
   EXPECT_LT(max_error, 0.02);
   EXPECT_GE(map.NumKeyFrames(), 2u);
+}
+
+// Monocular on rendered images (hand-held prefix at 2.5x speed, 2000 features): a measurement,
+// disabled because initialisation does not happen reliably on these room scenes (measured
+// 2026-12-12: ORB never initialised in 36 frames, two-view failing on parallax < 1 deg and then
+// "ambiguous motion" with equal good-point counts (the planar two-fold homography ambiguity);
+// TFeat initialised at frame 11 and tracked every later frame). Run with
+// --gtest_also_run_disabled_tests --gtest_filter='*DISABLED_Monocular*'.
+TEST_P(RenderedRgbdTest, DISABLED_MonocularInitialisesAndTracks) {
+  const RenderedSequence& sequence = FastSequence();
+  FeatureExtractorOptions extraction;
+  // ORB-SLAM2 initialises monocular maps with twice the features (mpIniORBextractor): only
+  // level-0 keypoints take part. Here every frame gets them.
+  extraction.detector.num_features = 2000;
+  extraction.descriptor = GetParam();
+  extraction.tfeat.model_path = dfslam::testing::SourceDir() + "/models/tfeat.onnx";
+  extraction.tfeat.num_threads = 1;
+  const std::unique_ptr<FeatureExtractor> extractor = FeatureExtractor::Create(extraction);
+  std::vector<Features> features;
+  for (const cv::Mat& image : sequence.gray) features.push_back(extractor->Extract(image));
+  std::vector<Descriptors> training;
+  for (int i = 0; i < kFrames; i += 3) training.push_back(features[i].descriptors);
+  VocabularyTrainingOptions vocabulary_options;
+  vocabulary_options.branching = 8;
+  vocabulary_options.depth = 3;
+  vocabulary_options.num_threads = 1;
+  const std::unique_ptr<Vocabulary> vocabulary =
+      Vocabulary::Train(GetParam(), training, vocabulary_options);
+  Map map;
+  LocalMappingOptions mapping;
+  mapping.sensor = SensorType::kMonocular;
+  mapping.thresholds = Thresholds(GetParam());
+  LocalMapper mapper(&map, vocabulary.get(), nullptr, mapping);
+  Tracker tracker(&map, vocabulary.get(), nullptr, &mapper,
+                  RigTrackerOptions(SensorType::kMonocular, GetParam()));
+  Camera camera = sequence.camera;
+  int initialised_at = -1, tracked = 0;
+  double scale = 0.0, max_error = 0.0;
+  for (int i = 0; i < kFrames; ++i) {
+    const std::optional<Rigid3d> pose = tracker.Track(
+        Frame::Monocular(i, i / 30.0, features[i], camera, extractor->level_scales()));
+    mapper.ProcessQueue();
+    if (!pose) continue;
+    ++tracked;
+    if (initialised_at < 0) {
+      initialised_at = i;
+      scale = sequence.cam0_from_cam[i].translation.norm() / pose->Inverse().translation.norm();
+    }
+    const double error =
+        (pose->Inverse().translation * scale - sequence.cam0_from_cam[i].translation).norm();
+    max_error = std::max(max_error, error);
+  }
+  std::printf("[%s rendered mono] initialised at frame %d, %d / %d frames tracked, max error "
+              "%.4f m (scale from the initial pair), %zu keyframes, %zu points\n",
+              DescriptorTypeName(GetParam()), initialised_at, tracked, kFrames, max_error,
+              map.NumKeyFrames(), map.NumMapPoints());
+  ASSERT_GE(initialised_at, 0);
+  EXPECT_EQ(tracked, kFrames - initialised_at);
 }
 
 INSTANTIATE_TEST_SUITE_P(Descriptors, RenderedRgbdTest,
