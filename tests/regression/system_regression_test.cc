@@ -10,6 +10,7 @@
 //
 // The TFeat part needs Vocabulary/tfeat.dfvoc; without it that part is skipped with a message.
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <optional>
@@ -43,11 +44,17 @@ struct BaselineEntry {
   double tolerance = 0.0;  // accepted increase, metres
 };
 
+// The committed baseline, or $DFSLAM_REGRESSION_BASELINE (to try other values).
+std::string BaselinePath() {
+  const char* env = std::getenv("DFSLAM_REGRESSION_BASELINE");
+  return env != nullptr && *env != '\0' ? env : DFSLAM_REGRESSION_BASELINE;
+}
+
 // "sequence descriptor frames ate tolerance" per line, '#' comments.
 std::map<std::string, BaselineEntry> ReadBaseline() {
   std::map<std::string, BaselineEntry> entries;
-  std::ifstream in(DFSLAM_REGRESSION_BASELINE);
-  EXPECT_TRUE(in.good()) << "cannot read " << DFSLAM_REGRESSION_BASELINE;
+  std::ifstream in(BaselinePath());
+  EXPECT_TRUE(in.good()) << "cannot read " << BaselinePath();
   std::string line;
   while (std::getline(in, line)) {
     if (line.empty() || line[0] == '#') continue;
@@ -55,7 +62,7 @@ std::map<std::string, BaselineEntry> ReadBaseline() {
     std::string sequence, descriptor;
     BaselineEntry e;
     if (!(fields >> sequence >> descriptor >> e.frames >> e.ate >> e.tolerance)) {
-      ADD_FAILURE() << DFSLAM_REGRESSION_BASELINE << ": malformed line '" << line << "'";
+      ADD_FAILURE() << BaselinePath() << ": malformed line '" << line << "'";
       continue;
     }
     entries[sequence + " " + descriptor] = e;
@@ -147,7 +154,7 @@ RunResult RunAndCheck(const RenderedSequence& sequence, DescriptorType descripto
   EXPECT_LE(r.init_frame, kMaxInitFrame) << key << ": initialised late";
   const auto it = baseline.find(key);
   if (it == baseline.end()) {
-    ADD_FAILURE() << key << ": no entry in " << DFSLAM_REGRESSION_BASELINE << " (measured ATE "
+    ADD_FAILURE() << key << ": no entry in " << BaselinePath() << " (measured ATE "
                   << r.ate << " m over " << n << " frames)";
     return r;
   }
@@ -155,10 +162,10 @@ RunResult RunAndCheck(const RenderedSequence& sequence, DescriptorType descripto
   EXPECT_EQ(it->second.frames, n) << key << ": the baseline was measured on another frame count";
   EXPECT_LE(r.ate, it->second.ate + it->second.tolerance)
       << key << ": ATE " << r.ate << " m exceeds the baseline " << it->second.ate << " m + tolerance "
-      << it->second.tolerance << " m (" << DFSLAM_REGRESSION_BASELINE << ")";
+      << it->second.tolerance << " m (" << BaselinePath() << ")";
   if (r.ate < it->second.ate - it->second.tolerance) {
     std::printf("NOTE: %s: ATE %.6f m is well below the baseline %.6f m; consider updating %s\n",
-                key.c_str(), r.ate, it->second.ate, DFSLAM_REGRESSION_BASELINE);
+                key.c_str(), r.ate, it->second.ate, BaselinePath().c_str());
   }
   return r;
 }
