@@ -41,8 +41,7 @@ std::vector<std::pair<double, int>> KeypointsByDepth(const Frame& frame) {
 
 }  // namespace
 
-Rigid3d MotionVelocity(const Rigid3d& current_cam_from_world,
-                       const Rigid3d& last_cam_from_world) {
+Rigid3d MotionVelocity(const Rigid3d& current_cam_from_world, const Rigid3d& last_cam_from_world) {
   return current_cam_from_world * last_cam_from_world.Inverse();
 }
 
@@ -108,7 +107,7 @@ StepResult TrackWithMotionModel(const TrackerOptions& options, const Frame& last
   ClearAssociations(current);
   FrameToFrameSearchOptions search;
   search.radius = options.sensor == SensorType::kStereo ? options.steps.motion_radius_stereo
-                                                         : options.steps.motion_radius;
+                                                        : options.steps.motion_radius;
   search.check_orientation = options.steps.check_orientation;
   int matches = SearchByProjection(last, options.thresholds, search, current);
   if (matches < options.steps.motion_min_matches) {

@@ -31,11 +31,10 @@ KeyFrameDecision DecideKeyFrame(const KeyFramePolicyOptions& options,
 
   const double tracked = inputs.tracked_inliers;
   const bool c1a = inputs.frame_index >= inputs.last_keyframe_index + max_frames;
-  const bool c1b = inputs.frame_index >= inputs.last_keyframe_index +
-                                             static_cast<uint64_t>(options.min_frames) &&
+  const bool c1b = inputs.frame_index >=
+                       inputs.last_keyframe_index + static_cast<uint64_t>(options.min_frames) &&
                    inputs.mapping_accepts;
-  const bool c1c =
-      !mono && (tracked < inputs.reference_tracked * options.weak_ratio || need_close);
+  const bool c1c = !mono && (tracked < inputs.reference_tracked * options.weak_ratio || need_close);
   const bool c2 = (tracked < inputs.reference_tracked * ref_ratio || need_close) &&
                   inputs.tracked_inliers > options.min_inliers;
   if (!((c1a || c1b || c1c) && c2)) return decision;
@@ -63,8 +62,8 @@ void CountClosePoints(const Frame& frame, double close_depth, int* tracked, int*
 }
 
 KeyFrameInputs GatherKeyFrameInputs(const TrackerOptions& options, const Frame& frame,
-                                    const KeyFrame& reference, int tracked_inliers,
-                                    const Map& map, const LocalMapper& mapper) {
+                                    const KeyFrame& reference, int tracked_inliers, const Map& map,
+                                    const LocalMapper& mapper) {
   KeyFrameInputs inputs;
   inputs.sensor = options.sensor;
   inputs.max_frames = static_cast<int>(options.fps);

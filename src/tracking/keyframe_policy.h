@@ -23,15 +23,15 @@ namespace dfslam::tracking {
 
 struct KeyFrameInputs {
   SensorType sensor = SensorType::kMonocular;
-  int max_frames = 30;                 // fps: frames after which a keyframe is due (c1a)
-  uint64_t frame_index = 0;            // current frame
-  uint64_t last_keyframe_index = 0;    // frame that made the last keyframe
+  int max_frames = 30;               // fps: frames after which a keyframe is due (c1a)
+  uint64_t frame_index = 0;          // current frame
+  uint64_t last_keyframe_index = 0;  // frame that made the last keyframe
   std::optional<uint64_t> last_relocalization_index;  // none yet (issue 7)
   int keyframes_in_map = 0;
-  int tracked_inliers = 0;      // mapped inliers of local-map tracking (mnMatchesInliers)
-  int reference_tracked = 0;    // reference keyframe points with >= nMinObs observations
-  int tracked_close = 0;        // keypoints with depth < close_point_depth and an inlier point
-  int untracked_close = 0;      // ... without one
+  int tracked_inliers = 0;       // mapped inliers of local-map tracking (mnMatchesInliers)
+  int reference_tracked = 0;     // reference keyframe points with >= nMinObs observations
+  int tracked_close = 0;         // keypoints with depth < close_point_depth and an inlier point
+  int untracked_close = 0;       // ... without one
   bool mapping_stopped = false;  // local mapping stopped or asked to stop (loop closing)
   bool mapping_accepts = true;   // LocalMapper::AcceptKeyFrames (idle)
   size_t mapping_queue = 0;      // LocalMapper::KeyFramesInQueue
@@ -43,8 +43,7 @@ struct KeyFrameDecision {
 };
 
 // ORB-SLAM2 NeedNewKeyFrame on the gathered counts.
-KeyFrameDecision DecideKeyFrame(const KeyFramePolicyOptions& options,
-                                const KeyFrameInputs& inputs);
+KeyFrameDecision DecideKeyFrame(const KeyFramePolicyOptions& options, const KeyFrameInputs& inputs);
 
 // nMinObs of ORB-SLAM2: points of the reference keyframe count when observed this often.
 int ReferenceMinObservations(int keyframes_in_map);
@@ -54,8 +53,8 @@ void CountClosePoints(const Frame& frame, double close_depth, int* tracked, int*
 
 // Everything DecideKeyFrame needs except the frame counters (filled by the caller).
 KeyFrameInputs GatherKeyFrameInputs(const TrackerOptions& options, const Frame& frame,
-                                    const KeyFrame& reference, int tracked_inliers,
-                                    const Map& map, const LocalMapper& mapper);
+                                    const KeyFrame& reference, int tracked_inliers, const Map& map,
+                                    const LocalMapper& mapper);
 
 // ORB-SLAM2 CreateNewKeyFrame minus the hand-over: computes the frame's BoW, makes the keyframe
 // (not added to the map: local mapping does that) and, for stereo / RGB-D, walks the keypoints

@@ -106,7 +106,8 @@ int SearchLocalPoints(const TrackerOptions& options, const LocalMap& local_map,
   }
   if (candidates.empty()) return 0;
   LocalMapSearchOptions search = options.steps.local_search;
-  if (options.sensor == SensorType::kRgbd) search.radius_factor = options.steps.local_radius_factor_rgbd;
+  if (options.sensor == SensorType::kRgbd)
+    search.radius_factor = options.steps.local_radius_factor_rgbd;
   return SearchLocalMapByProjection(candidates, options.thresholds, search, frame);
 }
 
@@ -126,8 +127,8 @@ LocalMapResult TrackLocalMap(const TrackerOptions& options, int min_inliers,
   }
   result.ok = result.inliers >= min_inliers;
   VLOG(1) << "frame " << frame->index() << ": local map " << result.local_map.keyframes.size()
-          << " keyframes, " << result.local_map.points.size() << " points, "
-          << result.new_matches << " new matches, " << result.inliers << " inliers";
+          << " keyframes, " << result.local_map.points.size() << " points, " << result.new_matches
+          << " new matches, " << result.inliers << " inliers";
   return result;
 }
 

@@ -28,8 +28,7 @@ void StartReference(const Frame& frame, MonoInitializerState* state) {
 double LowerMedian(std::vector<double> values) {
   if (values.empty()) return -1.0;
   const size_t mid = (values.size() - 1) / 2;
-  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(mid),
-                   values.end());
+  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(mid), values.end());
   return values[mid];
 }
 
@@ -159,8 +158,7 @@ MonoInitResult CreateInitialMap(const Vocabulary& vocabulary, const TwoViewMap& 
 
 MonoInitResult StepMonocularInitialization(const TrackerOptions& options,
                                            const Vocabulary& vocabulary,
-                                           MonoInitializerState* state, Map* map,
-                                           Frame* current) {
+                                           MonoInitializerState* state, Map* map, Frame* current) {
   CHECK(state != nullptr && map != nullptr && current != nullptr);
   if (!state->reference) {
     if (current->size() <= options.min_mono_init_keypoints) {
@@ -179,8 +177,8 @@ MonoInitResult StepMonocularInitialization(const TrackerOptions& options,
                               options.init_search, &state->previous_matched, &state->matches);
   if (num_matches < options.min_mono_init_matches) {
     state->Clear();
-    return Result(MonoInitStatus::kRestart,
-                  std::to_string(num_matches) + " initialisation matches", num_matches);
+    return Result(MonoInitStatus::kRestart, std::to_string(num_matches) + " initialisation matches",
+                  num_matches);
   }
   std::vector<std::pair<int, int>> pairs;
   std::vector<Eigen::Vector2d> pixels1, pixels2;
@@ -191,8 +189,8 @@ MonoInitResult StepMonocularInitialization(const TrackerOptions& options,
     pixels1.push_back(Pixel(reference, i1));
     pixels2.push_back(Pixel(*current, i2));
   }
-  const TwoViewResult two_view = ReconstructTwoView(current->features().camera().K(), pixels1,
-                                                    pixels2, options.two_view);
+  const TwoViewResult two_view =
+      ReconstructTwoView(current->features().camera().K(), pixels1, pixels2, options.two_view);
   if (!two_view.success) {
     return Result(MonoInitStatus::kNotYet, "two-view reconstruction: " + two_view.failure,
                   num_matches);

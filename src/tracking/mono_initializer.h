@@ -35,12 +35,12 @@ struct MonoInitializerState {
 };
 
 enum class MonoInitStatus {
-  kReferenceSet,   // the frame became the reference frame
-  kNoReference,    // too few keypoints for a reference frame
-  kRestart,        // too few keypoints or matches: the reference is dropped
-  kNotYet,         // reconstruction failed (e.g. too little parallax): keep the reference
-  kRejected,       // reconstructed, but the refined map is unusable: the reference is dropped
-  kInitialized,    // two keyframes and their points are in the map
+  kReferenceSet,  // the frame became the reference frame
+  kNoReference,   // too few keypoints for a reference frame
+  kRestart,       // too few keypoints or matches: the reference is dropped
+  kNotYet,        // reconstruction failed (e.g. too little parallax): keep the reference
+  kRejected,      // reconstructed, but the refined map is unusable: the reference is dropped
+  kInitialized,   // two keyframes and their points are in the map
 };
 const char* MonoInitStatusName(MonoInitStatus status);
 

@@ -29,9 +29,9 @@ struct Tracker::Impl {
   TrackingState state = TrackingState::kNoImagesYet;
   bool reset_requested = false;
   std::optional<Frame> last_frame;
-  std::optional<Rigid3d> velocity;        // last camera -> current camera (ORB-SLAM2 mVelocity)
-  std::shared_ptr<KeyFrame> reference;    // ORB-SLAM2 mpReferenceKF
-  uint64_t last_keyframe_index = 0;       // frame index of the last keyframe (mnLastKeyFrameId)
+  std::optional<Rigid3d> velocity;      // last camera -> current camera (ORB-SLAM2 mVelocity)
+  std::shared_ptr<KeyFrame> reference;  // ORB-SLAM2 mpReferenceKF
+  uint64_t last_keyframe_index = 0;     // frame index of the last keyframe (mnLastKeyFrameId)
   std::optional<uint64_t> last_relocalization_index;  // none until relocalization (issue 7)
   std::vector<FrameRecord> records;
   tracking::MonoInitializerState mono;
@@ -69,10 +69,11 @@ Tracker::~Tracker() = default;
 std::optional<Rigid3d> Tracker::Track(Frame frame) {
   Impl& s = *impl_;
   CHECK(frame.sensor() == s.options.sensor)
-      << "frame " << frame.index() << " is " << SensorTypeName(frame.sensor())
-      << ", the tracker " << SensorTypeName(s.options.sensor);
+      << "frame " << frame.index() << " is " << SensorTypeName(frame.sensor()) << ", the tracker "
+      << SensorTypeName(s.options.sensor);
   CHECK(frame.features().descriptor_type() == s.options.thresholds.type)
-      << "frame " << frame.index() << " has " << DescriptorTypeName(frame.features().descriptor_type())
+      << "frame " << frame.index() << " has "
+      << DescriptorTypeName(frame.features().descriptor_type())
       << " descriptors, the thresholds are for " << DescriptorTypeName(s.options.thresholds.type);
   s.reset_requested = false;
   if (s.state == TrackingState::kNoImagesYet) s.state = TrackingState::kNotInitialized;
@@ -142,9 +143,9 @@ bool Tracker::Impl::TrackFirstStep(Frame* frame,
     tracking::UpdateLastFramePose(record.reference, record.cam_from_reference, &last);
     if (options.steps.visual_odometry_points && options.sensor != SensorType::kMonocular &&
         last.index() != last_keyframe_index) {
-      temporaries = tracking::CreateVisualOdometryPoints(
-          map, &scratch_map, options.close_point_depth, options.steps.visual_odometry_min_points,
-          &last);
+      temporaries =
+          tracking::CreateVisualOdometryPoints(map, &scratch_map, options.close_point_depth,
+                                               options.steps.visual_odometry_min_points, &last);
     }
     step = tracking::TrackWithMotionModel(options, last, *velocity, temporaries.addresses, frame);
     discarded->insert(discarded->end(), step.discarded.begin(), step.discarded.end());

@@ -97,9 +97,8 @@ bool TrackerOptions::Check(std::string* why) const {
   if (min_mono_init_matches < 8) return Fail(why, "min_mono_init_matches", "must be >= 8");
   if (min_mono_init_points < 1) return Fail(why, "min_mono_init_points", "must be >= 1");
   if (reset_max_keyframes < 0) return Fail(why, "reset_max_keyframes", "must be >= 0");
-  return CheckNested(thresholds, "thresholds:", why) &&
-         CheckNested(two_view, "two_view:", why) && CheckNested(pose, "pose:", why) &&
-         CheckNested(init_search, "init_search:", why) &&
+  return CheckNested(thresholds, "thresholds:", why) && CheckNested(two_view, "two_view:", why) &&
+         CheckNested(pose, "pose:", why) && CheckNested(init_search, "init_search:", why) &&
          CheckNested(init_ba, "init_ba:", why) && CheckNested(steps, "steps:", why) &&
          CheckNested(keyframes, "keyframes:", why);
 }

@@ -37,8 +37,8 @@ bool Insert(const KeyFrameInputs& in) { return DecideKeyFrame({}, in).insert; }
 
 TEST(KeyFramePolicyTest, IdleMapperInsertsWhenTrackingFallsBelowTheReferenceRatio) {
   KeyFrameInputs in = Base();
-  EXPECT_TRUE(Insert(in));        // c1b and c2: 200 < 0.75 * 400
-  in.tracked_inliers = 300;       // not below 0.75 * 400
+  EXPECT_TRUE(Insert(in));   // c1b and c2: 200 < 0.75 * 400
+  in.tracked_inliers = 300;  // not below 0.75 * 400
   EXPECT_FALSE(Insert(in));
   in.tracked_inliers = 299;
   EXPECT_TRUE(Insert(in));
@@ -48,7 +48,7 @@ TEST(KeyFramePolicyTest, CloseDepthPointsForceAKeyFrame) {
   KeyFrameInputs in = Base();
   in.tracked_inliers = 390;
   EXPECT_FALSE(Insert(in));
-  in.tracked_close = 99;   // < 100 tracked close ...
+  in.tracked_close = 99;    // < 100 tracked close ...
   in.untracked_close = 71;  // ... and > 70 untracked close: bNeedToInsertClose
   EXPECT_TRUE(Insert(in));
   in.untracked_close = 70;
@@ -164,8 +164,8 @@ TEST(KeyFramePolicyTest, StereoKeyFrameCreatesTheClosestPoints) {
       if (frame.features().HasDepth(i)) depths.push_back(frame.features().depth(i));
     }
     std::sort(depths.begin(), depths.end());
-    const int close = static_cast<int>(
-        std::lower_bound(depths.begin(), depths.end(), close_depth) - depths.begin());
+    const int close = static_cast<int>(std::lower_bound(depths.begin(), depths.end(), close_depth) -
+                                       depths.begin());
     TrackerOptions options = RigTrackerOptions(SensorType::kRgbd, DescriptorType::kOrb);
     options.close_point_depth = close_depth;
     int created = 0;

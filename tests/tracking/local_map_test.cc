@@ -75,7 +75,8 @@ TEST_F(LocalMapTest, KeyFrameLimitStopsTheNeighbours) {
   std::set<KeyFrameId> observing;
   for (int i = 0; i < frame.size(); ++i) {
     if (frame.map_point(i) == nullptr) continue;
-    for (const Observation& o : frame.map_point(i)->Observations()) observing.insert(o.keyframe->id());
+    for (const Observation& o : frame.map_point(i)->Observations())
+      observing.insert(o.keyframe->id());
   }
   EXPECT_EQ(first_level.keyframes.size(), observing.size());  // all first-level, no neighbours
   EXPECT_GE(full.keyframes.size(), first_level.keyframes.size());

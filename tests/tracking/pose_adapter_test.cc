@@ -68,7 +68,7 @@ TEST(PoseAdapterTest, RecoversThePoseAndFlagsGrossOutliers) {
     flagged += scene.frame->IsOutlier(i) ? 1 : 0;
     flagged_wrong += scene.frame->IsOutlier(i) && scene.is_wrong[i] ? 1 : 0;
   }
-  EXPECT_GE(flagged_wrong, 38);         // (nearly) every shuffled association
+  EXPECT_GE(flagged_wrong, 38);                         // (nearly) every shuffled association
   EXPECT_LE(flagged, flagged_wrong + associated / 20);  // and few good ones
   EXPECT_EQ(result.num_inliers + result.num_outliers, associated);
 

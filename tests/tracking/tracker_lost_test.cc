@@ -65,7 +65,9 @@ TEST_P(LostTest, MonocularLostRightAfterInitialisationRequestsAReset) {
 
 INSTANTIATE_TEST_SUITE_P(Descriptors, LostTest,
                          ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),
-                         [](const auto& info) { return std::string(DescriptorTypeName(info.param)); });
+                         [](const auto& info) {
+                           return std::string(DescriptorTypeName(info.param));
+                         });
 
 }  // namespace
 }  // namespace dfslam::tracking_testing

@@ -42,8 +42,8 @@ TEST_P(MonocularTrackingTest, InitialisesOnSidewaysMotionAndTracks) {
   EXPECT_LT(keyframes[0]->cam_from_world().translation.norm(), 1e-12);
   // Scale: the true baseline over the estimated one; the true median depth must agree.
   const Rigid3d truth_rel = SidewaysPose(initialised_at) * SidewaysPose(0).Inverse();
-  const double scale = truth_rel.translation.norm() /
-                       keyframes[1]->cam_from_world().translation.norm();
+  const double scale =
+      truth_rel.translation.norm() / keyframes[1]->cam_from_world().translation.norm();
   std::vector<double> true_depths;
   for (const auto& point : keyframes[0]->MapPoints()) {
     true_depths.push_back(point->position().z() * scale);
@@ -66,10 +66,11 @@ TEST_P(MonocularTrackingTest, InitialisesOnSidewaysMotionAndTracks) {
     max_error = std::max(max_error, (Center(*pose) * scale - truth).norm());
   }
   const double travelled = 0.02 * last;
-  std::printf("[%s] initialised at frame %d with %zu points; %zu keyframes after %d frames; max "
-              "error %.4f m over %.2f m (scale from the initial baseline)\n",
-              DescriptorTypeName(GetParam()), initialised_at, keyframes[0]->MapPoints().size(),
-              rig.map().NumKeyFrames(), last + 1, max_error, travelled);
+  std::printf(
+      "[%s] initialised at frame %d with %zu points; %zu keyframes after %d frames; max "
+      "error %.4f m over %.2f m (scale from the initial baseline)\n",
+      DescriptorTypeName(GetParam()), initialised_at, keyframes[0]->MapPoints().size(),
+      rig.map().NumKeyFrames(), last + 1, max_error, travelled);
   EXPECT_GE(rig.map().NumKeyFrames(), 4u);
   EXPECT_LT(max_error, 0.05 * travelled);
 }
@@ -90,7 +91,9 @@ TEST_P(MonocularTrackingTest, StaticCameraMakesNoMap) {
 
 INSTANTIATE_TEST_SUITE_P(Descriptors, MonocularTrackingTest,
                          ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),
-                         [](const auto& info) { return std::string(DescriptorTypeName(info.param)); });
+                         [](const auto& info) {
+                           return std::string(DescriptorTypeName(info.param));
+                         });
 
 }  // namespace
 }  // namespace dfslam::tracking_testing

@@ -19,32 +19,32 @@ constexpr int kFrames = 36;
 struct RenderedSequence {
   Camera camera;
   std::vector<cv::Mat> gray;
-  std::vector<cv::Mat> depth;                 // CV_16UC1, camera.depth_map_factor
-  std::vector<Rigid3d> cam0_from_cam;         // ground truth relative to the first camera
+  std::vector<cv::Mat> depth;          // CV_16UC1, camera.depth_map_factor
+  std::vector<Rigid3d> cam0_from_cam;  // ground truth relative to the first camera
 };
 
 RenderedSequence* Render(const char* name, double speed_scale) {
-    auto* s = new RenderedSequence;
-    synth::SequenceSpec spec = synth::GetSuiteSequence(name);
-    spec.num_frames = kFrames;
-    spec.motion.speed_scale = speed_scale;
-    const synth::SyntheticSequence rendered(spec);
-    s->camera = spec.camera;
-    Rigid3d cam0_from_world;
-    for (int i = 0; i < kFrames; ++i) {
-      const synth::SyntheticFrame f = rendered.RenderFrame(i);
-      cv::Mat gray;
-      if (f.image.channels() == 3) {
-        cv::cvtColor(f.image, gray, cv::COLOR_BGR2GRAY);
-      } else {
-        gray = f.image;
-      }
-      s->gray.push_back(gray);
-      s->depth.push_back(f.depth_tum);
-      if (i == 0) cam0_from_world = f.world_from_cam.Inverse();
-      s->cam0_from_cam.push_back(cam0_from_world * f.world_from_cam);
+  auto* s = new RenderedSequence;
+  synth::SequenceSpec spec = synth::GetSuiteSequence(name);
+  spec.num_frames = kFrames;
+  spec.motion.speed_scale = speed_scale;
+  const synth::SyntheticSequence rendered(spec);
+  s->camera = spec.camera;
+  Rigid3d cam0_from_world;
+  for (int i = 0; i < kFrames; ++i) {
+    const synth::SyntheticFrame f = rendered.RenderFrame(i);
+    cv::Mat gray;
+    if (f.image.channels() == 3) {
+      cv::cvtColor(f.image, gray, cv::COLOR_BGR2GRAY);
+    } else {
+      gray = f.image;
     }
-    return s;
+    s->gray.push_back(gray);
+    s->depth.push_back(f.depth_tum);
+    if (i == 0) cam0_from_world = f.world_from_cam.Inverse();
+    s->cam0_from_cam.push_back(cam0_from_world * f.world_from_cam);
+  }
+  return s;
 }
 
 const RenderedSequence& Sequence() {
@@ -58,26 +58,40 @@ const RenderedSequence& FastSequence() {
   return *sequence;
 }
 
-class RenderedRgbdTest : public ::testing::TestWithParam<DescriptorType> {};
+// Features of every frame and a vocabulary (k = 8, L = 3) trained on every third frame's.
+struct Extracted {
+  std::unique_ptr<FeatureExtractor> extractor;
+  std::vector<Features> features;
+  std::unique_ptr<Vocabulary> vocabulary;
+};
 
-TEST_P(RenderedRgbdTest, TracksTheHandheldPrefix) {
-  const RenderedSequence& sequence = Sequence();
+Extracted Extract(const RenderedSequence& sequence, DescriptorType type, int num_features) {
   FeatureExtractorOptions extraction;
-  extraction.descriptor = GetParam();
+  extraction.descriptor = type;
+  extraction.detector.num_features = num_features;
   extraction.tfeat.model_path = dfslam::testing::SourceDir() + "/models/tfeat.onnx";
   extraction.tfeat.num_threads = 1;
-  const std::unique_ptr<FeatureExtractor> extractor = FeatureExtractor::Create(extraction);
-  std::vector<Features> features;
-  for (const cv::Mat& image : sequence.gray) features.push_back(extractor->Extract(image));
-
+  Extracted out;
+  out.extractor = FeatureExtractor::Create(extraction);
+  for (const cv::Mat& image : sequence.gray) out.features.push_back(out.extractor->Extract(image));
   std::vector<Descriptors> training;
-  for (int i = 0; i < kFrames; i += 3) training.push_back(features[i].descriptors);
+  for (int i = 0; i < kFrames; i += 3) training.push_back(out.features[i].descriptors);
   VocabularyTrainingOptions vocabulary_options;
   vocabulary_options.branching = 8;
   vocabulary_options.depth = 3;
   vocabulary_options.num_threads = 1;
-  const std::unique_ptr<Vocabulary> vocabulary =
-      Vocabulary::Train(GetParam(), training, vocabulary_options);
+  out.vocabulary = Vocabulary::Train(type, training, vocabulary_options);
+  return out;
+}
+
+class RenderedRgbdTest : public ::testing::TestWithParam<DescriptorType> {};
+
+TEST_P(RenderedRgbdTest, TracksTheHandheldPrefix) {
+  const RenderedSequence& sequence = Sequence();
+  const Extracted extracted = Extract(sequence, GetParam(), 1000);
+  const std::vector<Features>& features = extracted.features;
+  const std::unique_ptr<FeatureExtractor>& extractor = extracted.extractor;
+  const std::unique_ptr<Vocabulary>& vocabulary = extracted.vocabulary;
 
   const SearchThresholds thresholds = Thresholds(GetParam());
   const double close_depth = 40.0 * sequence.camera.Baseline();  // TUM ThDepth 40
@@ -94,8 +108,8 @@ TEST_P(RenderedRgbdTest, TracksTheHandheldPrefix) {
   int tracked = 0;
   double max_error = 0.0, final_error = 0.0;
   for (int i = 0; i < kFrames; ++i) {
-    Frame frame = Frame::Rgbd(i, i / 30.0, features[i], sequence.camera,
-                              extractor->level_scales(), sequence.depth[i]);
+    Frame frame = Frame::Rgbd(i, i / 30.0, features[i], sequence.camera, extractor->level_scales(),
+                              sequence.depth[i]);
     const std::optional<Rigid3d> pose = tracker.Track(std::move(frame));
     mapper.ProcessQueue();
     if (!pose) continue;
@@ -106,10 +120,11 @@ TEST_P(RenderedRgbdTest, TracksTheHandheldPrefix) {
     if (i == kFrames - 1) final_error = error;
   }
   const double travelled = sequence.cam0_from_cam.back().translation.norm();
-  std::printf("[%s rendered] %d / %d frames tracked, final error %.4f m, max %.4f m, %.3f m from "
-              "the start, %zu keyframes, %zu points\n",
-              DescriptorTypeName(GetParam()), tracked, kFrames, final_error, max_error, travelled,
-              map.NumKeyFrames(), map.NumMapPoints());
+  std::printf(
+      "[%s rendered] %d / %d frames tracked, final error %.4f m, max %.4f m, %.3f m from "
+      "the start, %zu keyframes, %zu points\n",
+      DescriptorTypeName(GetParam()), tracked, kFrames, final_error, max_error, travelled,
+      map.NumKeyFrames(), map.NumMapPoints());
   EXPECT_EQ(tracked, kFrames);
   EXPECT_LT(max_error, 0.02);
   EXPECT_GE(map.NumKeyFrames(), 2u);
@@ -123,24 +138,12 @@ TEST_P(RenderedRgbdTest, TracksTheHandheldPrefix) {
 // --gtest_also_run_disabled_tests --gtest_filter='*DISABLED_Monocular*'.
 TEST_P(RenderedRgbdTest, DISABLED_MonocularInitialisesAndTracks) {
   const RenderedSequence& sequence = FastSequence();
-  FeatureExtractorOptions extraction;
   // ORB-SLAM2 initialises monocular maps with twice the features (mpIniORBextractor): only
   // level-0 keypoints take part. Here every frame gets them.
-  extraction.detector.num_features = 2000;
-  extraction.descriptor = GetParam();
-  extraction.tfeat.model_path = dfslam::testing::SourceDir() + "/models/tfeat.onnx";
-  extraction.tfeat.num_threads = 1;
-  const std::unique_ptr<FeatureExtractor> extractor = FeatureExtractor::Create(extraction);
-  std::vector<Features> features;
-  for (const cv::Mat& image : sequence.gray) features.push_back(extractor->Extract(image));
-  std::vector<Descriptors> training;
-  for (int i = 0; i < kFrames; i += 3) training.push_back(features[i].descriptors);
-  VocabularyTrainingOptions vocabulary_options;
-  vocabulary_options.branching = 8;
-  vocabulary_options.depth = 3;
-  vocabulary_options.num_threads = 1;
-  const std::unique_ptr<Vocabulary> vocabulary =
-      Vocabulary::Train(GetParam(), training, vocabulary_options);
+  const Extracted extracted = Extract(sequence, GetParam(), 2000);
+  const std::vector<Features>& features = extracted.features;
+  const std::unique_ptr<FeatureExtractor>& extractor = extracted.extractor;
+  const std::unique_ptr<Vocabulary>& vocabulary = extracted.vocabulary;
   Map map;
   LocalMappingOptions mapping;
   mapping.sensor = SensorType::kMonocular;
@@ -165,17 +168,20 @@ TEST_P(RenderedRgbdTest, DISABLED_MonocularInitialisesAndTracks) {
         (pose->Inverse().translation * scale - sequence.cam0_from_cam[i].translation).norm();
     max_error = std::max(max_error, error);
   }
-  std::printf("[%s rendered mono] initialised at frame %d, %d / %d frames tracked, max error "
-              "%.4f m (scale from the initial pair), %zu keyframes, %zu points\n",
-              DescriptorTypeName(GetParam()), initialised_at, tracked, kFrames, max_error,
-              map.NumKeyFrames(), map.NumMapPoints());
+  std::printf(
+      "[%s rendered mono] initialised at frame %d, %d / %d frames tracked, max error "
+      "%.4f m (scale from the initial pair), %zu keyframes, %zu points\n",
+      DescriptorTypeName(GetParam()), initialised_at, tracked, kFrames, max_error,
+      map.NumKeyFrames(), map.NumMapPoints());
   ASSERT_GE(initialised_at, 0);
   EXPECT_EQ(tracked, kFrames - initialised_at);
 }
 
 INSTANTIATE_TEST_SUITE_P(Descriptors, RenderedRgbdTest,
                          ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),
-                         [](const auto& info) { return std::string(DescriptorTypeName(info.param)); });
+                         [](const auto& info) {
+                           return std::string(DescriptorTypeName(info.param));
+                         });
 
 }  // namespace
 }  // namespace dfslam::tracking_testing

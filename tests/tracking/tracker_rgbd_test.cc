@@ -78,10 +78,11 @@ TEST_P(RgbdTrackingTest, TracksSixtyFramesOfMotion) {
       RotationAngle(final_pose.rotation * MotionPose(59).rotation.conjugate()) * 180.0 / M_PI;
   RecordProperty("final_error_m", std::to_string(final_error));
   RecordProperty("max_error_m", std::to_string(max_error));
-  std::printf("[%s] final position error %.4f m, max %.4f m, rotation %.3f deg, %zu keyframes, "
-              "%zu points\n",
-              DescriptorTypeName(GetParam()), final_error, max_error, final_rotation_deg,
-              rig.map().NumKeyFrames(), rig.map().NumMapPoints());
+  std::printf(
+      "[%s] final position error %.4f m, max %.4f m, rotation %.3f deg, %zu keyframes, "
+      "%zu points\n",
+      DescriptorTypeName(GetParam()), final_error, max_error, final_rotation_deg,
+      rig.map().NumKeyFrames(), rig.map().NumMapPoints());
   EXPECT_LT(final_error, 0.02);
   EXPECT_LT(max_error, 0.03);
   EXPECT_LT(final_rotation_deg, 0.5);
@@ -96,6 +97,27 @@ TEST_P(RgbdTrackingTest, TracksSixtyFramesOfMotion) {
   const Rigid3d from_record =
       records.back().cam_from_reference * records.back().reference->cam_from_world();
   EXPECT_LT((from_record.translation - final_pose.translation).norm(), 1e-9);
+}
+
+// Deterministic: the same frames give bit-identical poses and maps (tracker and local mapping
+// in the caller's thread).
+TEST(RgbdDeterminismTest, TwoRunsGiveIdenticalPoses) {
+  std::vector<std::vector<Rigid3d>> poses(2);
+  std::vector<size_t> points(2);
+  for (int run = 0; run < 2; ++run) {
+    TrackingRig rig(WorldOptions(), SensorType::kRgbd);
+    for (int k = 0; k < 30; ++k) {
+      const std::optional<Rigid3d> pose = rig.Step(rig.MakeFrame(k, MotionPose(2 * k)));
+      ASSERT_TRUE(pose.has_value());
+      poses[run].push_back(*pose);
+    }
+    points[run] = rig.map().NumMapPoints();
+  }
+  EXPECT_EQ(points[0], points[1]);
+  for (size_t k = 0; k < poses[0].size(); ++k) {
+    EXPECT_EQ(poses[0][k].translation, poses[1][k].translation) << k;
+    EXPECT_EQ(poses[0][k].rotation.coeffs(), poses[1][k].rotation.coeffs()) << k;
+  }
 }
 
 // Stereo frames (right coordinates instead of a depth image; motion window 7 instead of 15),
@@ -148,7 +170,9 @@ INSTANTIATE_TEST_SUITE_P(Sensors, SensorVariantTest,
 
 INSTANTIATE_TEST_SUITE_P(Descriptors, RgbdTrackingTest,
                          ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),
-                         [](const auto& info) { return std::string(DescriptorTypeName(info.param)); });
+                         [](const auto& info) {
+                           return std::string(DescriptorTypeName(info.param));
+                         });
 
 }  // namespace
 }  // namespace dfslam::tracking_testing

@@ -50,7 +50,8 @@ class TrackingRig {
     if (sensor_ == SensorType::kMonocular) {
       return world_.MonocularFrame(index, cam_from_world, view, seed);
     }
-    if (sensor_ == SensorType::kStereo) return world_.StereoFrame(index, cam_from_world, view, seed);
+    if (sensor_ == SensorType::kStereo)
+      return world_.StereoFrame(index, cam_from_world, view, seed);
     return world_.RgbdFrame(index, cam_from_world, view, seed, with_depth);
   }
 

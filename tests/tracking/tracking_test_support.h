@@ -58,13 +58,13 @@ struct WorldOptions {
 };
 
 struct ViewOptions {
-  double pixel_noise = 0.4;        // Gaussian sigma at level 0 (times the level scale)
-  int bit_flips = 6;               // ORB: bits flipped per view
-  double float_noise = 0.015;      // TFeat: per-dimension noise before re-normalising
-  double depth_noise = 0.001;      // RGB-D: sigma = depth_noise * z^2 (metres)
-  double clutter_fraction = 0.1;   // extra keypoints with random descriptors
-  int max_keypoints = 1200;        // keep at most this many point keypoints (random subset)
-  double roll_deg = 0.0;           // added to every keypoint angle
+  double pixel_noise = 0.4;       // Gaussian sigma at level 0 (times the level scale)
+  int bit_flips = 6;              // ORB: bits flipped per view
+  double float_noise = 0.015;     // TFeat: per-dimension noise before re-normalising
+  double depth_noise = 0.001;     // RGB-D: sigma = depth_noise * z^2 (metres)
+  double clutter_fraction = 0.1;  // extra keypoints with random descriptors
+  int max_keypoints = 1200;       // keep at most this many point keypoints (random subset)
+  double roll_deg = 0.0;          // added to every keypoint angle
 };
 
 class SyntheticWorld {
@@ -73,8 +73,7 @@ class SyntheticWorld {
       : options_(options), camera_(TestCamera()), scales_(TestScales()) {
     Random random(options.seed);
     for (int i = 0; i < options.num_points; ++i) {
-      points_.emplace_back(random.Uniform(options.min_x, options.max_x),
-                           random.Uniform(-2.5, 2.5),
+      points_.emplace_back(random.Uniform(options.min_x, options.max_x), random.Uniform(-2.5, 2.5),
                            random.Uniform(options.min_z, options.max_z));
       sizes_.push_back(random.Uniform(options.min_size, options.max_size));
       angles_.push_back(static_cast<float>(random.Uniform(0.0, 360.0)));
@@ -104,12 +103,13 @@ class SyntheticWorld {
       const Eigen::Vector3d in_cam = cam_from_world * points_[i];
       if (in_cam.z() < 0.3) continue;
       const double apparent = camera_.fx * sizes_[i] / in_cam.z();
-      const int level = std::clamp(
-          static_cast<int>(std::lround(std::log(apparent / 31.0) / std::log(1.2))), 0,
-          static_cast<int>(scales_.size()) - 1);
+      const int level =
+          std::clamp(static_cast<int>(std::lround(std::log(apparent / 31.0) / std::log(1.2))), 0,
+                     static_cast<int>(scales_.size()) - 1);
       const double sigma = view.pixel_noise * scales_[level];
-      const Eigen::Vector2d uv = camera_.Project(in_cam) +
-                                 Eigen::Vector2d(random.Gaussian(0, sigma), random.Gaussian(0, sigma));
+      const Eigen::Vector2d uv =
+          camera_.Project(in_cam) +
+          Eigen::Vector2d(random.Gaussian(0, sigma), random.Gaussian(0, sigma));
       if (!Inside(uv, occupied)) continue;
       keypoints.emplace_back(static_cast<float>(uv.x()), static_cast<float>(uv.y()),
                              static_cast<float>(31.0 * scales_[level]),
@@ -191,7 +191,8 @@ class SyntheticWorld {
     Random random(seed + 1);
     cv::Mat depth(camera_.height, camera_.width, CV_32FC1, cv::Scalar(0.0f));
     for (const cv::KeyPoint& kp : f.keypoints) {
-      depth.at<float>(static_cast<int>(std::lround(kp.pt.y)), static_cast<int>(std::lround(kp.pt.x))) =
+      depth.at<float>(static_cast<int>(std::lround(kp.pt.y)),
+                      static_cast<int>(std::lround(kp.pt.x))) =
           static_cast<float>(random.Uniform(1.0, 5.0));
     }
     return Frame::Rgbd(index, 0.1 * index, f, camera_, scales_, depth);

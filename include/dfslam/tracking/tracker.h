@@ -65,8 +65,8 @@ struct TrackingStepOptions {
   // Motion model: fewer matches than this retry with twice the radius, and fail after the retry
   // (ORB-SLAM2: 20).
   int motion_min_matches = 20;
-  bool check_orientation = true;  // rotation histogram in the motion-model and BoW searches
-  double reference_ratio = 0.7;   // BoW ratio of reference-keyframe tracking (ORB-SLAM2: 0.7)
+  bool check_orientation = true;   // rotation histogram in the motion-model and BoW searches
+  double reference_ratio = 0.7;    // BoW ratio of reference-keyframe tracking (ORB-SLAM2: 0.7)
   int reference_min_matches = 15;  // BoW matches needed by reference-keyframe tracking (15)
   // Inliers with map observations needed after the pose BA of either step (ORB-SLAM2: 10).
   int min_map_inliers = 10;
@@ -75,10 +75,10 @@ struct TrackingStepOptions {
   // tracking). ORB-SLAM2 does this only in localisation-only mode, hence false.
   bool visual_odometry_points = false;
   int visual_odometry_min_points = 100;  // ... all closer than close_point_depth, >= this many
-  int local_max_keyframes = 80;     // local keyframes: stop adding neighbours beyond this (80)
-  int local_neighbours = 10;        // best covisibles looked at per local keyframe (10)
-  double local_viewing_cos = 0.5;   // ProjectInFrustum viewing-angle limit (ORB-SLAM2: 0.5)
-  LocalMapSearchOptions local_search;   // ratio 0.8, radius factor 1
+  int local_max_keyframes = 80;          // local keyframes: stop adding neighbours beyond this (80)
+  int local_neighbours = 10;             // best covisibles looked at per local keyframe (10)
+  double local_viewing_cos = 0.5;        // ProjectInFrustum viewing-angle limit (ORB-SLAM2: 0.5)
+  LocalMapSearchOptions local_search;    // ratio 0.8, radius factor 1
   double local_radius_factor_rgbd = 3.0;  // radius factor for RGB-D (ORB-SLAM2: 3)
   bool Check(std::string* why) const;
 };
@@ -86,12 +86,12 @@ struct TrackingStepOptions {
 // Keyframe decision (ORB-SLAM2 NeedNewKeyFrame / CreateNewKeyFrame). The maximum number of
 // frames between keyframes is TrackerOptions::fps.
 struct KeyFramePolicyOptions {
-  int min_frames = 0;                     // ORB-SLAM2 mMinFrames
-  double ref_ratio = 0.75;                // tracked / reference-keyframe points (stereo, RGB-D)
+  int min_frames = 0;                      // ORB-SLAM2 mMinFrames
+  double ref_ratio = 0.75;                 // tracked / reference-keyframe points (stereo, RGB-D)
   double ref_ratio_single_keyframe = 0.4;  // ... while the map has one keyframe
-  double ref_ratio_mono = 0.9;            // ... monocular
-  double weak_ratio = 0.25;               // c1c: stereo / RGB-D tracking is weak below this ratio
-  int min_inliers = 15;                   // c2: more inliers than this are needed (15)
+  double ref_ratio_mono = 0.9;             // ... monocular
+  double weak_ratio = 0.25;                // c1c: stereo / RGB-D tracking is weak below this ratio
+  int min_inliers = 15;                    // c2: more inliers than this are needed (15)
   int close_tracked_max = 100;   // "need close points": fewer tracked close points than this...
   int close_untracked_min = 70;  // ... and more untracked close ones than this (ORB-SLAM2)
   int max_queue = 3;             // busy mapper: stereo / RGB-D insert while the queue is below
@@ -105,7 +105,8 @@ struct TrackerOptions {
   SensorType sensor = SensorType::kMonocular;
   SearchThresholds thresholds;  // descriptor thresholds (Settings::Matcher())
   double fps = 30.0;            // Camera.fps: max frames between keyframes
-  // Stereo / RGB-D: depth (metres) below which a measurement is "close" (Settings::ClosePointDepth()).
+  // Stereo / RGB-D: depth (metres) below which a measurement is "close"
+  // (Settings::ClosePointDepth()).
   double close_point_depth = 0.0;
   // Inliers after local-map tracking below which the frame is lost (ORB-SLAM2: 30).
   int min_inliers = 30;
@@ -115,8 +116,8 @@ struct TrackerOptions {
   // least this many initialisation matches (ORB-SLAM2: 100).
   int min_mono_init_keypoints = 100;
   int min_mono_init_matches = 100;
-  TwoViewOptions two_view;           // monocular initialisation
-  PoseOptimizationOptions pose;      // motion-only BA
+  TwoViewOptions two_view;       // monocular initialisation
+  PoseOptimizationOptions pose;  // motion-only BA
   // Additions (session 2): defaults are ORB-SLAM2's.
   InitializationSearchOptions init_search;  // monocular initialisation matches (window 100)
   // Monocular: after the two-view BA the map needs at least this many points (ORB-SLAM2: 100).
