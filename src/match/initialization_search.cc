@@ -34,7 +34,7 @@ int InitializationImpl(const FrameFeatures& f1, const FrameFeatures& f2,
   int count = 0;
   for (int i1 = 0; i1 < f1.size(); ++i1) {
     const cv::KeyPoint& kp1 = f1.undistorted(i1);
-    if (kp1.octave > 0) continue;
+    if (kp1.octave > options.max_level) continue;
     const Eigen::Vector2d& around = (*previous_matched)[i1];
     const std::vector<int> indices =
         f2.FeaturesInArea(around.x(), around.y(), options.window, kp1.octave, kp1.octave);

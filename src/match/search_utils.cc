@@ -51,6 +51,7 @@ bool BowSearchOptions::Check(std::string* why) const {
 bool InitializationSearchOptions::Check(std::string* why) const {
   if (!IsRatio(ratio)) return Fail(why, "ratio must be in (0, 1]");
   if (!(window > 0.0)) return Fail(why, "window must be > 0");
+  if (max_level < 0) return Fail(why, "max_level must be >= 0");
   return true;
 }
 

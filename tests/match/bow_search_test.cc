@@ -204,6 +204,37 @@ TEST_P(BowSearchTest, InitializationMatchesLevelZeroPoints) {
             0.2 * n);
 }
 
+TEST_P(BowSearchTest, InitializationMaxLevelAddsCoarserKeypointsWithinTheirOwnLevel) {
+  const Frame f1 = scene_->MonocularFrame(v1_, 1);
+  const Frame f2 = scene_->MonocularFrame(v2_, 2);
+  std::vector<Eigen::Vector2d> previous0, previous_all;
+  std::vector<int> level0, all_levels;
+  const int n0 = SearchForInitialization(f1.features(), f2.features(),
+                                         DefaultThresholds(GetParam()), {}, &previous0, &level0);
+  InitializationSearchOptions options;
+  options.max_level = f1.features().num_levels() - 1;
+  const int n_all = SearchForInitialization(f1.features(), f2.features(),
+                                            DefaultThresholds(GetParam()), options,
+                                            &previous_all, &all_levels);
+  int correct = 0, coarse = 0;
+  for (int i1 = 0; i1 < f1.size(); ++i1) {
+    const int i2 = all_levels[i1];
+    if (i2 < 0) continue;
+    const int octave = f1.features().undistorted(i1).octave;
+    EXPECT_EQ(f2.features().undistorted(i2).octave, octave);  // never across levels
+    coarse += octave > 0;
+    const int p = v1_.point_of_keypoint[i1];
+    correct += p >= 0 && v2_.point_of_keypoint[i2] == p;
+  }
+  EXPECT_GT(coarse, 0);
+  EXPECT_GT(n_all, n0 + coarse / 2);
+  EXPECT_GE(double(correct) / n_all, 0.98);
+  InitializationSearchOptions bad;
+  bad.max_level = -1;
+  std::string why;
+  EXPECT_FALSE(bad.Check(&why));
+}
+
 TEST_P(BowSearchTest, InitializationRotationCheckDropsTurnedKeypoints) {
   View turned = v2_;
   std::set<int> turned_points;

@@ -136,6 +136,9 @@ struct InitializationSearchOptions {
   double ratio = 0.9;     // ORB-SLAM2 monocular initialisation: 0.9
   double window = 100.0;  // search radius around the previous match position (pixels)
   bool check_orientation = true;
+  // Keypoints of octave <= max_level take part, each matched to keypoints of its own octave
+  // (ORB-SLAM2: 0, level-0 keypoints only; the window is not scaled).
+  int max_level = 0;
   bool Check(std::string* why) const;
 };
 
