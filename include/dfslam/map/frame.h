@@ -49,8 +49,10 @@ struct FrustumProjection {
   int predicted_level = 0;   // MapPoint::PredictScale(distance)
 };
 
-// Default number of levels above the leaves for feature vectors (ORB-SLAM2 uses 4).
-constexpr int kDefaultFeatureVectorLevelsUp = 4;
+// Default number of levels above the leaves for feature vectors. ORB-SLAM2 uses 4 on its L = 6
+// tree, i.e. nodes at depth 2; our shipped vocabularies have L = 4, so 2 levels up gives the same
+// depth (4 would be the root: BoW-guided search would degrade to brute force).
+constexpr int kDefaultFeatureVectorLevelsUp = 2;
 
 class Frame {
  public:

@@ -101,6 +101,13 @@ struct KeyFramePolicyOptions {
   bool Check(std::string* why) const;
 };
 
+// SearchForInitialization over every pyramid level (max_level large enough for any pyramid).
+inline InitializationSearchOptions AllLevelsInitializationSearch() {
+  InitializationSearchOptions options;
+  options.max_level = 255;
+  return options;
+}
+
 struct TrackerOptions {
   SensorType sensor = SensorType::kMonocular;
   SearchThresholds thresholds;  // descriptor thresholds (Settings::Matcher())
@@ -119,7 +126,11 @@ struct TrackerOptions {
   TwoViewOptions two_view;       // monocular initialisation
   PoseOptimizationOptions pose;  // motion-only BA
   // Additions (session 2): defaults are ORB-SLAM2's.
-  InitializationSearchOptions init_search;  // monocular initialisation matches (window 100)
+  // Monocular initialisation matches (window 100, ratio 0.9). Unlike ORB-SLAM2 (level 0 only),
+  // keypoints of every pyramid level take part, each within its own level: on rendered sequences
+  // level 0 alone gives < 100 matches per pair and initialisation never builds parallax
+  // (docs/tracking.md, "Monocular initialisation").
+  InitializationSearchOptions init_search = AllLevelsInitializationSearch();
   // Monocular: after the two-view BA the map needs at least this many points (ORB-SLAM2: 100).
   int min_mono_init_points = 100;
   BundleAdjustmentOptions init_ba = TwoViewBundleAdjustmentOptions();  // monocular two-view BA
