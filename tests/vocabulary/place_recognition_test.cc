@@ -3,12 +3,13 @@
 // is a query against a database of the first-pass frames, and the best answer must be the frame
 // the camera was at one loop earlier (within a few frames).
 //
-// The loop is the suite's tum_loop scene and trajectory with seed kSeed, which no shipped
-// vocabulary was trained or evaluated on (Vocabulary/README.md lists the seeds used), rendered in
-// memory at 4 Hz instead of 30 Hz (a subsample: 107 frames instead of ~800, to keep the test
-// fast). The loop period is 53.5 frames, so the second-pass frames fall half-way between
-// first-pass frames: no query has a pixel-identical twin (the shake and the sensor noise also
-// differ between passes).
+// Two loops, with seeds no shipped vocabulary was trained or evaluated on (Vocabulary/README.md
+// lists the seeds used), rendered in memory at a low frame rate to keep the test fast (a
+// subsample): the suite's tum_loop room and trajectory (colour RGB-D camera, seed 201) at 3 Hz
+// instead of 30 Hz, 81 frames, and euroc_loop (gray camera, left image only, seed 202) at 2 Hz
+// instead of 20 Hz, 71 frames. One loop is 40.5 / 35.5 frames, so the second-pass frames fall
+// half-way between first-pass frames: no query has a pixel-identical twin (the shake and the
+// sensor noise also differ between passes).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -30,11 +31,18 @@
 namespace dfslam {
 namespace {
 
-constexpr uint64_t kSeed = 201;          // not a training or evaluation seed of Vocabulary/
-constexpr double kRateHz = 4.0;          // frames per second (tum_loop: 30)
-constexpr double kLoopSeconds = 13.375;  // one loop: 53.5 frames (tum_loop's loop is 13.5 s)
-// Frames (at kRateHz) between the answer and the true position: 0.5 accepts only the two frames
-// around it, 1.5 also their neighbours (0.375 s, ~11 frames at 30 Hz, ~0.2 m and ~10 degrees).
+// One rendered double loop.
+struct LoopDefinition {
+  const char* sequence;  // suite sequence giving the room, camera and motion type
+  uint64_t seed;         // not a training or evaluation seed of Vocabulary/
+  double rate_hz;        // frames per second (the suite: 30 / 20)
+  double loop_seconds;   // one loop; rate_hz * loop_seconds ends in .5 (half-frame offset)
+};
+constexpr LoopDefinition kTumLoop = {"tum_loop", 201, 3.0, 13.5};       // suite: 13.5 s loop
+constexpr LoopDefinition kEurocLoop = {"euroc_loop", 202, 2.0, 17.75};  // suite: 18 s loop
+// Frames (at the loop's rate) between the answer and the true position: 0.5 accepts only the two
+// frames around it, 1.5 also their neighbours (tum: 0.5 s, ~0.25 m and ~13 degrees along the loop;
+// euroc: 0.75 s, ~0.28 m and ~16 degrees).
 constexpr double kTolerance = 1.5;
 constexpr double kExact = 0.5;
 constexpr int kFeatures = 1000;  // per frame, as the SLAM system's default
@@ -46,13 +54,14 @@ struct LoopFrames {
   double period_frames = 0.0;  // frame q of the second pass sees what frame q - period saw
 };
 
-synth::SequenceSpec LoopSpec() {
-  synth::SequenceSpec spec = synth::GetSuiteSequence("tum_loop");
-  spec.seed = kSeed;
-  spec.rate_hz = kRateHz;
+synth::SequenceSpec LoopSpec(const LoopDefinition& loop) {
+  synth::SequenceSpec spec = synth::GetSuiteSequence(loop.sequence);
+  spec.seed = loop.seed;
+  spec.rate_hz = loop.rate_hz;
+  spec.stereo = false;              // the left image is all place recognition needs
   spec.motion.loop_fraction = 0.5;  // the second half repeats the first
-  spec.motion_duration = 2.0 * kLoopSeconds;
-  spec.num_frames = static_cast<int>(std::floor(2.0 * kLoopSeconds * kRateHz));
+  spec.motion_duration = 2.0 * loop.loop_seconds;
+  spec.num_frames = static_cast<int>(std::floor(2.0 * loop.loop_seconds * loop.rate_hz));
   // Exposure ramps and steps and a drifting gradient as in tum_illumination, so that the two
   // passes also differ photometrically.
   spec.photometric.illumination_strength = 1.0;
@@ -61,10 +70,10 @@ synth::SequenceSpec LoopSpec() {
   return spec;
 }
 
-LoopFrames RenderLoop() {
-  const synth::SyntheticSequence sequence(LoopSpec());
+LoopFrames RenderLoop(const LoopDefinition& definition) {
+  const synth::SyntheticSequence sequence(LoopSpec(definition));
   LoopFrames loop;
-  loop.period_frames = kLoopSeconds * kRateHz;
+  loop.period_frames = definition.loop_seconds * definition.rate_hz;
   loop.first_pass = static_cast<int>(std::ceil(loop.period_frames));
   for (int i = 0; i < sequence.num_frames(); ++i) {
     cv::Mat image = sequence.RenderFrame(i).image, gray;
@@ -164,19 +173,25 @@ RecognitionResult Recognise(const LoopFrames& loop, DescriptorType type,
 class PlaceRecognitionTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    Timer timer;
-    loop_ = std::make_unique<LoopFrames>(RenderLoop());
-    std::printf("rendered %zu frames of tum_loop (seed %llu, %.0f Hz) in %.1f s\n",
-                loop_->gray.size(), static_cast<unsigned long long>(kSeed), kRateHz,
-                timer.ElapsedSeconds());
+    for (const LoopDefinition* definition : {&kTumLoop, &kEurocLoop}) {
+      Timer timer;
+      auto& loop = definition == &kTumLoop ? tum_loop_ : euroc_loop_;
+      loop = std::make_unique<LoopFrames>(RenderLoop(*definition));
+      std::printf("rendered %zu frames of %s (seed %llu, %.0f Hz) in %.1f s\n", loop->gray.size(),
+                  definition->sequence, static_cast<unsigned long long>(definition->seed),
+                  definition->rate_hz, timer.ElapsedSeconds());
+    }
   }
-  static void TearDownTestSuite() { loop_.reset(); }
+  static void TearDownTestSuite() {
+    tum_loop_.reset();
+    euroc_loop_.reset();
+  }
 
-  void Check(DescriptorType type, const std::string& name) {
+  static void Check(const LoopFrames& loop, DescriptorType type, const std::string& name) {
     const std::string path = testing::SourceDir() + "/Vocabulary/" + name + ".dfvoc";
     ASSERT_TRUE(std::filesystem::exists(path)) << path << " is part of the checkout";
     Timer timer;
-    const RecognitionResult r = Recognise(*loop_, type, path);
+    const RecognitionResult r = Recognise(loop, type, path);
     std::printf(
         "%s: top-1 within %.1f frames %d / %d (%.1f%%), within %.1f %d; database first "
         "candidate %d (%.1f%%); load %.1f ms; %.1f s\n",
@@ -184,20 +199,31 @@ class PlaceRecognitionTest : public ::testing::Test {
         r.database_correct, 100.0 * r.DatabaseRate(), r.load_ms, timer.ElapsedSeconds());
     RecordProperty(name + "_top1", std::to_string(r.Rate()));
     RecordProperty(name + "_load_ms", std::to_string(r.load_ms));
-    EXPECT_EQ(r.queries, 53);
+    EXPECT_EQ(r.queries, static_cast<int>(loop.gray.size()) - loop.first_pass);
     EXPECT_GE(r.Rate(), 0.90) << name;
     EXPECT_GE(r.DatabaseRate(), 0.90) << name;
   }
 
-  static std::unique_ptr<LoopFrames> loop_;
+  static std::unique_ptr<LoopFrames> tum_loop_, euroc_loop_;
 };
 
-std::unique_ptr<LoopFrames> PlaceRecognitionTest::loop_;
+std::unique_ptr<LoopFrames> PlaceRecognitionTest::tum_loop_;
+std::unique_ptr<LoopFrames> PlaceRecognitionTest::euroc_loop_;
 
-TEST_F(PlaceRecognitionTest, OrbVocabularyFindsTheFirstPass) { Check(DescriptorType::kOrb, "orb"); }
+TEST_F(PlaceRecognitionTest, OrbVocabularyFindsTheFirstPassOfTheTumLoop) {
+  Check(*tum_loop_, DescriptorType::kOrb, "orb");
+}
 
-TEST_F(PlaceRecognitionTest, TFeatVocabularyFindsTheFirstPass) {
-  Check(DescriptorType::kTFeat, "tfeat");
+TEST_F(PlaceRecognitionTest, TFeatVocabularyFindsTheFirstPassOfTheTumLoop) {
+  Check(*tum_loop_, DescriptorType::kTFeat, "tfeat");
+}
+
+TEST_F(PlaceRecognitionTest, OrbVocabularyFindsTheFirstPassOfTheEurocLoop) {
+  Check(*euroc_loop_, DescriptorType::kOrb, "orb");
+}
+
+TEST_F(PlaceRecognitionTest, TFeatVocabularyFindsTheFirstPassOfTheEurocLoop) {
+  Check(*euroc_loop_, DescriptorType::kTFeat, "tfeat");
 }
 
 }  // namespace
