@@ -7,4 +7,5 @@ dfslam_add_library(match
        match/stereo_matching.cc
        match/triangulation_search.cc
        match/fuse.cc
+       match/sim3_search.cc
   PUBLIC_DEPS dfslam::map dfslam::feature dfslam::geometry)

@@ -238,6 +238,56 @@ int Fuse(const std::shared_ptr<KeyFrame>& keyframe,
          const std::vector<std::shared_ptr<MapPoint>>& points, const SearchThresholds& thresholds,
          const FuseOptions& options, Map* map);
 
+// ---------------------------------------------------------------------------------------------
+// Loop closing (issue 7; src/match/sim3_search.cc). A similarity cam_from_world (Sim3d) projects
+// a world point as its rigid part would (R, t / s): projections are scale-invariant, distances
+// are measured from the camera centre -R^T t / s, as ORB-SLAM2.
+
+struct Sim3SearchOptions {
+  double radius = 7.5;  // window (times the level scale); ORB-SLAM2 SearchBySim3: 7.5
+  bool Check(std::string* why) const;
+};
+
+// Guided matching with a similarity (ORB-SLAM2 SearchBySim3): keyframe1's map points not yet in
+// *matches are projected into keyframe2 with cam1_from_cam2^-1, keyframe2's points not yet matched
+// into keyframe1 with cam1_from_cam2 (positive depth, inside the image, inside the point's
+// scale-invariance range measured in the target camera; window at the predicted level and the
+// one below; best below `loose`); a pair is added where both directions chose each other.
+// *matches has keyframe1.size() entries ((*matches)[i1] = keyframe2's point, as the keyframe-
+// keyframe SearchByBow) and is extended in place; returns the number of pairs added.
+int SearchBySim3(const KeyFrame& keyframe1, const KeyFrame& keyframe2, const Sim3d& cam1_from_cam2,
+                 const SearchThresholds& thresholds, const Sim3SearchOptions& options,
+                 std::vector<std::shared_ptr<MapPoint>>* matches);
+
+struct Sim3ProjectionSearchOptions {
+  double radius = 10.0;  // window (times the level scale); ORB-SLAM2 loop closing: 10
+  bool Check(std::string* why) const;
+};
+
+// Projection search with a similarity pose (ORB-SLAM2 SearchByProjection(KeyFrame*, Scw,
+// vpPoints, vpMatched, th)): each non-bad point of `points` not already in *matches is projected
+// into `keyframe` with cam_from_world (scale-invariance range, viewing angle < 60 degrees) and
+// matched to the keypoint with the least distance below `strict` at the predicted level or the
+// one below whose entry in *matches is still empty. *matches has keyframe.size() entries; returns
+// the number of matches added.
+int SearchByProjection(const KeyFrame& keyframe, const Sim3d& cam_from_world,
+                       const std::vector<std::shared_ptr<MapPoint>>& points,
+                       const SearchThresholds& thresholds,
+                       const Sim3ProjectionSearchOptions& options,
+                       std::vector<std::shared_ptr<MapPoint>>* matches);
+
+// Loop fusion (ORB-SLAM2 Fuse(KeyFrame*, Scw, vpPoints, th, vpReplacePoint)): projects `points`
+// into `keyframe` with the (corrected) similarity cam_from_world, tests as Fuse above (without the
+// reprojection gate, as ORB-SLAM2 here), and for the best keypoint below `strict` either records
+// the keyframe's live point there in (*replace)[k] (k: index into `points`; the caller then
+// replaces it by points[k] under Map::update_mutex()) or associates points[k] with the keypoint.
+// *replace is resized to points.size(). Returns the number of points fused or added. Writes map
+// associations: call only from the thread that owns structural edits (loop closing).
+int FuseBySim3(const std::shared_ptr<KeyFrame>& keyframe, const Sim3d& cam_from_world,
+               const std::vector<std::shared_ptr<MapPoint>>& points,
+               const SearchThresholds& thresholds, const FuseOptions& options,
+               std::vector<std::shared_ptr<MapPoint>>* replace);
+
 }  // namespace dfslam
 
 #endif  // DFSLAM_MATCH_SEARCHES_H_
