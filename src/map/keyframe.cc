@@ -25,6 +25,17 @@ KeyFrame::KeyFrame(MapIdKey, KeyFrameId id, const Frame& frame)
   }
 }
 
+KeyFrame::KeyFrame(MapIdKey, KeyFrameId id, const KeyFrameRestoreData& data)
+    : id_(id),
+      frame_index_(data.frame_index),
+      timestamp_(data.timestamp),
+      sensor_(data.sensor),
+      features_(data.features) {
+  CHECK(features_ != nullptr);
+  map_points_.assign(static_cast<size_t>(features_->size()), nullptr);
+  SetPose(data.cam_from_world);
+}
+
 // ---- Pose -------------------------------------------------------------------------------------
 
 void KeyFrame::SetPose(const Rigid3d& cam_from_world) {
@@ -402,6 +413,44 @@ bool KeyFrame::IsBad() const {
 Rigid3d KeyFrame::cam_from_parent() const {
   std::lock_guard<std::mutex> lock(mutex_connections_);
   return cam_from_parent_;
+}
+
+// ---- Saving and restoring ------------------------------------------------------------------
+
+int KeyFrame::covisibility_min_weight() const {
+  std::lock_guard<std::mutex> lock(mutex_connections_);
+  return min_weight_;
+}
+
+bool KeyFrame::awaits_first_connection() const {
+  std::lock_guard<std::mutex> lock(mutex_connections_);
+  return first_connection_;
+}
+
+void KeyFrame::RestoreConnections(
+    const std::vector<std::pair<std::shared_ptr<KeyFrame>, int>>& weights, int min_weight) {
+  std::lock_guard<std::mutex> lock(mutex_connections_);
+  weights_.clear();
+  for (const auto& [kf, weight] : weights) {
+    CHECK(kf != nullptr);
+    weights_[kf->id()] = {kf, weight};
+  }
+  min_weight_ = min_weight;
+  UpdateBestCovisiblesLocked();
+}
+
+void KeyFrame::RestoreTree(const std::shared_ptr<KeyFrame>& parent,
+                           const std::vector<std::shared_ptr<KeyFrame>>& children,
+                           const std::vector<std::shared_ptr<KeyFrame>>& loop_edges,
+                           bool awaits_first_connection) {
+  std::lock_guard<std::mutex> lock(mutex_connections_);
+  parent_ = parent;
+  children_.clear();
+  for (const auto& child : children) children_[child->id()] = child;
+  loop_edges_.clear();
+  for (const auto& other : loop_edges) loop_edges_[other->id()] = other;
+  if (!loop_edges_.empty()) not_erase_ = true;
+  first_connection_ = awaits_first_connection;
 }
 
 // ---- BoW --------------------------------------------------------------------------------------

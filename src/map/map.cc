@@ -1,5 +1,6 @@
 #include "dfslam/map/map.h"
 
+#include <algorithm>
 #include <utility>
 
 #include "dfslam/util/logging.h"
@@ -136,6 +137,46 @@ void Map::Clear() {
   reference_points.swap(reference_points_);
   origins.swap(origins_);
   max_keyframe_id_ = kInvalidKeyFrameId;
+}
+
+// ---- Restoring a saved map ---------------------------------------------------------------------
+
+KeyFrameId Map::NextKeyFrameId() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return next_keyframe_id_;
+}
+
+MapPointId Map::NextMapPointId() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return next_point_id_;
+}
+
+std::shared_ptr<KeyFrame> Map::RestoreKeyFrame(KeyFrameId id, const KeyFrameRestoreData& data) {
+  CHECK_NE(id, kInvalidKeyFrameId);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (id >= next_keyframe_id_) next_keyframe_id_ = id + 1;
+  }
+  return std::make_shared<KeyFrame>(MapIdKey(), id, data);
+}
+
+std::shared_ptr<MapPoint> Map::RestoreMapPoint(MapPointId id, KeyFrameId first_keyframe_id,
+                                               const Eigen::Vector3d& position_in_world,
+                                               const std::shared_ptr<KeyFrame>& reference) {
+  CHECK_NE(id, kInvalidMapPointId);
+  CHECK(reference != nullptr);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (id >= next_point_id_) next_point_id_ = id + 1;
+  }
+  return std::make_shared<MapPoint>(MapIdKey(), id, first_keyframe_id, position_in_world,
+                                    reference);
+}
+
+void Map::RestoreNextIds(KeyFrameId next_keyframe_id, MapPointId next_point_id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  next_keyframe_id_ = std::max(next_keyframe_id_, next_keyframe_id);
+  next_point_id_ = std::max(next_point_id_, next_point_id);
 }
 
 std::vector<KeyFrameId> Map::BestCovisibles(KeyFrameId id, int n) const {

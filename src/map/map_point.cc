@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include "dfslam/feature/distance.h"
 #include "dfslam/util/logging.h"
@@ -64,6 +65,34 @@ MapPoint::MapPoint(MapIdKey, MapPointId id, const Eigen::Vector3d& position_in_w
   num_levels_ = f.num_levels();
   log_scale_factor_ = f.log_scale_factor();
   descriptor_.type = f.descriptor_type();
+}
+
+MapPoint::MapPoint(MapIdKey, MapPointId id, KeyFrameId first_keyframe_id,
+                   const Eigen::Vector3d& position_in_world,
+                   const std::shared_ptr<KeyFrame>& reference)
+    : id_(id),
+      first_keyframe_id_(first_keyframe_id),
+      position_(position_in_world),
+      reference_(reference) {
+  CHECK(reference != nullptr);
+  const FrameFeatures& f = reference->features();
+  num_levels_ = f.num_levels();
+  log_scale_factor_ = f.log_scale_factor();
+  descriptor_.type = f.descriptor_type();
+}
+
+void MapPoint::RestoreState(const Eigen::Vector3d& normal, double min_distance,
+                            double max_distance, Descriptors descriptor, int visible, int found) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_position_);
+    normal_ = normal;
+    min_distance_ = min_distance;
+    max_distance_ = max_distance;
+  }
+  std::lock_guard<std::mutex> lock(mutex_features_);
+  descriptor_ = std::move(descriptor);
+  visible_ = visible;
+  found_ = found;
 }
 
 Eigen::Vector3d MapPoint::position() const {

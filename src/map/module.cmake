@@ -5,4 +5,5 @@ dfslam_add_library(map
        map/keyframe.cc
        map/map_point.cc
        map/map.cc
+       map/map_io.cc map/map_io_load.cc
   PUBLIC_DEPS dfslam::feature dfslam::vocabulary dfslam::geometry)

@@ -28,6 +28,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "dfslam/geometry/rigid3.h"
@@ -52,11 +53,22 @@ class MapIdKey {
 // Edges of the covisibility graph need at least this many shared map points (ORB-SLAM2: 15).
 constexpr int kDefaultCovisibilityMinWeight = 15;
 
+// What a saved keyframe needs besides its id (map_io.h restores keyframes from files).
+struct KeyFrameRestoreData {
+  uint64_t frame_index = 0;
+  double timestamp = 0.0;
+  SensorType sensor = SensorType::kMonocular;
+  std::shared_ptr<const FrameFeatures> features;  // required
+  Rigid3d cam_from_world;
+};
+
 class KeyFrame : public std::enable_shared_from_this<KeyFrame> {
  public:
   // Use Map::NewKeyFrame. The frame must have a pose; its map points, pose and BoW (if
   // computed) are copied, its FrameFeatures shared.
   KeyFrame(MapIdKey, KeyFrameId id, const Frame& frame);
+  // Use Map::RestoreKeyFrame (map loading): no map points, no BoW, no links yet.
+  KeyFrame(MapIdKey, KeyFrameId id, const KeyFrameRestoreData& data);
   KeyFrame(const KeyFrame&) = delete;
   KeyFrame& operator=(const KeyFrame&) = delete;
 
@@ -135,6 +147,22 @@ class KeyFrame : public std::enable_shared_from_this<KeyFrame> {
   bool IsBad() const;
   // This keyframe's pose relative to its parent when it was culled.
   Rigid3d cam_from_parent() const;
+
+  // ---- Saving and restoring (map_io.h only) ----
+  // Edge threshold of the last UpdateConnections, and whether the first connection (which
+  // picks the spanning-tree parent) is still to come.
+  int covisibility_min_weight() const;
+  bool awaits_first_connection() const;
+  // Replaces every covisibility weight (keyframe, shared points) and the edge threshold, and
+  // re-sorts the edges; touches no other keyframe (the loader restores each side itself).
+  void RestoreConnections(const std::vector<std::pair<std::shared_ptr<KeyFrame>, int>>& weights,
+                          int min_weight);
+  // Sets the spanning-tree parent (may be null), children and loop edges as saved, without
+  // touching the other keyframes; loop edges protect the keyframe as AddLoopEdge does.
+  void RestoreTree(const std::shared_ptr<KeyFrame>& parent,
+                   const std::vector<std::shared_ptr<KeyFrame>>& children,
+                   const std::vector<std::shared_ptr<KeyFrame>>& loop_edges,
+                   bool awaits_first_connection);
 
   // BoW for the keyframe database (bow mutex). ComputeBow is a no-op when already computed
   // (e.g. copied from the Frame).

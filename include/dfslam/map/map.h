@@ -78,6 +78,19 @@ class Map : public CovisibilityProvider {
 
   std::mutex& update_mutex() const { return update_mutex_; }
 
+  // ---- Restoring a saved map (used only by the map file loader, map_io.h) -------------------
+  // The ids the next NewKeyFrame / NewMapPoint will issue (the saver writes them).
+  KeyFrameId NextKeyFrameId() const;
+  MapPointId NextMapPointId() const;
+  // Makes a keyframe / map point with a saved id (not yet in the map: Add* it) and raises the
+  // id counter past it, so ids issued afterwards never collide. CHECK-fails on an invalid id.
+  std::shared_ptr<KeyFrame> RestoreKeyFrame(KeyFrameId id, const KeyFrameRestoreData& data);
+  std::shared_ptr<MapPoint> RestoreMapPoint(MapPointId id, KeyFrameId first_keyframe_id,
+                                            const Eigen::Vector3d& position_in_world,
+                                            const std::shared_ptr<KeyFrame>& reference);
+  // Raises (never lowers) the id counters to the saved ones.
+  void RestoreNextIds(KeyFrameId next_keyframe_id, MapPointId next_point_id);
+
   // CovisibilityProvider (for the KeyFrameDatabase).
   std::vector<KeyFrameId> BestCovisibles(KeyFrameId id, int n) const override;
   bool IsConnected(KeyFrameId a, KeyFrameId b) const override;

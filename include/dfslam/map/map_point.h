@@ -44,6 +44,10 @@ class MapPoint {
   // observer); it must not be null.
   MapPoint(MapIdKey, MapPointId id, const Eigen::Vector3d& position_in_world,
            const std::shared_ptr<KeyFrame>& reference);
+  // Use Map::RestoreMapPoint (map loading): as above with the saved creator id, which may
+  // differ from the reference keyframe's (the creator may have been culled).
+  MapPoint(MapIdKey, MapPointId id, KeyFrameId first_keyframe_id,
+           const Eigen::Vector3d& position_in_world, const std::shared_ptr<KeyFrame>& reference);
   MapPoint(const MapPoint&) = delete;
   MapPoint& operator=(const MapPoint&) = delete;
 
@@ -96,6 +100,11 @@ class MapPoint {
   int visible() const;
   int found() const;
   double FoundRatio() const;  // found / visible (0 if never visible)
+
+  // Map loading only (map_io.h): sets the saved normal, distance range, descriptor and
+  // counters (observations come through AddObservation, the reference through the constructor).
+  void RestoreState(const Eigen::Vector3d& normal, double min_distance, double max_distance,
+                    Descriptors descriptor, int visible, int found);
 
   // Culls the point: clears its observations (and the keyframes' matches) and marks it bad.
   // The caller removes it from the Map (Map::EraseMapPoint).
