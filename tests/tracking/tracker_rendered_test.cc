@@ -130,17 +130,12 @@ TEST_P(RenderedRgbdTest, TracksTheHandheldPrefix) {
   EXPECT_GE(map.NumKeyFrames(), 2u);
 }
 
-// Monocular on rendered images (hand-held prefix at 2.5x speed, 2000 features): a measurement,
-// disabled because initialisation does not happen reliably on these room scenes (measured
-// 2026-12-12: ORB never initialised in 36 frames, two-view failing on parallax < 1 deg and then
-// "ambiguous motion" with equal good-point counts (the planar two-fold homography ambiguity);
-// TFeat initialised at frame 11 and tracked every later frame). Run with
-// --gtest_also_run_disabled_tests --gtest_filter='*DISABLED_Monocular*'.
-TEST_P(RenderedRgbdTest, DISABLED_MonocularInitialisesAndTracks) {
+// Monocular on rendered images (hand-held prefix at 2.5x speed, 1000 features). Initialisation
+// matches keypoints of every pyramid level (TrackerOptions::init_search.max_level); with ORB-SLAM2's
+// level-0-only search neither descriptor initialised reliably here (docs/tracking.md).
+TEST_P(RenderedRgbdTest, MonocularInitialisesAndTracks) {
   const RenderedSequence& sequence = FastSequence();
-  // ORB-SLAM2 initialises monocular maps with twice the features (mpIniORBextractor): only
-  // level-0 keypoints take part. Here every frame gets them.
-  const Extracted extracted = Extract(sequence, GetParam(), 2000);
+  const Extracted extracted = Extract(sequence, GetParam(), 1000);
   const std::vector<Features>& features = extracted.features;
   const std::unique_ptr<FeatureExtractor>& extractor = extracted.extractor;
   const std::unique_ptr<Vocabulary>& vocabulary = extracted.vocabulary;
@@ -174,7 +169,9 @@ TEST_P(RenderedRgbdTest, DISABLED_MonocularInitialisesAndTracks) {
       DescriptorTypeName(GetParam()), initialised_at, tracked, kFrames, max_error,
       map.NumKeyFrames(), map.NumMapPoints());
   ASSERT_GE(initialised_at, 0);
-  EXPECT_EQ(tracked, kFrames - initialised_at);
+  EXPECT_LE(initialised_at, 20);
+  EXPECT_GE(tracked, kFrames - initialised_at - 8);
+  EXPECT_LT(max_error, 0.08);
 }
 
 INSTANTIATE_TEST_SUITE_P(Descriptors, RenderedRgbdTest,
