@@ -23,6 +23,7 @@ StepResult OptimizeAndDiscard(const TrackerOptions& options, int matches,
   OptimizeFramePose(options.pose, current);
   DiscardResult discard = DiscardOutliers(temporaries, current);
   result.mapped = discard.remaining_mapped;
+  result.remaining = discard.remaining;
   result.discarded = std::move(discard.discarded);
   result.ok = result.mapped >= options.steps.min_map_inliers;
   return result;

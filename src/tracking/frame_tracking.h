@@ -27,6 +27,7 @@ struct StepResult {
   bool ok = false;
   int matches = 0;  // search matches (before the pose BA)
   int mapped = 0;   // inliers with map observations after the pose BA and discard
+  int remaining = 0;  // all inliers left after the discard (visual-odometry points included)
   std::vector<std::shared_ptr<MapPoint>> discarded;  // outliers dropped (see DiscardResult)
 };
 

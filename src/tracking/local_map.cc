@@ -81,7 +81,8 @@ LocalMap BuildLocalMap(const TrackingStepOptions& options, Frame* frame) {
 }
 
 int SearchLocalPoints(const TrackerOptions& options, const LocalMap& local_map,
-                      const std::vector<std::shared_ptr<MapPoint>>& skip, Frame* frame) {
+                      const std::vector<std::shared_ptr<MapPoint>>& skip, Frame* frame,
+                      double radius_factor) {
   CHECK(frame != nullptr);
   std::unordered_set<const MapPoint*> seen;
   for (const auto& point : skip) seen.insert(point.get());
@@ -108,16 +109,18 @@ int SearchLocalPoints(const TrackerOptions& options, const LocalMap& local_map,
   LocalMapSearchOptions search = options.steps.local_search;
   if (options.sensor == SensorType::kRgbd)
     search.radius_factor = options.steps.local_radius_factor_rgbd;
+  if (radius_factor > 0.0) search.radius_factor = radius_factor;
   return SearchLocalMapByProjection(candidates, options.thresholds, search, frame);
 }
 
 LocalMapResult TrackLocalMap(const TrackerOptions& options, int min_inliers,
                              const std::vector<std::shared_ptr<MapPoint>>& skip,
-                             const TemporaryPoints& temporaries, Frame* frame) {
+                             const TemporaryPoints& temporaries, Frame* frame,
+                             double radius_factor) {
   CHECK(frame != nullptr);
   LocalMapResult result;
   result.local_map = BuildLocalMap(options.steps, frame);
-  result.new_matches = SearchLocalPoints(options, result.local_map, skip, frame);
+  result.new_matches = SearchLocalPoints(options, result.local_map, skip, frame, radius_factor);
   OptimizeFramePose(options.pose, frame);
   for (int i = 0; i < frame->size(); ++i) {
     const std::shared_ptr<MapPoint>& point = frame->map_point(i);

@@ -36,9 +36,11 @@ LocalMap BuildLocalMap(const TrackingStepOptions& options, Frame* frame);
 // ORB-SLAM2 SearchLocalPoints: the frame's own points count as visible; the other local points
 // (minus `skip`, the points discarded as outliers earlier in this frame) that project into the
 // frustum (viewing cos >= local_viewing_cos) count as visible and are searched with the
-// sensor's radius factor. Returns the number of new matches.
+// sensor's radius factor (or `radius_factor` when > 0: right after a relocalization). Returns the
+// number of new matches.
 int SearchLocalPoints(const TrackerOptions& options, const LocalMap& local_map,
-                      const std::vector<std::shared_ptr<MapPoint>>& skip, Frame* frame);
+                      const std::vector<std::shared_ptr<MapPoint>>& skip, Frame* frame,
+                      double radius_factor = 0.0);
 
 struct LocalMapResult {
   bool ok = false;
@@ -49,9 +51,11 @@ struct LocalMapResult {
 
 // ORB-SLAM2 TrackLocalMap: BuildLocalMap, SearchLocalPoints, pose BA, IncreaseFound on the
 // inliers; ok when inliers >= min_inliers. Outlier associations stay in the frame, flagged.
+// `radius_factor` as for SearchLocalPoints.
 LocalMapResult TrackLocalMap(const TrackerOptions& options, int min_inliers,
                              const std::vector<std::shared_ptr<MapPoint>>& skip,
-                             const TemporaryPoints& temporaries, Frame* frame);
+                             const TemporaryPoints& temporaries, Frame* frame,
+                             double radius_factor = 0.0);
 
 }  // namespace dfslam::tracking
 

@@ -6,9 +6,12 @@ dfslam_add_library(tracking
        tracking/keyframe_policy.cc
        tracking/local_map.cc
        tracking/mono_initializer.cc
+       tracking/pnp_ransac.cc
        tracking/pose_adapter.cc
+       tracking/relocalization.cc
        tracking/stereo_initializer.cc
        tracking/tracker.cc
        tracking/tracker_options.cc
   PUBLIC_DEPS dfslam::mapping dfslam::match dfslam::optim dfslam::map dfslam::vocabulary
-              dfslam::geometry)
+              dfslam::geometry
+  PRIVATE_DEPS opencv_calib3d)

@@ -2,6 +2,7 @@
 // monocular initialiser) around the stateless steps of this directory.
 #include "dfslam/tracking/tracker.h"
 
+#include <atomic>
 #include <mutex>
 #include <utility>
 
@@ -32,7 +33,11 @@ struct Tracker::Impl {
   std::optional<Rigid3d> velocity;      // last camera -> current camera (ORB-SLAM2 mVelocity)
   std::shared_ptr<KeyFrame> reference;  // ORB-SLAM2 mpReferenceKF
   uint64_t last_keyframe_index = 0;     // frame index of the last keyframe (mnLastKeyFrameId)
-  std::optional<uint64_t> last_relocalization_index;  // none until relocalization (issue 7)
+  std::optional<uint64_t> last_relocalization_index;  // ORB-SLAM2 mnLastRelocFrameId
+  bool localization_mode = false;  // ORB-SLAM2 mbOnlyTracking
+  bool visual_odometry = false;    // ORB-SLAM2 mbVO: few map points tracked in localization mode
+  bool relocalized = false;        // the last Track call relocalized (and ended in kOk)
+  std::atomic<int> num_relocalizations{0};
   std::vector<FrameRecord> records;
   tracking::MonoInitializerState mono;
   Map scratch_map;  // issues the never-added observer keyframes of temporary points
@@ -41,6 +46,13 @@ struct Tracker::Impl {
   void Initialize(Frame* frame);
   void TrackWithMap(Frame* frame);
   bool TrackFirstStep(Frame* frame, std::vector<std::shared_ptr<MapPoint>>* discarded);
+  void PrepareLastFrame(bool visual_odometry_points);
+  bool Relocalize(Frame* frame);
+  bool TrackLocalizationOnly(Frame* frame, std::vector<std::shared_ptr<MapPoint>>* discarded,
+                             bool* relocalized_now);
+  bool TrackLocalMapStep(bool relocalized_now,
+                         const std::vector<std::shared_ptr<MapPoint>>& discarded, Frame* frame,
+                         int* inliers);
   void HandOver(const std::shared_ptr<KeyFrame>& keyframe);
   void StartTracking(const std::shared_ptr<KeyFrame>& keyframe, Frame* frame);
   void DropTemporaries(Frame* frame);
@@ -76,6 +88,7 @@ std::optional<Rigid3d> Tracker::Track(Frame frame) {
       << DescriptorTypeName(frame.features().descriptor_type())
       << " descriptors, the thresholds are for " << DescriptorTypeName(s.options.thresholds.type);
   s.reset_requested = false;
+  s.relocalized = false;
   if (s.state == TrackingState::kNoImagesYet) s.state = TrackingState::kNotInitialized;
   {
     std::lock_guard<std::mutex> lock(s.map->update_mutex());
@@ -139,14 +152,7 @@ bool Tracker::Impl::TrackFirstStep(Frame* frame,
   tracking::ReplaceFusedPoints(&last);
   tracking::StepResult step;
   if (velocity) {
-    const FrameRecord& record = records.back();
-    tracking::UpdateLastFramePose(record.reference, record.cam_from_reference, &last);
-    if (options.steps.visual_odometry_points && options.sensor != SensorType::kMonocular &&
-        last.index() != last_keyframe_index) {
-      temporaries =
-          tracking::CreateVisualOdometryPoints(map, &scratch_map, options.close_point_depth,
-                                               options.steps.visual_odometry_min_points, &last);
-    }
+    PrepareLastFrame(options.steps.visual_odometry_points);
     step = tracking::TrackWithMotionModel(options, last, *velocity, temporaries.addresses, frame);
     discarded->insert(discarded->end(), step.discarded.begin(), step.discarded.end());
     if (step.ok) return true;
@@ -157,23 +163,128 @@ bool Tracker::Impl::TrackFirstStep(Frame* frame,
   return step.ok;
 }
 
+// ORB-SLAM2 UpdateLastFrame: the last frame's pose from its reference keyframe, and (stereo /
+// RGB-D, unless it became a keyframe) temporary visual-odometry points.
+void Tracker::Impl::PrepareLastFrame(bool visual_odometry_points) {
+  Frame& last = *last_frame;
+  const FrameRecord& record = records.back();
+  tracking::UpdateLastFramePose(record.reference, record.cam_from_reference, &last);
+  if (visual_odometry_points && options.sensor != SensorType::kMonocular &&
+      last.index() != last_keyframe_index) {
+    temporaries =
+        tracking::CreateVisualOdometryPoints(map, &scratch_map, options.close_point_depth,
+                                             options.steps.visual_odometry_min_points, &last);
+  }
+}
+
+bool Tracker::Impl::Relocalize(Frame* frame) {
+  if (database == nullptr) return false;
+  const RelocalizationResult result =
+      dfslam::Relocalize(options.relocalization, options.thresholds, options.pose, *vocabulary,
+                         *database, *map, frame);
+  VLOG(1) << "frame " << frame->index() << ": relocalization " << (result.ok ? "ok" : "failed")
+          << " (" << result.candidates << " candidates, " << result.candidates_matched
+          << " matched, " << result.candidates_ransac << " with a RANSAC pose, " << result.inliers
+          << " inliers)";
+  if (!result.ok) return false;
+  last_relocalization_index = frame->index();
+  return true;
+}
+
+// ORB-SLAM2 Track(), localization-only branch (the tracker was kOk on the last frame).
+bool Tracker::Impl::TrackLocalizationOnly(Frame* frame,
+                                          std::vector<std::shared_ptr<MapPoint>>* discarded,
+                                          bool* relocalized_now) {
+  Frame& last = *last_frame;
+  tracking::ReplaceFusedPoints(&last);
+  if (!visual_odometry) {
+    if (!velocity) {
+      const tracking::StepResult step = tracking::TrackReferenceKeyFrame(
+          options, *reference, last, *vocabulary, temporaries.addresses, frame);
+      discarded->insert(discarded->end(), step.discarded.begin(), step.discarded.end());
+      return step.ok;
+    }
+    PrepareLastFrame(/*visual_odometry_points=*/true);
+    const tracking::StepResult step =
+        tracking::TrackWithMotionModel(options, last, *velocity, temporaries.addresses, frame);
+    discarded->insert(discarded->end(), step.discarded.begin(), step.discarded.end());
+    visual_odometry = step.mapped < options.steps.min_map_inliers;
+    return step.remaining > options.steps.motion_min_matches;
+  }
+  // Mostly visual odometry: the motion model and a relocalization, the relocalization preferred.
+  bool motion_ok = false;
+  std::vector<std::shared_ptr<MapPoint>> motion_points;
+  std::vector<bool> motion_outliers;
+  Rigid3d motion_pose;
+  if (velocity) {
+    PrepareLastFrame(/*visual_odometry_points=*/true);
+    const tracking::StepResult step =
+        tracking::TrackWithMotionModel(options, last, *velocity, temporaries.addresses, frame);
+    discarded->insert(discarded->end(), step.discarded.begin(), step.discarded.end());
+    motion_ok = step.remaining > options.steps.motion_min_matches;
+    visual_odometry = step.mapped < options.steps.min_map_inliers;
+    motion_points = frame->map_points();
+    for (int i = 0; i < frame->size(); ++i) motion_outliers.push_back(frame->IsOutlier(i));
+    if (frame->HasPose()) motion_pose = frame->cam_from_world();
+  }
+  if (Relocalize(frame)) {
+    visual_odometry = false;
+    *relocalized_now = true;
+    return true;
+  }
+  if (!motion_ok) return false;
+  frame->SetPose(motion_pose);
+  for (int i = 0; i < frame->size(); ++i) {
+    frame->SetMapPoint(i, motion_points[i]);
+    frame->SetOutlier(i, motion_outliers[i]);
+    if (visual_odometry && motion_points[i] != nullptr && !motion_outliers[i]) {
+      motion_points[i]->IncreaseFound();
+    }
+  }
+  return true;
+}
+
+// ORB-SLAM2 TrackLocalMap with the relocalization rules (wider window for two frames, more
+// inliers for fps frames).
+bool Tracker::Impl::TrackLocalMapStep(bool relocalized_now,
+                                      const std::vector<std::shared_ptr<MapPoint>>& discarded,
+                                      Frame* frame, int* inliers) {
+  const bool just_relocalized =
+      last_relocalization_index && frame->index() < *last_relocalization_index + 2;
+  const double radius_factor =
+      just_relocalized ? options.steps.local_radius_factor_relocalized : 0.0;
+  tracking::LocalMapResult local =
+      tracking::TrackLocalMap(options, MinInliers(frame->index()), discarded,
+                              temporaries.addresses, frame, radius_factor);
+  map->SetReferenceMapPoints(local.local_map.points);
+  if (local.local_map.reference != nullptr) {
+    reference = local.local_map.reference;
+    frame->SetReferenceKeyFrame(reference);
+  }
+  *inliers = local.inliers;
+  VLOG(1) << "frame " << frame->index() << ": local map " << local.inliers << " inliers"
+          << (relocalized_now ? " after relocalization" : "");
+  return local.ok;
+}
+
 void Tracker::Impl::TrackWithMap(Frame* frame) {
+  const bool was_ok = state == TrackingState::kOk;
   bool ok = false;
+  bool relocalized_now = false;
   std::vector<std::shared_ptr<MapPoint>> discarded;
-  // Lost: relocalization comes with issue 7; until then a lost tracker stays lost.
-  if (state == TrackingState::kOk) ok = TrackFirstStep(frame, &discarded);
+  if (!was_ok) {
+    ok = relocalized_now = Relocalize(frame);  // lost: relocalization only
+    if (relocalized_now) visual_odometry = false;
+  } else if (localization_mode) {
+    ok = TrackLocalizationOnly(frame, &discarded, &relocalized_now);
+  } else {
+    ok = TrackFirstStep(frame, &discarded);
+  }
   frame->SetReferenceKeyFrame(reference);
   int inliers = 0;
-  if (ok) {
-    tracking::LocalMapResult local = tracking::TrackLocalMap(
-        options, MinInliers(frame->index()), discarded, temporaries.addresses, frame);
-    map->SetReferenceMapPoints(local.local_map.points);
-    if (local.local_map.reference != nullptr) {
-      reference = local.local_map.reference;
-      frame->SetReferenceKeyFrame(reference);
-    }
-    ok = local.ok;
-    inliers = local.inliers;
+  // In localization mode with mostly visual-odometry points there is no local map to track.
+  if (ok && !(localization_mode && visual_odometry)) {
+    ok = TrackLocalMapStep(relocalized_now, discarded, frame, &inliers);
   }
   state = ok ? TrackingState::kOk : TrackingState::kLost;
   DropTemporaries(frame);
@@ -186,8 +297,18 @@ void Tracker::Impl::TrackWithMap(Frame* frame) {
     }
     return;
   }
-  velocity = tracking::MotionVelocity(frame->cam_from_world(), last_frame->cam_from_world());
-  MaybeInsertKeyFrame(inliers, frame);
+  if (relocalized_now) {
+    relocalized = true;
+    ++num_relocalizations;
+    LOG(INFO) << "frame " << frame->index() << ": relocalized (" << inliers << " inliers)";
+  }
+  // The last frame of a lost tracker has no trustworthy pose: no velocity after relocalizing.
+  if (was_ok) {
+    velocity = tracking::MotionVelocity(frame->cam_from_world(), last_frame->cam_from_world());
+  } else {
+    velocity.reset();
+  }
+  if (!localization_mode) MaybeInsertKeyFrame(inliers, frame);
   // Outliers may go into the keyframe (local BA decides); the next frame must not use them.
   for (int i = 0; i < frame->size(); ++i) {
     if (frame->map_point(i) != nullptr && frame->IsOutlier(i)) frame->ClearMapPoint(i);
@@ -267,10 +388,29 @@ void Tracker::Reset() {
   s.reference.reset();
   s.last_keyframe_index = 0;
   s.last_relocalization_index.reset();
+  s.visual_odometry = false;
+  s.relocalized = false;
+  s.num_relocalizations = 0;
   s.records.clear();
   s.mono.Clear();
   s.temporaries = tracking::VisualOdometryPoints();
   s.scratch_map.Clear();
+}
+
+void Tracker::SetLocalizationMode(bool on) {
+  impl_->localization_mode = on;
+  if (!on) impl_->visual_odometry = false;
+}
+
+bool Tracker::localization_mode() const { return impl_->localization_mode; }
+
+bool Tracker::relocalized() const { return impl_->relocalized; }
+
+int Tracker::num_relocalizations() const { return impl_->num_relocalizations.load(); }
+
+void Tracker::StartLostOnLoadedMap() {
+  Reset();
+  impl_->state = TrackingState::kLost;
 }
 
 const std::vector<FrameRecord>& Tracker::frame_records() const { return impl_->records; }

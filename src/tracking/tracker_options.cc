@@ -61,6 +61,9 @@ bool TrackingStepOptions::Check(std::string* why) const {
   if (!Positive(local_radius_factor_rgbd)) {
     return Fail(why, "local_radius_factor_rgbd", "must be > 0");
   }
+  if (!Positive(local_radius_factor_relocalized)) {
+    return Fail(why, "local_radius_factor_relocalized", "must be > 0");
+  }
   return CheckNested(local_search, "local_search:", why);
 }
 
@@ -98,6 +101,7 @@ bool TrackerOptions::Check(std::string* why) const {
   if (min_mono_init_points < 1) return Fail(why, "min_mono_init_points", "must be >= 1");
   if (reset_max_keyframes < 0) return Fail(why, "reset_max_keyframes", "must be >= 0");
   return CheckNested(thresholds, "thresholds:", why) && CheckNested(two_view, "two_view:", why) &&
+         CheckNested(relocalization, "relocalization:", why) &&
          CheckNested(pose, "pose:", why) && CheckNested(init_search, "init_search:", why) &&
          CheckNested(init_ba, "init_ba:", why) && CheckNested(steps, "steps:", why) &&
          CheckNested(keyframes, "keyframes:", why);

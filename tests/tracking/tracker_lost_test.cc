@@ -29,8 +29,9 @@ TEST_P(LostTest, RgbdFrameSeeingNothingMappedIsLostAndTheMapIsUntouched) {
   EXPECT_EQ(rig.tracker().frame_records().back().state, TrackingState::kLost);
   EXPECT_EQ(rig.tracker().frame_records().back().reference, nullptr);
 
-  // No relocalization yet: a lost tracker stays lost, still without touching the map.
-  EXPECT_FALSE(rig.Step(rig.MakeFrame(11, Pose(10))));
+  // Another frame seeing nothing: still lost (relocalization fails), still without touching the
+  // map. (Relocalization at mapped places: relocalization_test.cc.)
+  EXPECT_FALSE(rig.Step(rig.ClutterFrame(11)));
   EXPECT_EQ(rig.tracker().state(), TrackingState::kLost);
   EXPECT_TRUE(MapSnapshot::Of(rig.map()) == before);
 

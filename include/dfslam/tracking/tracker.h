@@ -15,8 +15,17 @@
 //   - keyframe decision as ORB-SLAM2 (tracked-point ratio against the reference keyframe, close /
 //     far points for stereo / RGB-D, local-mapping idle / busy, frame counters); stereo / RGB-D
 //     keyframes also create map points from the closest depth measurements.
-// When tracking is lost the map is kept (relocalization is issue 7); a monocular map with few
-// keyframes asks for a reset instead (reset_requested()), which the System carries out.
+// When tracking is lost the map is kept and every following frame is relocalized against the
+// whole map (dfslam/tracking/relocalization.h) until one succeeds; local-map tracking then needs
+// min_inliers_after_relocalization inliers for fps frames and searches with a wider window for
+// two frames (ORB-SLAM2). A monocular map with few keyframes asks for a reset instead
+// (reset_requested()), which the System carries out.
+//
+// Localization-only mode (SetLocalizationMode, ORB-SLAM2 mbOnlyTracking): no keyframes and no
+// map points are made; stereo / RGB-D frames also use temporary visual-odometry points from the
+// last frame; while fewer than steps.min_map_inliers map points are tracked ("visual odometry"),
+// each frame tries both the motion model and a relocalization and prefers the relocalization.
+// The caller stops local mapping meanwhile (System::ActivateLocalizationMode).
 //
 // Trajectory: for every frame the tracker records the reference keyframe and the pose relative to
 // it (ORB-SLAM2 mlRelativeFramePoses), so later map corrections move the saved trajectory too.
@@ -43,6 +52,7 @@
 #include "dfslam/match/searches.h"
 #include "dfslam/optim/bundle_adjustment.h"
 #include "dfslam/optim/pose_optimization.h"
+#include "dfslam/tracking/relocalization.h"
 #include "dfslam/util/types.h"
 #include "dfslam/vocabulary/keyframe_database.h"
 #include "dfslam/vocabulary/vocabulary.h"
@@ -53,7 +63,7 @@ enum class TrackingState {
   kNoImagesYet,     // nothing received since construction or reset
   kNotInitialized,  // images received, no map yet
   kOk,              // tracking
-  kLost,            // tracking lost; the map is kept (relocalization: issue 7)
+  kLost,            // tracking lost; the map is kept, frames are relocalized
 };
 const char* TrackingStateName(TrackingState state);
 
@@ -80,6 +90,8 @@ struct TrackingStepOptions {
   double local_viewing_cos = 0.5;        // ProjectInFrustum viewing-angle limit (ORB-SLAM2: 0.5)
   LocalMapSearchOptions local_search;    // ratio 0.8, radius factor 1
   double local_radius_factor_rgbd = 3.0;  // radius factor for RGB-D (ORB-SLAM2: 3)
+  // Radius factor for the relocalized frame and the one after it (ORB-SLAM2: 5).
+  double local_radius_factor_relocalized = 5.0;
   bool Check(std::string* why) const;
 };
 
@@ -135,8 +147,9 @@ struct TrackerOptions {
   int min_mono_init_points = 100;
   BundleAdjustmentOptions init_ba = TwoViewBundleAdjustmentOptions();  // monocular two-view BA
   // Inliers needed after local-map tracking within fps frames of a relocalization (ORB-SLAM2:
-  // 50; no relocalization yet, so unused until issue 7).
+  // 50).
   int min_inliers_after_relocalization = 50;
+  RelocalizationOptions relocalization;  // issue 7; defaults are ORB-SLAM2's
   // Monocular: lost with at most this many keyframes in the map requests a reset (ORB-SLAM2: 5).
   int reset_max_keyframes = 5;
   TrackingStepOptions steps;
@@ -174,6 +187,19 @@ class Tracker {
   // Forgets the tracker's own state (last frame, motion model, records, initialiser). The System
   // clears the map, the database and local mapping around it.
   void Reset();
+
+  // Localization-only mode (see the header comment); takes effect from the next Track call.
+  // The caller stops local mapping while it is on (System::ActivateLocalizationMode does).
+  void SetLocalizationMode(bool on);
+  bool localization_mode() const;
+  // True when the last Track call relocalized the frame and ended in kOk.
+  bool relocalized() const;
+  // Successful relocalizations since construction or Reset.
+  int num_relocalizations() const;
+  // Map persistence (System::LoadMap): after a saved map was loaded into the (empty) map,
+  // forgets every earlier frame (as Reset) and starts lost, so the next frames relocalize
+  // against the loaded map instead of initialising a new one.
+  void StartLostOnLoadedMap();
 
   const std::vector<FrameRecord>& frame_records() const;
   // The last frame processed (with its pose and matched points), for tests and viewers.
