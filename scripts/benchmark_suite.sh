@@ -59,6 +59,12 @@ for s in ${sensors//,/ }; do
 done
 has() { [[ ",$1," == *",$2,"* ]]; }
 
+# The checkout the run starts from (before building), for the report.
+commit="$(git -C "$root" rev-parse --short HEAD 2>/dev/null || echo unknown)"
+dirty="$(git -C "$root" status --porcelain --untracked-files=no 2>/dev/null | head -1)"
+[ -n "$dirty" ] && commit="$commit (with uncommitted changes)"
+[ "$do_build" = 0 ] && commit="$commit; binaries not rebuilt (--no-build)"
+
 if [ "$do_build" = 1 ]; then
   generator=()
   if command -v ninja >/dev/null 2>&1 && [ ! -f "$build/Makefile" ]; then generator=(-G Ninja); fi
@@ -157,9 +163,6 @@ if [ "$run_real" = 1 ]; then
   fi
 fi
 
-commit="$(git -C "$root" rev-parse --short HEAD 2>/dev/null || echo unknown)"
-dirty="$(git -C "$root" status --porcelain --untracked-files=no 2>/dev/null | head -1)"
-[ -n "$dirty" ] && commit="$commit (with uncommitted changes)"
 notes_text="$(printf '%s\n' "${notes[@]+"${notes[@]}"}")"
 
 python3 - "$runs_file" "$report" "$commit" "$frames" "$notes_text" <<'PY'
