@@ -5,7 +5,7 @@ if(TARGET dfslam::tracking AND TARGET dfslam::mapping AND TARGET dfslam::match)
     SRCS system/system.cc system/system_setup.cc system/trajectory_builder.cc
     PUBLIC_DEPS dfslam::tracking dfslam::mapping dfslam::match dfslam::io dfslam::feature
                 dfslam::vocabulary dfslam::map
-    PRIVATE_DEPS Threads::Threads)
+    PRIVATE_DEPS dfslam::loop Threads::Threads)
 else()
   message(STATUS "dfslam: system module skipped until tracking, mapping and match exist")
 endif()

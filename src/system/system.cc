@@ -16,6 +16,7 @@
 #include "dfslam/io/stereo_rectifier.h"
 #include "dfslam/map/frame.h"
 #include "dfslam/map/map.h"
+#include "dfslam/loop/loop_closing.h"
 #include "dfslam/mapping/local_mapping.h"
 #include "dfslam/match/searches.h"
 #include "dfslam/util/error.h"
@@ -85,6 +86,10 @@ struct System::Impl {
   std::unique_ptr<LocalMapper> mapper;
   std::unique_ptr<Tracker> tracker;
   std::thread mapping_thread;  // threaded mode only
+  // Loop closing (null when SystemOptions::loop_closing is false); destroyed before the mapper.
+  std::unique_ptr<LoopCloser> loop_closer;
+  std::thread loop_thread;  // threaded mode only
+  void StartLoopClosing();
 
   bool shut_down = false;
   std::optional<double> last_timestamp;
@@ -125,6 +130,7 @@ System::Impl::Impl(const SystemOptions& opts)
   tracker =
       std::make_unique<Tracker>(map.get(), vocabulary.get(), database.get(), mapper.get(),
                                 system_internal::TrackerOptionsFromSettings(settings, sensor));
+  StartLoopClosing();  // before the mapping thread: its callback feeds the loop closer
   if (!deterministic) mapping_thread = std::thread([this] { mapper->Run(); });
 
   LOG(INFO) << "System: " << SensorTypeName(sensor) << ", descriptor "
@@ -132,6 +138,20 @@ System::Impl::Impl(const SystemOptions& opts)
             << vocabulary->size() << " words), "
             << (deterministic ? "deterministic (local mapping inline)"
                               : "local mapping in its own thread");
+}
+
+// Loop closing (issue 7): options from the settings, local mapping's keyframe hand-over, and the
+// thread in threaded mode (deterministic mode runs it inline from Finish()).
+void System::Impl::StartLoopClosing() {
+  if (!options.loop_closing) return;
+  LoopClosingOptions loop_options;
+  loop_options.sensor = sensor;
+  loop_options.thresholds = system_internal::SearchThresholdsFromSettings(settings);
+  loop_closer = std::make_unique<LoopCloser>(map.get(), database.get(), vocabulary.get(),
+                                             mapper.get(), loop_options);
+  mapper->SetKeyFrameDoneCallback(
+      [closer = loop_closer.get()](const std::shared_ptr<KeyFrame>& kf) { closer->InsertKeyFrame(kf); });
+  if (!deterministic) loop_thread = std::thread([this] { loop_closer->Run(); });
 }
 
 void System::Impl::RequireRunning(const std::string& caller) const {
@@ -235,6 +255,7 @@ std::optional<Rigid3d> System::Impl::Finish(Frame frame, const Timer& total,
     ResetAll();
   } else if (deterministic) {
     mapper->ProcessQueue();
+    if (loop_closer != nullptr) loop_closer->ProcessQueue();
   }
   state.store(tracker->state());
 
@@ -252,6 +273,7 @@ void System::Impl::ResetAll() {
   // ORB-SLAM2 Tracking::Reset order: local mapping first (in threaded mode RequestReset waits
   // until the thread has emptied its queue), then the database, the map and the tracker.
   mapper->RequestReset();
+  if (loop_closer != nullptr) loop_closer->RequestReset();  // before the map is cleared
   database->Clear();
   map->Clear();
   tracker->Reset();
@@ -261,7 +283,12 @@ void System::Impl::Shutdown() {
   if (shut_down) return;
   shut_down = true;
   if (deterministic) mapper->ProcessQueue();  // normally empty already
+  if (deterministic && loop_closer != nullptr) loop_closer->ProcessQueue();
+  // Loop closing first: it waits for a running global BA, which may need local mapping to stop
+  // (a finished local mapper counts as stopped).
+  if (loop_closer != nullptr) loop_closer->RequestFinish();
   mapper->RequestFinish();
+  if (loop_thread.joinable()) loop_thread.join();
   if (mapping_thread.joinable()) mapping_thread.join();
   LOG(INFO) << "System: shut down after " << frames << " frames";
 }
@@ -314,6 +341,13 @@ SystemStats System::stats() const {
   }
   stats.num_keyframes = static_cast<int>(impl_->map->NumKeyFrames());
   stats.num_map_points = static_cast<int>(impl_->map->NumMapPoints());
+  if (impl_->loop_closer != nullptr) {
+    const LoopCloser::Stats loop = impl_->loop_closer->stats();
+    stats.loops_detected = loop.loops_detected;
+    stats.loops_closed = loop.loops_closed;
+    stats.global_ba_completed = loop.global_ba_completed;
+    stats.global_ba_aborted = loop.global_ba_aborted;
+  }
   return stats;
 }
 

@@ -55,6 +55,8 @@ struct SystemOptions {
   std::string descriptor_model;
   // Overrides System.deterministic of the settings.
   std::optional<bool> deterministic;
+  // Loop closing (ORB-SLAM2's third thread; inline in deterministic mode). false disables it.
+  bool loop_closing = true;
   bool Check(std::string* why) const;
 };
 
@@ -68,6 +70,12 @@ struct SystemStats {
   int num_keyframes = 0;
   int num_map_points = 0;
   int num_resets = 0;
+  // Loop closing (0 when disabled): verified loops (accepted Sim3), corrections carried out,
+  // global BAs written back into the map / aborted by a new loop, a reset or the shutdown.
+  int loops_detected = 0;
+  int loops_closed = 0;
+  int global_ba_completed = 0;
+  int global_ba_aborted = 0;
 };
 
 class System {
