@@ -4,6 +4,7 @@
 #include "dfslam/system/system.h"
 
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <future>
 #include <mutex>
@@ -99,6 +100,8 @@ struct System::Impl {
   mutable std::mutex stats_mutex;  // guards the fields below (stats() may run in any thread)
   std::vector<double> tracking_ms, extraction_ms;
   int frames = 0, frames_tracked = 0, frames_lost = 0, num_resets = 0;
+  int relocalizations = 0;                    // frames the tracker relocalized (issue 7)
+  std::atomic<bool> localization_mode{false};  // ActivateLocalizationMode (issue 7)
 };
 
 System::Impl::Impl(const SystemOptions& opts)
@@ -264,6 +267,7 @@ std::optional<Rigid3d> System::Impl::Finish(Frame frame, const Timer& total,
   if (tracked_state == TrackingState::kOk) ++frames_tracked;
   if (tracked_state == TrackingState::kLost) ++frames_lost;
   if (reset) ++num_resets;
+  if (!reset && tracker->relocalized()) ++relocalizations;
   extraction_ms.push_back(frame_extraction_ms);
   tracking_ms.push_back(total.ElapsedMs());
   return cam_from_world;
@@ -338,6 +342,7 @@ SystemStats System::stats() const {
     stats.frames_tracked = impl_->frames_tracked;
     stats.frames_lost = impl_->frames_lost;
     stats.num_resets = impl_->num_resets;
+    stats.relocalizations = impl_->relocalizations;
   }
   stats.num_keyframes = static_cast<int>(impl_->map->NumKeyFrames());
   stats.num_map_points = static_cast<int>(impl_->map->NumMapPoints());
@@ -385,5 +390,32 @@ void System::SaveKeyFrameTrajectory(const std::string& path, TrajectoryFormat fo
                                     bool overwrite) const {
   SaveChecked(path, KeyFrameTrajectory(), format, overwrite);
 }
+
+// ---- Localization-only mode (issue 7) ---------------------------------------------------------
+
+void System::ActivateLocalizationMode() {
+  Impl& s = *impl_;
+  s.RequireRunning("ActivateLocalizationMode");
+  if (s.localization_mode.load()) return;
+  // ORB-SLAM2: local mapping stops first (it may be inside a keyframe), then the tracker
+  // switches; in deterministic mode the stop takes effect at once.
+  s.mapper->RequestStop();
+  while (!s.mapper->IsStopped()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  s.tracker->SetLocalizationMode(true);
+  s.localization_mode.store(true);
+  LOG(INFO) << "System: localization-only mode on";
+}
+
+void System::DeactivateLocalizationMode() {
+  Impl& s = *impl_;
+  s.RequireRunning("DeactivateLocalizationMode");
+  if (!s.localization_mode.load()) return;
+  s.tracker->SetLocalizationMode(false);
+  s.mapper->Release();
+  s.localization_mode.store(false);
+  LOG(INFO) << "System: localization-only mode off";
+}
+
+bool System::localization_mode() const { return impl_->localization_mode.load(); }
 
 }  // namespace dfslam

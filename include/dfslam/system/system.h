@@ -70,6 +70,9 @@ struct SystemStats {
   int num_keyframes = 0;
   int num_map_points = 0;
   int num_resets = 0;
+  // Frames relocalized after tracking was lost (or, in localization mode, while it tracked mostly
+  // visual-odometry points) and tracked, since construction.
+  int relocalizations = 0;
   // Loop closing (0 when disabled): verified loops (accepted Sim3), corrections carried out,
   // global BAs written back into the map / aborted by a new loop, a reset or the shutdown.
   int loops_detected = 0;
@@ -95,6 +98,14 @@ class System {
 
   // Clears the map and the trajectory recorded so far and restarts initialisation.
   void Reset();
+
+  // Localization-only mode (ORB-SLAM2 ActivateLocalizationMode): stops local mapping (waits until
+  // it has stopped) and tracks against the existing map without inserting keyframes or points,
+  // relocalizing when lost. Deactivate lets local mapping resume (its queue is dropped, as
+  // ORB-SLAM2). Call from the tracking thread between Track* calls; both are idempotent.
+  void ActivateLocalizationMode();
+  void DeactivateLocalizationMode();
+  bool localization_mode() const;  // any thread
   // Stops the worker threads after they finish their queues. Idempotent.
   void Shutdown();
 
