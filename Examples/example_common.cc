@@ -42,6 +42,11 @@ constexpr char kOptionsHelp[] = R"(options:
   --summary PATH           also write the run summary as JSON (PATH is replaced)
   --max-frames N           process only the first N frames (default: all)
   --progress N             a progress line every N frames on stderr (default 100; 0 = none)
+  --load-map PATH          start from a map saved by --save-map (same vocabulary, descriptor,
+                           camera and sensor, else an error): tracking starts lost and
+                           relocalizes against it, then maps on from there
+  --save-map PATH          save the map at the end (docs/map_format.md); an existing PATH is
+                           refused before the run starts unless --overwrite
   -h, --help               this text
 
 Options take their value as the next argument or after '=' (--descriptor=tfeat).
@@ -243,6 +248,12 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
       args.max_frames = ParseCount(a, value());
     } else if (a == "--progress") {
       args.progress_every = static_cast<int>(ParseCount(a, value()));
+    } else if (a == "--load-map") {
+      args.load_map = value();
+      if (args.load_map.empty()) throw InvalidArgument("--load-map: empty path");
+    } else if (a == "--save-map") {
+      args.save_map = value();
+      if (args.save_map.empty()) throw InvalidArgument("--save-map: empty path");
     } else if (a.size() > 1 && a[0] == '-') {
       throw InvalidArgument("unknown option '" + a + "' (try --help)");
     } else {
@@ -277,7 +288,13 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args, const Da
 
   const size_t n = args.max_frames > 0 ? std::min<size_t>(reader.size(), args.max_frames) : reader.size();
   if (n == 0) throw DatasetError("the sequence has no frames");
+  // Map files (docs/map_format.md): an existing --save-map file is refused before the run.
+  if (!args.save_map.empty() && !args.overwrite && PathExists(args.save_map)) {
+    throw FileError(DescribeProblem(args.save_map, "--save-map",
+                                    "exists and is not replaced; pass --overwrite to replace it"));
+  }
   System slam(options);
+  if (!args.load_map.empty()) slam.LoadMap(args.load_map);
   const bool deterministic = args.deterministic || slam.settings().deterministic;
   std::printf("%s: %zu frames (of %zu), %s, descriptor %s, vocabulary %s, deterministic %s\n",
               info.program, n, reader.size(), SensorTypeName(info.sensor),
@@ -317,6 +334,10 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args, const Da
   // The default name was checked before the run; named files may be replaced.
   slam.SaveTrajectory(args.output, format, /*overwrite=*/true);
   if (!args.keyframe_output.empty()) slam.SaveKeyFrameTrajectory(args.keyframe_output, format, true);
+  if (!args.save_map.empty()) {
+    slam.SaveMap(args.save_map, args.overwrite);  // after Shutdown(): an exact snapshot
+    std::printf("  map saved to %s\n", args.save_map.c_str());
+  }
   PrintSummary(info, args, format, s);
   if (!args.summary_output.empty()) {
     WriteFileAtomically(args.summary_output, SummaryJson(info, args, slam, deterministic, format, s));

@@ -59,6 +59,8 @@ struct ExampleArgs {
   bool overwrite = false;                     // --overwrite: the default output may be replaced
   int64_t max_frames = 0;                     // --max-frames (0 = all)
   int progress_every = 100;                   // --progress N (0 = none)
+  std::string load_map;                       // --load-map: start from a saved map ("" = none)
+  std::string save_map;                       // --save-map: save the map at the end ("" = none)
 };
 
 // The --help text of an example (every option documented).

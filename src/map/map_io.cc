@@ -249,6 +249,7 @@ MapFileSummary SaveMapFile(const Map& map, const MapFileContext& context, const 
   summary.next_keyframe_id = map.NextKeyFrameId();
   summary.next_point_id = map.NextMapPointId();
   summary.bytes = bytes.size();
+  summary.camera = context.camera;
   LOG(INFO) << "Saved map " << path << ": " << summary.num_keyframes << " keyframes, "
             << summary.num_map_points << " points, " << summary.bytes << " bytes";
   return summary;

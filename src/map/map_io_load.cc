@@ -492,6 +492,7 @@ MapFileSummary LoadMapFile(const std::string& path, const MapFileContext& contex
   summary.next_keyframe_id = map->NextKeyFrameId();
   summary.next_point_id = map->NextMapPointId();
   summary.bytes = bytes.size();
+  summary.camera = parsed.header.camera;
   LOG(INFO) << "Loaded map " << path << ": " << summary.num_keyframes << " keyframes, "
             << summary.num_map_points << " points";
   return summary;

@@ -3,6 +3,7 @@
 // own thread or inline (deterministic mode).
 #include "dfslam/system/system.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
@@ -17,6 +18,7 @@
 #include "dfslam/io/stereo_rectifier.h"
 #include "dfslam/map/frame.h"
 #include "dfslam/map/map.h"
+#include "dfslam/map/map_io.h"
 #include "dfslam/loop/loop_closing.h"
 #include "dfslam/mapping/local_mapping.h"
 #include "dfslam/match/searches.h"
@@ -389,6 +391,55 @@ void System::SaveTrajectory(const std::string& path, TrajectoryFormat format,
 void System::SaveKeyFrameTrajectory(const std::string& path, TrajectoryFormat format,
                                     bool overwrite) const {
   SaveChecked(path, KeyFrameTrajectory(), format, overwrite);
+}
+
+// ---- Map persistence (issue 7) ----------------------------------------------------------------
+
+namespace {
+
+MapFileContext MapContextOf(const Settings& settings, SensorType sensor, const Camera& camera,
+                            const Vocabulary* vocabulary) {
+  MapFileContext context;
+  context.descriptor = settings.descriptor;
+  context.sensor = sensor;
+  context.camera = camera;
+  context.vocabulary = vocabulary;
+  return context;
+}
+
+}  // namespace
+
+void System::SaveMap(const std::string& path, bool overwrite) const {
+  const Impl& s = *impl_;
+  // No loop correction, global / local BA write-back or tracking step while the map is read.
+  std::lock_guard<std::mutex> lock(s.map->update_mutex());
+  SaveMapFile(*s.map, MapContextOf(s.settings, s.sensor, s.camera, s.vocabulary.get()), path,
+              overwrite);
+}
+
+void System::LoadMap(const std::string& path) {
+  Impl& s = *impl_;
+  s.RequireRunning("LoadMap");
+  if (s.map->NumKeyFrames() > 0 || s.map->NumMapPoints() > 0) {
+    throw InvalidArgument(DescribeProblem(path, "LoadMap",
+                                          "the System already holds a map (call Reset() first)"));
+  }
+  // The map is empty, so local mapping and loop closing have nothing to work on meanwhile.
+  const MapFileSummary summary = LoadMapFile(
+      path, MapContextOf(s.settings, s.sensor, s.camera, s.vocabulary.get()), s.map.get(),
+      s.database.get());
+  if (s.camera.width <= 0) {  // settings without an image size: the map's camera gives it
+    s.camera.width = summary.camera.width;
+    s.camera.height = summary.camera.height;
+  }
+  // Frame indices continue after the loaded keyframes' (the tracker's keyframe spacing uses them).
+  for (const auto& keyframe : s.map->KeyFrames()) {
+    s.next_frame_index = std::max(s.next_frame_index, keyframe->frame_index() + 1);
+  }
+  s.tracker->StartLostOnLoadedMap();
+  s.state.store(s.tracker->state());
+  LOG(INFO) << "System: loaded map " << path << " (" << summary.num_keyframes << " keyframes, "
+            << summary.num_map_points << " points); tracking starts lost (relocalization)";
 }
 
 // ---- Localization-only mode (issue 7) ---------------------------------------------------------

@@ -70,6 +70,7 @@ struct MapFileSummary {
   KeyFrameId next_keyframe_id = 0;
   MapPointId next_point_id = 0;
   size_t bytes = 0;  // file size
+  Camera camera;     // the camera of the run that saved the file (header)
 };
 
 // Writes `map`. Throws FileError if `path` exists and !overwrite (the file is left unchanged),

@@ -127,6 +127,23 @@ class System {
   void SaveKeyFrameTrajectory(const std::string& path, TrajectoryFormat format,
                               bool overwrite = true) const;
 
+  // Map persistence (docs/map_format.md). SaveMap writes the map (live keyframes and points,
+  // covisibility, spanning tree, loop edges, id counters) atomically. Throws FileError when `path`
+  // exists and !overwrite (the file is left unchanged) or on a write failure. After Shutdown() or
+  // in deterministic mode the file is an exact snapshot; while the worker threads run, SaveMap
+  // holds Map::update_mutex() (no loop correction, BA write-back or tracking step meanwhile) and
+  // the file stays self-consistent, but local mapping may cull or add a keyframe during the save.
+  void SaveMap(const std::string& path, bool overwrite = false) const;
+  // Loads a saved map before the first Track* call (or right after Reset()): the keyframe
+  // database is rebuilt from the vocabulary and tracking starts lost, so the next frames
+  // relocalize against the loaded map instead of initialising a new one; new keyframes and
+  // points continue its ids. Combine with ActivateLocalizationMode() to localise only. Throws
+  // FileError (missing, truncated, corrupt), ModelError (other descriptor type or vocabulary)
+  // or SettingsError (other camera or sensor) naming the file and the field (the System then
+  // stays empty and usable), InvalidArgument when the System already holds a map.
+  // Monocular: a loaded map with <= 5 keyframes is reset on the first lost frame, as any map.
+  void LoadMap(const std::string& path);
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

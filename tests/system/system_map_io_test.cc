@@ -1,0 +1,210 @@
+// System map persistence on the rendered tum_handheld prefix (RGB-D, deterministic): a map built
+// on a first pass is saved, loaded into a new System and used again: tracking starts lost,
+// relocalizes against the loaded map within a few frames and then tracks the second pass close
+// to the first pass and to the ground truth; mismatches and misuse are clear errors.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "dfslam/map/map_io.h"
+#include "dfslam/system/system.h"
+#include "dfslam/util/error.h"
+#include "dfslam/util/file.h"
+#include "system_test_support.h"
+#include "testing/test_support.h"
+
+namespace dfslam {
+namespace {
+
+using dfslam::testing::TempDir;
+using system_testing::HandheldSequence;
+using system_testing::OrbVocabularyPath;
+using system_testing::WriteTumSettings;
+
+constexpr int kFrames = 60;  // the rendered prefix the other system tests use (cached)
+
+SystemOptions RgbdOptions(const std::string& settings) {
+  SystemOptions options;
+  options.settings_path = settings;
+  options.vocabulary_path = OrbVocabularyPath();
+  options.sensor = SensorType::kRgbd;
+  options.deterministic = true;
+  return options;
+}
+
+// Camera centre of each returned pose by frame index (nullopt: not tracked).
+using Centres = std::vector<std::optional<Eigen::Vector3d>>;
+
+// Tracks frames [first, last). With `noise`, seeded Gaussian pixel noise (sigma 4 grey levels) is
+// added so a second pass does not see the first pass's exact images.
+Centres Track(System* slam, int first, int last, bool noise = false) {
+  const auto& frames = HandheldSequence(kFrames).frames;
+  Centres centres(kFrames);
+  cv::RNG rng(1234);
+  for (int i = first; i < last; ++i) {
+    cv::Mat image = frames[i].image;
+    if (noise) {
+      cv::Mat n(image.size(), CV_16SC(image.channels()));
+      rng.fill(n, cv::RNG::NORMAL, 0.0, 4.0);
+      cv::Mat noisy;
+      image.convertTo(noisy, CV_16SC(image.channels()));
+      noisy += n;
+      noisy.convertTo(image, frames[i].image.type());  // saturating
+    }
+    const auto pose = slam->TrackRGBD(image, frames[i].depth_tum, frames[i].timestamp);
+    if (pose) centres[i] = pose->Inverse().translation;
+  }
+  return centres;
+}
+
+struct PassErrors {
+  int first_tracked = -1;  // first frame with a pose
+  int tracked = 0;
+  double max_vs_first = 0.0;  // m, camera centre against the first pass, same frame
+  double max_vs_truth = 0.0;  // m, against the ground truth in the map's world (no alignment)
+};
+
+// Ground-truth camera centres in the map's world (the first frame's camera, as the SLAM map).
+Eigen::Vector3d TrueCentreInMap(int i) {
+  const Trajectory& truth = HandheldSequence(kFrames).ground_truth;
+  const Rigid3d map_from_truth = truth[0].world_from_cam.Inverse();
+  return map_from_truth * truth[i].world_from_cam.translation;
+}
+
+PassErrors Compare(const Centres& second, const Centres& first, int start);
+
+class SystemMapIoTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    settings_ = dir_.File("tum.yaml");
+    WriteTumSettings(settings_);
+    map_path_ = dir_.File("room.dfmap");
+    System slam(RgbdOptions(settings_));
+    first_pass_ = Track(&slam, 0, kFrames);
+    slam.Shutdown();
+    first_stats_ = slam.stats();
+    slam.SaveMap(map_path_);
+  }
+
+  TempDir dir_;
+  std::string settings_, map_path_;
+  Centres first_pass_;
+  SystemStats first_stats_;
+};
+
+PassErrors Compare(const Centres& second, const Centres& first, int start) {
+  PassErrors e;
+  for (int i = start; i < kFrames; ++i) {
+    if (!second[i]) continue;
+    if (e.first_tracked < 0) e.first_tracked = i;
+    ++e.tracked;
+    if (first[i]) e.max_vs_first = std::max(e.max_vs_first, (*second[i] - *first[i]).norm());
+    e.max_vs_truth = std::max(e.max_vs_truth, (*second[i] - TrueCentreInMap(i)).norm());
+  }
+  return e;
+}
+
+// The acceptance test: map from pass 1, saved, loaded into a new System in localization-only
+// mode, second (noisy) pass over the same place from frame 10 on.
+TEST_F(SystemMapIoTest, SavedMapLocalisesASecondPass) {
+  ASSERT_GE(first_stats_.frames_tracked, kFrames - 2);
+  System slam(RgbdOptions(settings_));
+  slam.LoadMap(map_path_);
+  slam.ActivateLocalizationMode();
+  constexpr int kStart = 10;
+  const Centres second = Track(&slam, kStart, kFrames, /*noise=*/true);
+  const PassErrors e = Compare(second, first_pass_, kStart);
+  std::printf("localise: map %d keyframes / %d points; relocalized at frame %d (start %d), "
+              "%d / %d tracked, max %.1f mm from pass 1, %.1f mm from truth\n",
+              first_stats_.num_keyframes, first_stats_.num_map_points, e.first_tracked, kStart,
+              e.tracked, kFrames - kStart, 1000 * e.max_vs_first, 1000 * e.max_vs_truth);
+  ASSERT_GE(e.first_tracked, kStart);
+  EXPECT_LE(e.first_tracked, kStart + 3);
+  EXPECT_GE(e.tracked, kFrames - kStart - 4);
+  EXPECT_LT(e.max_vs_first, 0.02);
+  EXPECT_LT(e.max_vs_truth, 0.03);
+  slam.Shutdown();
+  // Localization only: the loaded map is unchanged in size.
+  EXPECT_EQ(slam.stats().num_keyframes, first_stats_.num_keyframes);
+  EXPECT_EQ(slam.stats().num_map_points, first_stats_.num_map_points);
+}
+
+TEST_F(SystemMapIoTest, LoadedMapRelocalizesAndMapsOn) {
+  ASSERT_GE(first_stats_.frames_tracked, kFrames - 2);
+  System slam(RgbdOptions(settings_));
+  slam.LoadMap(map_path_);
+  EXPECT_EQ(slam.state(), TrackingState::kLost);
+  EXPECT_EQ(slam.stats().num_keyframes, first_stats_.num_keyframes);
+  EXPECT_EQ(slam.stats().num_map_points, first_stats_.num_map_points);
+  // Frames of the same place, from the middle of the first pass on: relocalized at the first
+  // frame or within a few, then tracked, close to the first pass and to the ground truth.
+  constexpr int kStart = 25;
+  const Centres second = Track(&slam, kStart, kFrames, /*noise=*/true);
+  const PassErrors e = Compare(second, first_pass_, kStart);
+  std::printf("continue: relocalized at frame %d (start %d), %d / %d tracked, max %.1f mm from "
+              "pass 1, %.1f mm from truth\n",
+              e.first_tracked, kStart, e.tracked, kFrames - kStart, 1000 * e.max_vs_first,
+              1000 * e.max_vs_truth);
+  ASSERT_GE(e.first_tracked, kStart);
+  EXPECT_LE(e.first_tracked, kStart + 3);
+  EXPECT_GE(e.tracked, kFrames - kStart - 4);
+  EXPECT_LT(e.max_vs_first, 0.03);
+  EXPECT_LT(e.max_vs_truth, 0.05);
+  slam.Shutdown();
+  // Mapping went on from the loaded map (not a new one): it kept the loaded keyframes' poses.
+  const SystemStats stats = slam.stats();
+  std::printf("continue: %d -> %d keyframes, %d -> %d points\n", first_stats_.num_keyframes,
+              stats.num_keyframes, first_stats_.num_map_points, stats.num_map_points);
+  EXPECT_GE(stats.num_keyframes, first_stats_.num_keyframes - 2);
+  EXPECT_GE(stats.num_map_points, first_stats_.num_map_points / 2);
+  EXPECT_EQ(stats.num_resets, 0);
+}
+
+TEST_F(SystemMapIoTest, MismatchesAndMisuseAreClearErrors) {
+  // Saving never replaces an existing file unless asked.
+  {
+    System slam(RgbdOptions(settings_));
+    const std::string before = ReadFileToString(map_path_);
+    EXPECT_THROW(slam.SaveMap(map_path_), FileError);
+    EXPECT_TRUE(ReadFileToString(map_path_) == before);
+    slam.LoadMap(map_path_);
+    // A System with a map refuses a second load.
+    EXPECT_THROW(slam.LoadMap(map_path_), InvalidArgument);
+    // Saving the loaded map (overwrite) gives the same file.
+    slam.SaveMap(map_path_, /*overwrite=*/true);
+    EXPECT_TRUE(ReadFileToString(map_path_) == before);
+  }
+  // Another camera (fx) is a SettingsError naming the file and the field; the System stays
+  // usable and empty.
+  const std::string other = dir_.File("other.yaml");
+  std::string text = ReadFileToString(settings_);
+  const size_t at = text.find("Camera.fx:");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, text.find('\n', at) - at, "Camera.fx: 600.0");
+  dfslam::testing::WriteTextFile(other, text);
+  System slam(RgbdOptions(other));
+  try {
+    slam.LoadMap(map_path_);
+    ADD_FAILURE() << "loaded";
+  } catch (const SettingsError& e) {
+    EXPECT_NE(std::string(e.what()).find(map_path_), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("camera fx"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(slam.stats().num_keyframes, 0);
+  // A truncated file is a FileError.
+  const std::string bytes = ReadFileToString(map_path_);
+  const std::string cut = dir_.File("cut.dfmap");
+  dfslam::testing::WriteTextFile(cut, bytes.substr(0, bytes.size() / 2));
+  System fresh(RgbdOptions(settings_));
+  EXPECT_THROW(fresh.LoadMap(cut), FileError);
+  EXPECT_THROW(fresh.LoadMap(dir_.File("missing.dfmap")), FileError);
+}
+
+}  // namespace
+}  // namespace dfslam
