@@ -151,12 +151,13 @@ std::string SummaryJson(const ExampleInfo& info, const ExampleArgs& args, const 
     << "  \"deterministic\": " << (deterministic ? "true" : "false") << ",\n"
     << "  \"frames\": " << s.frames << ",\n  \"frames_tracked\": " << s.frames_tracked << ",\n"
     << "  \"frames_lost\": " << s.frames_lost << ",\n"
-    << "  \"tracked_ratio\": " << (s.frames > 0 ? double(s.frames_tracked) / s.frames : 0.0) << ",\n"
+    << "  \"tracked_ratio\": " << (s.frames > 0 ? double(s.frames_tracked) / s.frames : 0.0)
+    << ",\n"
     << "  \"init_frame\": " << s.init_frame << ",\n  \"keyframes\": " << s.keyframes << ",\n"
     << "  \"map_points\": " << s.map_points << ",\n  \"resets\": " << s.resets << ",\n"
     << "  \"trajectory_poses\": " << s.trajectory_poses << ",\n"
-    << "  \"tracking_ms\": {\"median\": " << s.tracking_ms_median << ", \"mean\": " << s.tracking_ms_mean
-    << ", \"max\": " << s.tracking_ms_max << "},\n"
+    << "  \"tracking_ms\": {\"median\": " << s.tracking_ms_median
+    << ", \"mean\": " << s.tracking_ms_mean << ", \"max\": " << s.tracking_ms_max << "},\n"
     << "  \"extraction_ms\": {\"median\": " << s.extraction_ms_median
     << ", \"mean\": " << s.extraction_ms_mean << "},\n"
     << "  \"total_seconds\": " << s.total_seconds << ",\n"
@@ -172,14 +173,17 @@ void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFo
               s.frames_tracked, s.frames > 0 ? 100.0 * s.frames_tracked / s.frames : 0.0,
               s.frames_lost, s.init_frame, s.resets);
   std::printf("  keyframes %d, map points %d\n", s.keyframes, s.map_points);
-  std::printf("  tracking time per frame [ms]: median %.2f, mean %.2f, max %.2f (feature extraction: median %.2f)\n",
-              s.tracking_ms_median, s.tracking_ms_mean, s.tracking_ms_max, s.extraction_ms_median);
+  std::printf(
+      "  tracking time per frame [ms]: median %.2f, mean %.2f, max %.2f (feature extraction: "
+      "median %.2f)\n",
+      s.tracking_ms_median, s.tracking_ms_mean, s.tracking_ms_max, s.extraction_ms_median);
   std::printf("  frame loop %.1f s (image reading included)\n", s.total_seconds);
   std::printf("  trajectory: %d poses, %s format, written to %s\n", s.trajectory_poses,
               TrajectoryFormatName(format), args.output.c_str());
   if (format == TrajectoryFormat::kKitti && s.trajectory_poses < s.frames) {
-    std::printf("  NOTE: %d frames have no pose; the KITTI file cannot say which (use --format tum)\n",
-                s.frames - s.trajectory_poses);
+    std::printf(
+        "  NOTE: %d frames have no pose; the KITTI file cannot say which (use --format tum)\n",
+        s.frames - s.trajectory_poses);
   }
 }
 
@@ -223,7 +227,8 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
     } else if (a == "--descriptor") {
       const std::string v = value();
       args.descriptor = ParseDescriptorType(v);
-      if (!args.descriptor) throw InvalidArgument("--descriptor: expected orb or tfeat, got '" + v + "'");
+      if (!args.descriptor)
+        throw InvalidArgument("--descriptor: expected orb or tfeat, got '" + v + "'");
     } else if (a == "--model") {
       args.model = value();
     } else if (a == "--deterministic") {
@@ -239,7 +244,8 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
     } else if (a == "--format") {
       const std::string v = value();
       args.format = ParseTrajectoryFormat(v);
-      if (!args.format) throw InvalidArgument("--format: expected tum, euroc or kitti, got '" + v + "'");
+      if (!args.format)
+        throw InvalidArgument("--format: expected tum, euroc or kitti, got '" + v + "'");
     } else if (a == "--keyframes") {
       args.keyframe_output = value();
     } else if (a == "--summary") {
@@ -273,7 +279,8 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
   return args;
 }
 
-RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args, const DatasetReader& reader) {
+RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
+                      const DatasetReader& reader) {
   CheckOutputs(info, args);
   const TrajectoryFormat format = args.format.value_or(info.default_format);
   SystemOptions options;
@@ -286,7 +293,8 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args, const Da
   std::string why;
   if (!options.Check(&why)) throw InvalidArgument(why);
 
-  const size_t n = args.max_frames > 0 ? std::min<size_t>(reader.size(), args.max_frames) : reader.size();
+  const size_t n =
+      args.max_frames > 0 ? std::min<size_t>(reader.size(), args.max_frames) : reader.size();
   if (n == 0) throw DatasetError("the sequence has no frames");
   // Map files (docs/map_format.md): an existing --save-map file is refused before the run.
   if (!args.save_map.empty() && !args.overwrite && PathExists(args.save_map)) {
@@ -298,7 +306,8 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args, const Da
   const bool deterministic = args.deterministic || slam.settings().deterministic;
   std::printf("%s: %zu frames (of %zu), %s, descriptor %s, vocabulary %s, deterministic %s\n",
               info.program, n, reader.size(), SensorTypeName(info.sensor),
-              DescriptorTypeName(slam.descriptor_type()), args.vocabulary.c_str(), YesNo(deterministic));
+              DescriptorTypeName(slam.descriptor_type()), args.vocabulary.c_str(),
+              YesNo(deterministic));
   std::fflush(stdout);
 
   RunSummary s;
@@ -309,7 +318,9 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args, const Da
     if (s.init_frame < 0 && slam.state() == TrackingState::kOk) s.init_frame = static_cast<int>(i);
     if (args.progress_every > 0 && ((i + 1) % args.progress_every == 0 || i + 1 == n)) {
       const SystemStats st = slam.stats();
-      std::fprintf(stderr, "  frame %zu / %zu: %s, tracked %d, lost %d, keyframes %d, map points %d, median %.1f ms\n",
+      std::fprintf(stderr,
+                   "  frame %zu / %zu: %s, tracked %d, lost %d, keyframes %d, map points %d, "
+                   "median %.1f ms\n",
                    i + 1, n, TrackingStateName(slam.state()), st.frames_tracked, st.frames_lost,
                    st.num_keyframes, st.num_map_points, st.tracking_ms.median);
     }
@@ -333,14 +344,16 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args, const Da
 
   // The default name was checked before the run; named files may be replaced.
   slam.SaveTrajectory(args.output, format, /*overwrite=*/true);
-  if (!args.keyframe_output.empty()) slam.SaveKeyFrameTrajectory(args.keyframe_output, format, true);
+  if (!args.keyframe_output.empty())
+    slam.SaveKeyFrameTrajectory(args.keyframe_output, format, true);
   if (!args.save_map.empty()) {
     slam.SaveMap(args.save_map, args.overwrite);  // after Shutdown(): an exact snapshot
     std::printf("  map saved to %s\n", args.save_map.c_str());
   }
   PrintSummary(info, args, format, s);
   if (!args.summary_output.empty()) {
-    WriteFileAtomically(args.summary_output, SummaryJson(info, args, slam, deterministic, format, s));
+    WriteFileAtomically(args.summary_output,
+                        SummaryJson(info, args, slam, deterministic, format, s));
     std::printf("  summary written to %s\n", args.summary_output.c_str());
   }
   return s;
@@ -382,8 +395,9 @@ TimesFileReader::TimesFileReader(const std::string& left_folder, const std::stri
     errno = 0;
     const long long ns = std::strtoll(token.c_str(), &end, 10);
     if (*end != '\0' || errno != 0 || ns < 0) {
-      throw DatasetError(DescribeProblem(times_file, "line " + std::to_string(line_number),
-                                         "expected one integer nanosecond timestamp, got '" + token + "'"));
+      throw DatasetError(
+          DescribeProblem(times_file, "line " + std::to_string(line_number),
+                          "expected one integer nanosecond timestamp, got '" + token + "'"));
     }
     if (!timestamps_ns_.empty() && ns <= timestamps_ns_.back()) {
       throw DatasetError(DescribeProblem(times_file, "line " + std::to_string(line_number),

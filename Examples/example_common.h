@@ -8,7 +8,8 @@
 //
 //   int main(int argc, char** argv) {
 //     return dfslam::examples::ExampleMain(kInfo, argc, argv, [](const ExampleArgs& args) {
-//       return std::make_unique<dfslam::TumReader>(dfslam::TumReader::Monocular(args.positional[2]));
+//       return
+//       std::make_unique<dfslam::TumReader>(dfslam::TumReader::Monocular(args.positional[2]));
 //     });
 //   }
 //
@@ -32,10 +33,10 @@ namespace dfslam::examples {
 
 // What one example binary is. Static tables, one per binary.
 struct ExampleInfo {
-  const char* program = "";      // binary name, prefix of every message
+  const char* program = "";  // binary name, prefix of every message
   SensorType sensor = SensorType::kMonocular;
-  const char* synopsis = "";     // positional part of the usage line, e.g. "VOCAB SETTINGS SEQUENCE"
-  const char* description = "";  // one paragraph: what the example runs on
+  const char* synopsis = "";  // positional part of the usage line, e.g. "VOCAB SETTINGS SEQUENCE"
+  const char* description = "";      // one paragraph: what the example runs on
   const char* positional_help = "";  // one line per positional argument (VOCAB, SETTINGS included)
   // Accepted numbers of positional arguments (VOCAB and SETTINGS included), e.g. {3} or {3, 4}.
   std::vector<size_t> positional_counts;
@@ -45,22 +46,22 @@ struct ExampleInfo {
 
 // The parsed command line.
 struct ExampleArgs {
-  std::vector<std::string> positional;        // all positional arguments, VOCAB first
-  std::string vocabulary;                     // positional[0]
-  std::string settings;                       // positional[1]
-  std::optional<DescriptorType> descriptor;   // --descriptor (overrides Descriptor.type)
-  std::string model;                          // --model (overrides Descriptor.model; "" = keep)
-  bool deterministic = false;                 // --deterministic (else System.deterministic decides)
-  std::string output;                         // --output, or the default name
-  bool output_named = false;                  // --output was given
-  std::optional<TrajectoryFormat> format;     // --format (else the dataset's format)
-  std::string keyframe_output;                // --keyframes ("" = not written)
-  std::string summary_output;                 // --summary JSON ("" = not written)
-  bool overwrite = false;                     // --overwrite: the default output may be replaced
-  int64_t max_frames = 0;                     // --max-frames (0 = all)
-  int progress_every = 100;                   // --progress N (0 = none)
-  std::string load_map;                       // --load-map: start from a saved map ("" = none)
-  std::string save_map;                       // --save-map: save the map at the end ("" = none)
+  std::vector<std::string> positional;       // all positional arguments, VOCAB first
+  std::string vocabulary;                    // positional[0]
+  std::string settings;                      // positional[1]
+  std::optional<DescriptorType> descriptor;  // --descriptor (overrides Descriptor.type)
+  std::string model;                         // --model (overrides Descriptor.model; "" = keep)
+  bool deterministic = false;                // --deterministic (else System.deterministic decides)
+  std::string output;                        // --output, or the default name
+  bool output_named = false;                 // --output was given
+  std::optional<TrajectoryFormat> format;    // --format (else the dataset's format)
+  std::string keyframe_output;               // --keyframes ("" = not written)
+  std::string summary_output;                // --summary JSON ("" = not written)
+  bool overwrite = false;                    // --overwrite: the default output may be replaced
+  int64_t max_frames = 0;                    // --max-frames (0 = all)
+  int progress_every = 100;                  // --progress N (0 = none)
+  std::string load_map;                      // --load-map: start from a saved map ("" = none)
+  std::string save_map;                      // --save-map: save the map at the end ("" = none)
 };
 
 // The --help text of an example (every option documented).
@@ -90,7 +91,8 @@ struct RunSummary {
 // Runs the System of `args` over the frames of `reader` (up to --max-frames), prints progress
 // every --progress frames and the summary at the end, writes the trajectory (and the keyframe
 // trajectory / summary JSON when asked). Throws dfslam::Error subclasses.
-RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args, const DatasetReader& reader);
+RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
+                      const DatasetReader& reader);
 
 // Opens the dataset of an example from its parsed arguments.
 using ReaderFactory = std::function<std::unique_ptr<DatasetReader>(const ExampleArgs&)>;

@@ -29,9 +29,11 @@ const dfslam::examples::ExampleInfo kInfo = {
 
 int main(int argc, char** argv) {
   return dfslam::examples::ExampleMain(
-      kInfo, argc, argv, [](const dfslam::examples::ExampleArgs& args) -> std::unique_ptr<dfslam::DatasetReader> {
+      kInfo, argc, argv,
+      [](const dfslam::examples::ExampleArgs& args) -> std::unique_ptr<dfslam::DatasetReader> {
         if (args.positional.size() == 4) {
-          return std::make_unique<dfslam::examples::TimesFileReader>(args.positional[2], "", args.positional[3]);
+          return std::make_unique<dfslam::examples::TimesFileReader>(args.positional[2], "",
+                                                                     args.positional[3]);
         }
         return std::make_unique<dfslam::EurocReader>(args.positional[2], /*stereo=*/false);
       });

@@ -13,7 +13,8 @@ const dfslam::examples::ExampleInfo kInfo = {
     "Monocular SLAM (dfslam::System) on the left grey images of a KITTI odometry sequence. The\n"
     "trajectory has an arbitrary scale: evaluate with Sim3 alignment.\n",
     "  VOCAB      bag-of-words vocabulary of the descriptor used (Vocabulary/orb.dfvoc)\n"
-    "  SETTINGS   settings YAML (Examples/Monocular/KITTI00-02.yaml, KITTI03.yaml, KITTI04-12.yaml)\n"
+    "  SETTINGS   settings YAML (Examples/Monocular/KITTI00-02.yaml, KITTI03.yaml, "
+    "KITTI04-12.yaml)\n"
     "  SEQUENCE   sequences/XX folder holding times.txt and image_0/\n",
     {3},
     dfslam::TrajectoryFormat::kKitti,
@@ -23,7 +24,8 @@ const dfslam::examples::ExampleInfo kInfo = {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return dfslam::examples::ExampleMain(kInfo, argc, argv, [](const dfslam::examples::ExampleArgs& args) {
-    return std::make_unique<dfslam::KittiReader>(args.positional[2], /*stereo=*/false);
-  });
+  return dfslam::examples::ExampleMain(
+      kInfo, argc, argv, [](const dfslam::examples::ExampleArgs& args) {
+        return std::make_unique<dfslam::KittiReader>(args.positional[2], /*stereo=*/false);
+      });
 }

@@ -27,8 +27,10 @@ const dfslam::examples::ExampleInfo kInfo = {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return dfslam::examples::ExampleMain(kInfo, argc, argv, [](const dfslam::examples::ExampleArgs& args) {
-    const std::string associations = args.positional.size() > 3 ? args.positional[3] : "";
-    return std::make_unique<dfslam::TumReader>(dfslam::TumReader::Rgbd(args.positional[2], associations));
-  });
+  return dfslam::examples::ExampleMain(
+      kInfo, argc, argv, [](const dfslam::examples::ExampleArgs& args) {
+        const std::string associations = args.positional.size() > 3 ? args.positional[3] : "";
+        return std::make_unique<dfslam::TumReader>(
+            dfslam::TumReader::Rgbd(args.positional[2], associations));
+      });
 }

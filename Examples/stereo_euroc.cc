@@ -12,7 +12,8 @@ const dfslam::examples::ExampleInfo kInfo = {
     "stereo_euroc",
     dfslam::SensorType::kStereo,
     "VOCAB SETTINGS (LEFT_FOLDER RIGHT_FOLDER TIMES_FILE | MAV0)",
-    "Stereo SLAM (dfslam::System) on the cam0 / cam1 pairs of a EuRoC MAV sequence. Raw images are\n"
+    "Stereo SLAM (dfslam::System) on the cam0 / cam1 pairs of a EuRoC MAV sequence. Raw images "
+    "are\n"
     "rectified with the LEFT.* / RIGHT.* block of SETTINGS (Examples/Stereo/EuRoC.yaml); without\n"
     "that block the pairs must already be rectified (rendered sequences). The trajectory is\n"
     "metric: evaluate with SE3 alignment.\n",
@@ -34,10 +35,11 @@ const dfslam::examples::ExampleInfo kInfo = {
 
 int main(int argc, char** argv) {
   return dfslam::examples::ExampleMain(
-      kInfo, argc, argv, [](const dfslam::examples::ExampleArgs& args) -> std::unique_ptr<dfslam::DatasetReader> {
+      kInfo, argc, argv,
+      [](const dfslam::examples::ExampleArgs& args) -> std::unique_ptr<dfslam::DatasetReader> {
         if (args.positional.size() == 5) {
-          return std::make_unique<dfslam::examples::TimesFileReader>(args.positional[2], args.positional[3],
-                                                                     args.positional[4]);
+          return std::make_unique<dfslam::examples::TimesFileReader>(
+              args.positional[2], args.positional[3], args.positional[4]);
         }
         return std::make_unique<dfslam::EurocReader>(args.positional[2], /*stereo=*/true);
       });

@@ -23,7 +23,8 @@ const dfslam::examples::ExampleInfo kInfo = {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return dfslam::examples::ExampleMain(kInfo, argc, argv, [](const dfslam::examples::ExampleArgs& args) {
-    return std::make_unique<dfslam::KittiReader>(args.positional[2], /*stereo=*/true);
-  });
+  return dfslam::examples::ExampleMain(
+      kInfo, argc, argv, [](const dfslam::examples::ExampleArgs& args) {
+        return std::make_unique<dfslam::KittiReader>(args.positional[2], /*stereo=*/true);
+      });
 }

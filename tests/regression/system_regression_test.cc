@@ -9,6 +9,8 @@
 // reproduced with the rgbd_tum example (docs/benchmarks.md "Regression test").
 //
 // The TFeat part needs Vocabulary/tfeat.dfvoc; without it that part is skipped with a message.
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -18,12 +20,10 @@
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-
 #include "dfslam/eval/ate.h"
-#include "dfslam/system/system.h"
 #include "dfslam/synth/sequence.h"
 #include "dfslam/synth/writer.h"
+#include "dfslam/system/system.h"
 #include "dfslam/util/timer.h"
 #include "dfslam/util/types.h"
 #include "testing/test_support.h"
@@ -65,7 +65,9 @@ std::map<std::string, BaselineEntry> ReadBaseline() {
       ADD_FAILURE() << BaselinePath() << ": malformed line '" << line << "'";
       continue;
     }
-    entries[sequence + " " + descriptor] = e;
+    sequence += ' ';
+    sequence += descriptor;
+    entries[sequence] = e;
   }
   return entries;
 }
@@ -122,7 +124,8 @@ RunResult RunRgbd(const RenderedSequence& sequence, DescriptorType descriptor) {
   RunResult result;
   for (const synth::SyntheticFrame& frame : sequence.frames()) {
     slam.TrackRGBD(frame.image, frame.depth_tum, frame.timestamp);
-    if (result.init_frame < 0 && slam.state() == TrackingState::kOk) result.init_frame = frame.index;
+    if (result.init_frame < 0 && slam.state() == TrackingState::kOk)
+      result.init_frame = frame.index;
   }
   slam.Shutdown();
   const SystemStats stats = slam.stats();
@@ -132,11 +135,13 @@ RunResult RunRgbd(const RenderedSequence& sequence, DescriptorType descriptor) {
   result.median_ms = stats.tracking_ms.median;
   eval::AteOptions ate_options;
   ate_options.alignment = eval::AlignmentType::kSE3;
-  result.ate = eval::ComputeAte(sequence.ground_truth(), slam.FrameTrajectory(), ate_options).errors.rmse;
+  result.ate =
+      eval::ComputeAte(sequence.ground_truth(), slam.FrameTrajectory(), ate_options).errors.rmse;
   // One parseable line per run: how tests/regression/baseline.txt was measured.
-  std::printf("REGRESSION %s %s frames %d ate %.6f tracked %d init %d keyframes %d median_ms %.1f\n",
-              sequence.name().c_str(), DescriptorTypeName(descriptor), result.frames, result.ate,
-              result.tracked, result.init_frame, result.keyframes, result.median_ms);
+  std::printf(
+      "REGRESSION %s %s frames %d ate %.6f tracked %d init %d keyframes %d median_ms %.1f\n",
+      sequence.name().c_str(), DescriptorTypeName(descriptor), result.frames, result.ate,
+      result.tracked, result.init_frame, result.keyframes, result.median_ms);
   std::fflush(stdout);
   return result;
 }
@@ -154,15 +159,15 @@ RunResult RunAndCheck(const RenderedSequence& sequence, DescriptorType descripto
   EXPECT_LE(r.init_frame, kMaxInitFrame) << key << ": initialised late";
   const auto it = baseline.find(key);
   if (it == baseline.end()) {
-    ADD_FAILURE() << key << ": no entry in " << BaselinePath() << " (measured ATE "
-                  << r.ate << " m over " << n << " frames)";
+    ADD_FAILURE() << key << ": no entry in " << BaselinePath() << " (measured ATE " << r.ate
+                  << " m over " << n << " frames)";
     return r;
   }
   *entry_out = it->second;
   EXPECT_EQ(it->second.frames, n) << key << ": the baseline was measured on another frame count";
   EXPECT_LE(r.ate, it->second.ate + it->second.tolerance)
-      << key << ": ATE " << r.ate << " m exceeds the baseline " << it->second.ate << " m + tolerance "
-      << it->second.tolerance << " m (" << BaselinePath() << ")";
+      << key << ": ATE " << r.ate << " m exceeds the baseline " << it->second.ate
+      << " m + tolerance " << it->second.tolerance << " m (" << BaselinePath() << ")";
   if (r.ate < it->second.ate - it->second.tolerance) {
     std::printf("NOTE: %s: ATE %.6f m is well below the baseline %.6f m; consider updating %s\n",
                 key.c_str(), r.ate, it->second.ate, BaselinePath().c_str());
@@ -174,12 +179,14 @@ void RunSequence(const std::string& name, int frames, bool compare_tfeat_to_orb)
   const std::map<std::string, BaselineEntry> baseline = ReadBaseline();
   Timer render_timer;
   const RenderedSequence sequence(name, frames);
-  std::printf("rendered %s (%d frames) in %.1f s\n", name.c_str(), frames, render_timer.ElapsedSeconds());
+  std::printf("rendered %s (%d frames) in %.1f s\n", name.c_str(), frames,
+              render_timer.ElapsedSeconds());
 
   BaselineEntry orb_entry, tfeat_entry;
   const RunResult orb = RunAndCheck(sequence, DescriptorType::kOrb, baseline, &orb_entry);
   if (!FileExists(VocabularyPath(DescriptorType::kTFeat))) {
-    GTEST_SKIP() << "ORB part checked; TFeat part skipped: " << VocabularyPath(DescriptorType::kTFeat)
+    GTEST_SKIP() << "ORB part checked; TFeat part skipped: "
+                 << VocabularyPath(DescriptorType::kTFeat)
                  << " does not exist yet (the TFeat vocabulary is trained separately)";
   }
   const RunResult tfeat = RunAndCheck(sequence, DescriptorType::kTFeat, baseline, &tfeat_entry);
