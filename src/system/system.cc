@@ -449,7 +449,12 @@ void System::ActivateLocalizationMode() {
   s.RequireRunning("ActivateLocalizationMode");
   if (s.localization_mode.load()) return;
   // ORB-SLAM2: local mapping stops first (it may be inside a keyframe), then the tracker
-  // switches; in deterministic mode the stop takes effect at once.
+  // switches; in deterministic mode the stop takes effect at once. Unlike ORB-SLAM2 the queued
+  // keyframes are processed first (a stop, and the Release after it, would drop them although
+  // they are already in the database and may be the tracker's reference).
+  while (s.mapper->KeyFramesInQueue() > 0 && !s.mapper->IsStopped()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
   s.mapper->RequestStop();
   while (!s.mapper->IsStopped()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   s.tracker->SetLocalizationMode(true);

@@ -30,7 +30,8 @@ void AddFirstNew(const std::vector<std::shared_ptr<KeyFrame>>& candidates,
 
 }  // namespace
 
-LocalMap BuildLocalMap(const TrackingStepOptions& options, Frame* frame) {
+LocalMap BuildLocalMap(const TrackingStepOptions& options, Frame* frame,
+                       const TemporaryPoints* temporaries) {
   CHECK(frame != nullptr);
   // Keyframes observing the frame's points, with the number of points each shares.
   std::map<KeyFrameId, std::pair<std::shared_ptr<KeyFrame>, int>> counter;
@@ -41,6 +42,7 @@ LocalMap BuildLocalMap(const TrackingStepOptions& options, Frame* frame) {
       frame->ClearMapPoint(i);
       continue;
     }
+    if (temporaries != nullptr && temporaries->count(point.get()) > 0) continue;
     for (const Observation& observation : point->Observations()) {
       auto& entry = counter[observation.keyframe->id()];
       entry.first = observation.keyframe;
@@ -119,7 +121,7 @@ LocalMapResult TrackLocalMap(const TrackerOptions& options, int min_inliers,
                              double radius_factor) {
   CHECK(frame != nullptr);
   LocalMapResult result;
-  result.local_map = BuildLocalMap(options.steps, frame);
+  result.local_map = BuildLocalMap(options.steps, frame, &temporaries);
   result.new_matches = SearchLocalPoints(options, result.local_map, skip, frame, radius_factor);
   OptimizeFramePose(options.pose, frame);
   for (int i = 0; i < frame->size(); ++i) {

@@ -30,8 +30,11 @@ struct LocalMap {
 };
 
 // ORB-SLAM2 UpdateLocalKeyFrames + UpdateLocalPoints. Associations of `frame` to bad points are
-// cleared on the way (as ORB-SLAM2).
-LocalMap BuildLocalMap(const TrackingStepOptions& options, Frame* frame);
+// cleared on the way (as ORB-SLAM2). Points in `temporaries` (optional) are ignored: their
+// observer is a scratch keyframe outside the map (ORB-SLAM2's temporary points have no
+// observations at all).
+LocalMap BuildLocalMap(const TrackingStepOptions& options, Frame* frame,
+                       const TemporaryPoints* temporaries = nullptr);
 
 // ORB-SLAM2 SearchLocalPoints: the frame's own points count as visible; the other local points
 // (minus `skip`, the points discarded as outliers earlier in this frame) that project into the

@@ -190,6 +190,47 @@ TEST_P(KidnapTest, RelocalizesAfterAJumpBackAndLocalizesWithoutMapping) {
   slam->Shutdown();
 }
 
+// Threaded mode: activation waits for the local-mapping thread to stop (no deadlock), the map
+// does not grow while localizing, and mapping resumes after deactivation.
+TEST(KidnapThreadedTest, LocalizationModeStopsAndReleasesTheMappingThread) {
+  const LoopPrefix& prefix = Prefix();
+  TempDir dir;
+  const std::string settings = dir.File("settings.yaml");
+  system_testing::WriteTumSettings(settings);
+  SystemOptions options;
+  options.settings_path = settings;
+  options.vocabulary_path = SourceDir() + "/Vocabulary/orb.dfvoc";
+  options.sensor = SensorType::kRgbd;
+  options.deterministic = false;
+  System slam(options);
+  double t = 0.0;
+  for (int i = 0; i < 20; ++i) {
+    t += 1.0 / 30.0;
+    slam.TrackRGBD(prefix.frames[i].image, prefix.frames[i].depth_tum, t);
+  }
+  slam.ActivateLocalizationMode();
+  slam.ActivateLocalizationMode();  // idempotent
+  const SystemStats on = slam.stats();
+  int tracked = 0;
+  for (int i = 19; i >= 0; i -= 2) {
+    t += 1.0 / 30.0;
+    tracked += slam.TrackRGBD(prefix.frames[i].image, prefix.frames[i].depth_tum, t) ? 1 : 0;
+  }
+  const SystemStats localized = slam.stats();
+  EXPECT_EQ(tracked, 10);
+  EXPECT_EQ(localized.num_keyframes, on.num_keyframes);
+  EXPECT_EQ(localized.num_map_points, on.num_map_points);
+  slam.DeactivateLocalizationMode();
+  EXPECT_FALSE(slam.localization_mode());
+  for (int i = 20; i < kMappedFrames; ++i) {
+    t += 1.0 / 30.0;
+    slam.TrackRGBD(prefix.frames[i].image, prefix.frames[i].depth_tum, t);
+  }
+  slam.Shutdown();
+  EXPECT_GT(slam.stats().num_keyframes, on.num_keyframes);
+  EXPECT_GE(slam.stats().frames_tracked, 55);
+}
+
 INSTANTIATE_TEST_SUITE_P(Descriptors, KidnapTest,
                          ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),
                          [](const auto& info) {
