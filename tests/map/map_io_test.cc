@@ -29,27 +29,45 @@ constexpr int kKeyFrames = 7;
 constexpr int kKeypoints = 300;
 constexpr int kPoints = 220;
 
-std::unique_ptr<Vocabulary> TrainVocabulary(uint32_t seed) {
+// RandomFeatures with TFeat descriptors (random unit 128-D floats) instead of ORB ones.
+Features WithType(Features f, DescriptorType type, uint32_t seed) {
+  if (type == DescriptorType::kOrb) return f;
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  cv::Mat data(static_cast<int>(f.keypoints.size()), kTFeatDescriptorDims, CV_32FC1);
+  for (int r = 0; r < data.rows; ++r) {
+    for (int c = 0; c < data.cols; ++c) data.at<float>(r, c) = normal(rng);
+    cv::normalize(data.row(r), data.row(r));
+  }
+  f.descriptors.type = DescriptorType::kTFeat;
+  f.descriptors.data = data;
+  return f;
+}
+
+std::unique_ptr<Vocabulary> TrainVocabulary(uint32_t seed,
+                                            DescriptorType type = DescriptorType::kOrb) {
   std::vector<Descriptors> images;
-  for (int i = 0; i < 12; ++i) images.push_back(RandomFeatures(200, seed + i).descriptors);
+  for (int i = 0; i < 12; ++i) {
+    images.push_back(WithType(RandomFeatures(200, seed + i), type, seed + i).descriptors);
+  }
   VocabularyTrainingOptions options;
   options.branching = 6;
   options.depth = 3;
   options.seed = seed;
   options.num_threads = 1;
-  return Vocabulary::Train(DescriptorType::kOrb, images, options);
+  return Vocabulary::Train(type, images, options);
 }
 
 // Stereo-like keyframes (a third of the keypoints without depth) on a distorted camera, points
 // seen by random subsets, connections and spanning tree from UpdateConnections, a loop edge, and
 // one culled keyframe (so the file must hold only live objects).
-void BuildMap(Map* map) {
+void BuildMap(Map* map, DescriptorType type = DescriptorType::kOrb) {
   const Camera camera = TestCamera(/*distorted=*/true);
   std::mt19937 rng(17);
   std::uniform_real_distribution<double> depth(0.5, 6.0);
   std::vector<std::shared_ptr<KeyFrame>> keyframes;
   for (int k = 0; k < kKeyFrames; ++k) {
-    const Features features = RandomFeatures(kKeypoints, 100 + k);
+    const Features features = WithType(RandomFeatures(kKeypoints, 100 + k), type, 100 + k);
     std::vector<double> right_x(kKeypoints), depths(kKeypoints);
     for (int i = 0; i < kKeypoints; ++i) {
       depths[i] = i % 3 == 0 ? -1.0 : depth(rng);
@@ -329,6 +347,38 @@ TEST_F(MapIoTest, RoundTripRestoresEverything) {
   frame.SetPose(Rigid3d());
   EXPECT_EQ(loaded.NewKeyFrame(frame)->id(), map_->NextKeyFrameId());
   EXPECT_EQ(loaded.NewMapPoint(Eigen::Vector3d::Zero(), kf0)->id(), map_->NextMapPointId() + 0);
+}
+
+TEST(MapIoTFeatTest, FloatDescriptorsRoundTrip) {
+  const std::unique_ptr<Vocabulary> vocabulary = TrainVocabulary(7, DescriptorType::kTFeat);
+  Map map;
+  BuildMap(&map, DescriptorType::kTFeat);
+  for (const auto& kf : map.KeyFrames()) kf->ComputeBow(*vocabulary);
+  MapFileContext context = ContextFor(vocabulary.get());
+  context.descriptor = DescriptorType::kTFeat;
+  testing::TempDir dir;
+  const std::string path = dir.File("tfeat.dfmap");
+  SaveMapFile(map, context, path);
+  Map loaded;
+  KeyFrameDatabase database(vocabulary->size());
+  LoadMapFile(path, context, &loaded, &database);
+  ExpectSameMap(map, loaded);
+  EXPECT_EQ(loaded.MapPoints().front()->descriptor().data.type(), CV_32FC1);
+  EXPECT_TRUE(SerializeMap(loaded, context) == ReadFileToString(path));
+  EXPECT_EQ(database.size(), loaded.NumKeyFrames());
+  // Saving with the wrong descriptor type in the context is refused.
+  MapFileContext orb = context;
+  orb.descriptor = DescriptorType::kOrb;
+  EXPECT_THROW(SerializeMap(map, orb), InvalidArgument);
+  // Loading it into an ORB run is a ModelError naming both types.
+  Map other;
+  try {
+    LoadMapFile(path, orb, &other, nullptr);
+    ADD_FAILURE() << "loaded";
+  } catch (const ModelError& e) {
+    EXPECT_NE(std::string(e.what()).find("tfeat descriptors, the run uses orb"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST_F(MapIoTest, TruncatedFilesAreFileErrors) {

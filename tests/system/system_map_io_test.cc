@@ -6,16 +6,20 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
+#include "dfslam/feature/extractor.h"
 #include "dfslam/map/map_io.h"
 #include "dfslam/system/system.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
+#include "dfslam/vocabulary/vocabulary.h"
 #include "system_test_support.h"
 #include "testing/test_support.h"
 
@@ -27,7 +31,9 @@ using system_testing::HandheldSequence;
 using system_testing::OrbVocabularyPath;
 using system_testing::WriteTumSettings;
 
-constexpr int kFrames = 60;  // the rendered prefix the other system tests use (cached)
+constexpr int kFrames = 60;
+
+bool PathExistsForTest(const std::string& path) { return std::filesystem::exists(path); }  // the rendered prefix the other system tests use (cached)
 
 SystemOptions RgbdOptions(const std::string& settings) {
   SystemOptions options;
@@ -79,24 +85,44 @@ Eigen::Vector3d TrueCentreInMap(int i) {
 
 PassErrors Compare(const Centres& second, const Centres& first, int start);
 
+// The first pass runs once per binary: the map it built is saved in a folder the suite keeps.
+struct FirstPass {
+  TempDir dir;
+  std::string settings, map_path;
+  Centres centres;
+  SystemStats stats;
+};
+
 class SystemMapIoTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    settings_ = dir_.File("tum.yaml");
-    WriteTumSettings(settings_);
-    map_path_ = dir_.File("room.dfmap");
-    System slam(RgbdOptions(settings_));
-    first_pass_ = Track(&slam, 0, kFrames);
+  static void SetUpTestSuite() {
+    first_ = new FirstPass;
+    first_->settings = first_->dir.File("tum.yaml");
+    WriteTumSettings(first_->settings);
+    first_->map_path = first_->dir.File("room.dfmap");
+    System slam(RgbdOptions(first_->settings));
+    first_->centres = Track(&slam, 0, kFrames);
     slam.Shutdown();
-    first_stats_ = slam.stats();
-    slam.SaveMap(map_path_);
+    first_->stats = slam.stats();
+    slam.SaveMap(first_->map_path);
+  }
+  static void TearDownTestSuite() { delete first_; }
+  void SetUp() override {
+    settings_ = first_->settings;
+    map_path_ = dir_.File("room.dfmap");
+    dfslam::testing::WriteTextFile(map_path_, ReadFileToString(first_->map_path));
+    first_pass_ = first_->centres;
+    first_stats_ = first_->stats;
   }
 
+  static FirstPass* first_;
   TempDir dir_;
   std::string settings_, map_path_;
   Centres first_pass_;
   SystemStats first_stats_;
 };
+
+FirstPass* SystemMapIoTest::first_ = nullptr;
 
 PassErrors Compare(const Centres& second, const Centres& first, int start) {
   PassErrors e;
@@ -197,6 +223,49 @@ TEST_F(SystemMapIoTest, MismatchesAndMisuseAreClearErrors) {
     EXPECT_NE(std::string(e.what()).find("camera fx"), std::string::npos) << e.what();
   }
   EXPECT_EQ(slam.stats().num_keyframes, 0);
+  // A TFeat run (shipped TFeat vocabulary) refuses the ORB map: ModelError naming both types.
+  const std::string tfeat_vocabulary = dfslam::testing::SourceDir() + "/Vocabulary/tfeat.dfvoc";
+  if (PathExistsForTest(tfeat_vocabulary)) {
+    SystemOptions options = RgbdOptions(settings_);
+    options.vocabulary_path = tfeat_vocabulary;
+    options.descriptor = DescriptorType::kTFeat;
+    options.descriptor_model = dfslam::testing::SourceDir() + "/models/tfeat.onnx";
+    System tfeat(options);
+    try {
+      tfeat.LoadMap(map_path_);
+      ADD_FAILURE() << "loaded";
+    } catch (const ModelError& e) {
+      EXPECT_NE(std::string(e.what()).find("orb descriptors, the run uses tfeat"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  // Another vocabulary (an ORB one trained here) is a ModelError.
+  {
+    std::vector<Descriptors> images;
+    auto extractor_options = FeatureExtractorOptions();
+    auto extractor = FeatureExtractor::Create(extractor_options);
+    for (int i = 0; i < 4; ++i) {
+      cv::Mat gray;
+      cv::cvtColor(HandheldSequence(kFrames).frames[10 * i].image, gray, cv::COLOR_BGR2GRAY);
+      images.push_back(extractor->Extract(gray).descriptors);
+    }
+    VocabularyTrainingOptions training;
+    training.branching = 8;
+    training.depth = 2;
+    training.num_threads = 1;
+    const std::string other_vocabulary = dir_.File("other.dfvoc");
+    Vocabulary::Train(DescriptorType::kOrb, images, training)->Save(other_vocabulary, false);
+    SystemOptions options = RgbdOptions(settings_);
+    options.vocabulary_path = other_vocabulary;
+    System other_slam(options);
+    try {
+      other_slam.LoadMap(map_path_);
+      ADD_FAILURE() << "loaded";
+    } catch (const ModelError& e) {
+      EXPECT_NE(std::string(e.what()).find("another vocabulary"), std::string::npos) << e.what();
+    }
+  }
   // A truncated file is a FileError.
   const std::string bytes = ReadFileToString(map_path_);
   const std::string cut = dir_.File("cut.dfmap");
@@ -204,6 +273,24 @@ TEST_F(SystemMapIoTest, MismatchesAndMisuseAreClearErrors) {
   System fresh(RgbdOptions(settings_));
   EXPECT_THROW(fresh.LoadMap(cut), FileError);
   EXPECT_THROW(fresh.LoadMap(dir_.File("missing.dfmap")), FileError);
+}
+
+// Threaded mode: SaveMap while local mapping (and loop closing) run in their threads gives a
+// file that loads (self-consistent), and the System goes on tracking.
+TEST_F(SystemMapIoTest, SavingWhileThreadsRunGivesALoadableFile) {
+  SystemOptions options = RgbdOptions(settings_);
+  options.deterministic = false;
+  System slam(options);
+  Track(&slam, 0, 20);
+  const std::string path = dir_.File("running.dfmap");
+  slam.SaveMap(path);
+  const Centres rest = Track(&slam, 20, 40);
+  slam.Shutdown();
+  EXPECT_TRUE(rest[39].has_value());
+  System loader(RgbdOptions(settings_));
+  EXPECT_NO_THROW(loader.LoadMap(path));
+  EXPECT_GE(loader.stats().num_keyframes, 1);
+  EXPECT_GT(loader.stats().num_map_points, 100);
 }
 
 }  // namespace
