@@ -124,7 +124,7 @@ void PutKeyFrame(const KeyFrame& kf, const LiveSet& live, ByteWriter* w) {
     w->Put(f.depth(i));
     const auto& p = matches[static_cast<size_t>(i)];
     w->Put<uint64_t>(p != nullptr && live.point_ids.count(p->id()) > 0 ? p->id()
-                                                                        : kInvalidMapPointId);
+                                                                       : kInvalidMapPointId);
   }
   PutDescriptorRows(f.descriptors(), w);
   // Graph: covisibility weights, spanning tree, loop edges.
@@ -173,8 +173,7 @@ void PutMapPoint(const MapPoint& p, const LiveSet& live, ByteWriter* w) {
   }
 }
 
-void PutHeader(const Map& map, const MapFileContext& context, const LiveSet& live,
-               ByteWriter* w) {
+void PutHeader(const Map& map, const MapFileContext& context, const LiveSet& live, ByteWriter* w) {
   w->PutBytes(kMapFileMagic, 8);
   w->Put<uint32_t>(kMapFileVersion);
   w->Put<uint32_t>(0);  // reserved
@@ -236,8 +235,9 @@ MapFileSummary SaveMapFile(const Map& map, const MapFileContext& context, const 
                            bool overwrite) {
   std::error_code ec;
   if (!overwrite && std::filesystem::exists(path, ec)) {
-    throw FileError(DescribeProblem(path, "", "exists; refusing to overwrite the map file "
-                                              "(pass overwrite to replace it)"));
+    throw FileError(DescribeProblem(path, "",
+                                    "exists; refusing to overwrite the map file "
+                                    "(pass overwrite to replace it)"));
   }
   const std::string bytes = SerializeMap(map, context);
   WriteFileAtomically(path, bytes);

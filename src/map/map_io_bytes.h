@@ -86,15 +86,15 @@ class ByteReader {
   const std::string& file() const { return file_; }
 
   [[noreturn]] void Fail(const std::string& what, const std::string& problem) const {
-    throw FileError(DescribeProblem(file_, what, problem + " (at byte " + std::to_string(pos_) +
-                                                    ")"));
+    throw FileError(
+        DescribeProblem(file_, what, problem + " (at byte " + std::to_string(pos_) + ")"));
   }
 
  private:
   void Require(size_t size, const char* what) const {
     if (size > remaining()) {
-      Fail(what, "needs " + std::to_string(size) + " bytes, only " +
-                     std::to_string(remaining()) + " left (file truncated)");
+      Fail(what, "needs " + std::to_string(size) + " bytes, only " + std::to_string(remaining()) +
+                     " left (file truncated)");
     }
   }
 

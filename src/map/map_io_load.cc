@@ -239,8 +239,9 @@ PointRecord GetPoint(ByteReader* r, DescriptorType descriptor) {
 
 void CheckPreamble(const std::string& path, const std::string& bytes) {
   if (bytes.size() < kPreambleBytes + kChecksumBytes) {
-    throw FileError(DescribeProblem(path, "", "is " + std::to_string(bytes.size()) +
-                                                  " bytes, too short for a map file (truncated)"));
+    throw FileError(DescribeProblem(
+        path, "",
+        "is " + std::to_string(bytes.size()) + " bytes, too short for a map file (truncated)"));
   }
   if (std::memcmp(bytes.data(), kMapFileMagic, 8) != 0) {
     throw FileError(DescribeProblem(path, "magic", "is not a dfslam map file (no DFSLAMAP)"));
@@ -248,24 +249,25 @@ void CheckPreamble(const std::string& path, const std::string& bytes) {
   uint32_t version = 0;
   std::memcpy(&version, bytes.data() + 8, 4);
   if (version != kMapFileVersion) {
-    throw FileError(DescribeProblem(path, "version",
-                                    "is " + std::to_string(version) + ", this build reads " +
-                                        std::to_string(kMapFileVersion)));
+    throw FileError(DescribeProblem(
+        path, "version",
+        "is " + std::to_string(version) + ", this build reads " + std::to_string(kMapFileVersion)));
   }
   uint64_t size = 0;
   std::memcpy(&size, bytes.data() + 16, 8);
   if (size != bytes.size()) {
     throw FileError(DescribeProblem(path, "file size",
-                                    "the header says " + std::to_string(size) + " bytes, the file has " +
-                                        std::to_string(bytes.size()) + " (truncated or corrupt)"));
+                                    "the header says " + std::to_string(size) +
+                                        " bytes, the file has " + std::to_string(bytes.size()) +
+                                        " (truncated or corrupt)"));
   }
   uint64_t stored = 0;
   std::memcpy(&stored, bytes.data() + bytes.size() - kChecksumBytes, kChecksumBytes);
   const uint64_t computed = Fnv1a64(bytes.data(), bytes.size() - kChecksumBytes);
   if (stored != computed) {
-    throw FileError(DescribeProblem(path, "checksum",
-                                    "stored " + Hex(stored) + ", computed " + Hex(computed) +
-                                        " (file corrupt)"));
+    throw FileError(DescribeProblem(
+        path, "checksum",
+        "stored " + Hex(stored) + ", computed " + Hex(computed) + " (file corrupt)"));
   }
 }
 
@@ -273,9 +275,9 @@ void CheckCameraField(const std::string& path, const std::string& field, double 
                       double current) {
   const double tolerance = 1e-9 * std::max(1.0, std::max(std::abs(saved), std::abs(current)));
   if (!(std::abs(saved - current) <= tolerance)) {
-    throw SettingsError(DescribeProblem(path, "camera " + field,
-                                        "the map was saved with " + Num(saved) +
-                                            ", the current camera has " + Num(current)));
+    throw SettingsError(DescribeProblem(
+        path, "camera " + field,
+        "the map was saved with " + Num(saved) + ", the current camera has " + Num(current)));
   }
 }
 
@@ -297,8 +299,9 @@ void CheckCamera(const std::string& path, const Camera& saved, const Camera& cur
 }
 
 std::string Describe(const VocabularyIdentity& v) {
-  return std::to_string(v.words) + " words, " + std::to_string(v.nodes) + " nodes, k=" +
-         std::to_string(v.branching) + " L=" + std::to_string(v.depth) + ", hash " + Hex(v.hash);
+  return std::to_string(v.words) + " words, " + std::to_string(v.nodes) +
+         " nodes, k=" + std::to_string(v.branching) + " L=" + std::to_string(v.depth) + ", hash " +
+         Hex(v.hash);
 }
 
 Header GetHeader(ByteReader* r, const MapFileContext& context) {
@@ -315,11 +318,10 @@ Header GetHeader(ByteReader* r, const MapFileContext& context) {
     r->Fail("descriptor size", std::to_string(cols) + " does not fit the descriptor type");
   }
   if (h.descriptor != context.descriptor) {
-    throw ModelError(DescribeProblem(path, "descriptor type",
-                                     std::string("the map holds ") +
-                                         DescriptorTypeName(h.descriptor) +
-                                         " descriptors, the run uses " +
-                                         DescriptorTypeName(context.descriptor)));
+    throw ModelError(DescribeProblem(
+        path, "descriptor type",
+        std::string("the map holds ") + DescriptorTypeName(h.descriptor) +
+            " descriptors, the run uses " + DescriptorTypeName(context.descriptor)));
   }
   const uint8_t sensor = r->Get<uint8_t>("sensor");
   if (sensor > static_cast<uint8_t>(SensorType::kRgbd)) {
@@ -409,8 +411,7 @@ void CheckReferences(const std::string& path, const ParsedMap& m) {
   for (KeyFrameId id : m.origins) require_kf(id, "keyframe origins");
 }
 
-ParsedMap Parse(const std::string& path, const std::string& bytes,
-                const MapFileContext& context) {
+ParsedMap Parse(const std::string& path, const std::string& bytes, const MapFileContext& context) {
   CheckPreamble(path, bytes);
   ByteReader r(path, bytes.data(), bytes.size() - kChecksumBytes);
   ParsedMap m;
@@ -439,20 +440,21 @@ void Build(const ParsedMap& m, Map* map) {
   for (const auto& k : m.keyframes) keyframes[k.id] = map->RestoreKeyFrame(k.id, k.data);
   for (const auto& p : m.points) {
     auto point = map->RestoreMapPoint(p.id, p.first_keyframe, p.position, keyframes[p.reference]);
-    point->RestoreState(p.normal, p.min_distance, p.max_distance, p.descriptor, p.visible,
-                        p.found);
+    point->RestoreState(p.normal, p.min_distance, p.max_distance, p.descriptor, p.visible, p.found);
     for (const auto& [kf, index] : p.observations) point->AddObservation(keyframes[kf], index);
     points[p.id] = std::move(point);
   }
   auto lookup = [&keyframes](const std::vector<KeyFrameId>& ids) {
     std::vector<std::shared_ptr<KeyFrame>> out;
+    out.reserve(ids.size());
     for (KeyFrameId id : ids) out.push_back(keyframes[id]);
     return out;
   };
   for (const auto& k : m.keyframes) {
     const std::shared_ptr<KeyFrame>& kf = keyframes[k.id];
     for (size_t i = 0; i < k.points.size(); ++i) {
-      if (k.points[i] != kInvalidMapPointId) kf->AddMapPoint(static_cast<int>(i), points[k.points[i]]);
+      if (k.points[i] != kInvalidMapPointId)
+        kf->AddMapPoint(static_cast<int>(i), points[k.points[i]]);
     }
     std::vector<std::pair<std::shared_ptr<KeyFrame>, int>> weights;
     for (const auto& [id, w] : k.weights) weights.emplace_back(keyframes[id], w);

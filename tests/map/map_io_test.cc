@@ -47,6 +47,7 @@ Features WithType(Features f, DescriptorType type, uint32_t seed) {
 std::unique_ptr<Vocabulary> TrainVocabulary(uint32_t seed,
                                             DescriptorType type = DescriptorType::kOrb) {
   std::vector<Descriptors> images;
+  images.reserve(12);
   for (int i = 0; i < 12; ++i) {
     images.push_back(WithType(RandomFeatures(200, seed + i), type, seed + i).descriptors);
   }
@@ -73,9 +74,10 @@ void BuildMap(Map* map, DescriptorType type = DescriptorType::kOrb) {
       depths[i] = i % 3 == 0 ? -1.0 : depth(rng);
       right_x[i] = features.keypoints[i].pt.x - camera.bf / depths[i];
     }
-    Frame frame = Frame::Stereo(1000 + 3 * k, 0.5 + 0.1 * k, features, camera, TestScales(),
-                                right_x, depths);
-    const Eigen::Quaterniond q(Eigen::AngleAxisd(0.05 * k + 0.01, Eigen::Vector3d(1, 2, 3).normalized()));
+    Frame frame =
+        Frame::Stereo(1000 + 3 * k, 0.5 + 0.1 * k, features, camera, TestScales(), right_x, depths);
+    const Eigen::Quaterniond q(
+        Eigen::AngleAxisd(0.05 * k + 0.01, Eigen::Vector3d(1, 2, 3).normalized()));
     frame.SetPose(Rigid3d(q, Eigen::Vector3d(0.1 * k, -0.02 * k, 0.3 + 1e-7 * k)));
     keyframes.push_back(map->NewKeyFrame(frame));
     map->AddKeyFrame(keyframes.back());
@@ -87,8 +89,7 @@ void BuildMap(Map* map, DescriptorType type = DescriptorType::kOrb) {
     const int first = p % kKeyFrames;
     const int count = 2 + p % 4;
     auto point = map->NewMapPoint(
-        Eigen::Vector3d(coordinate(rng), coordinate(rng), 3.0 + coordinate(rng)),
-        keyframes[first]);
+        Eigen::Vector3d(coordinate(rng), coordinate(rng), 3.0 + coordinate(rng)), keyframes[first]);
     for (int c = 0; c < count; ++c) {
       const int k = (first + c) % kKeyFrames;
       Associate(keyframes[k], next_index[k]++, point);
@@ -119,7 +120,13 @@ MapFileContext ContextFor(const Vocabulary* vocabulary) {
   return c;
 }
 
-bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; }
+// Bit-exact equality (also tells 0.0 from -0.0 and compares NaN payloads).
+bool SameBits(double a, double b) {
+  uint64_t bits_a = 0, bits_b = 0;
+  std::memcpy(&bits_a, &a, sizeof(double));
+  std::memcpy(&bits_b, &b, sizeof(double));
+  return bits_a == bits_b;
+}
 
 void ExpectSameKeyPoint(const cv::KeyPoint& a, const cv::KeyPoint& b) {
   EXPECT_EQ(a.pt.x, b.pt.x);
@@ -142,6 +149,7 @@ void ExpectSameDescriptors(const Descriptors& a, const Descriptors& b) {
 
 std::vector<KeyFrameId> Ids(const std::vector<std::shared_ptr<KeyFrame>>& keyframes) {
   std::vector<KeyFrameId> ids;
+  ids.reserve(keyframes.size());
   for (const auto& kf : keyframes) ids.push_back(kf->id());
   return ids;
 }
@@ -170,7 +178,8 @@ void ExpectSameKeyFrame(const KeyFrame& a, const KeyFrame& b) {
   EXPECT_TRUE(SameBits(a.timestamp(), b.timestamp()));
   EXPECT_EQ(a.sensor(), b.sensor());
   const Rigid3d pa = a.cam_from_world(), pb = b.cam_from_world();
-  for (int i = 0; i < 4; ++i) EXPECT_TRUE(SameBits(pa.rotation.coeffs()[i], pb.rotation.coeffs()[i]));
+  for (int i = 0; i < 4; ++i)
+    EXPECT_TRUE(SameBits(pa.rotation.coeffs()[i], pb.rotation.coeffs()[i]));
   for (int i = 0; i < 3; ++i) EXPECT_TRUE(SameBits(pa.translation[i], pb.translation[i]));
   ExpectSameFeatures(a.features(), b.features());
   const auto ma = a.MapPointMatches(), mb = b.MapPointMatches();
@@ -420,8 +429,7 @@ TEST_F(MapIoTest, CorruptFilesAreFileErrors) {
     std::memcpy(&huge[offset], &count, 8);
     ExpectFileError(Reseal(huge), "huge count at " + std::to_string(offset));
   }
-  ExpectFileError(std::string("not a map file at all, but long enough to hold a header"),
-                  "text");
+  ExpectFileError(std::string("not a map file at all, but long enough to hold a header"), "text");
 }
 
 TEST_F(MapIoTest, MismatchedRunsAreClearErrors) {

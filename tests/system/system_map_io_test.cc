@@ -7,12 +7,11 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "dfslam/feature/extractor.h"
 #include "dfslam/map/map_io.h"
@@ -33,7 +32,9 @@ using system_testing::WriteTumSettings;
 
 constexpr int kFrames = 60;
 
-bool PathExistsForTest(const std::string& path) { return std::filesystem::exists(path); }  // the rendered prefix the other system tests use (cached)
+bool PathExistsForTest(const std::string& path) {
+  return std::filesystem::exists(path);
+}  // the rendered prefix the other system tests use (cached)
 
 SystemOptions RgbdOptions(const std::string& settings) {
   SystemOptions options;
@@ -146,10 +147,11 @@ TEST_F(SystemMapIoTest, SavedMapLocalisesASecondPass) {
   constexpr int kStart = 10;
   const Centres second = Track(&slam, kStart, kFrames, /*noise=*/true);
   const PassErrors e = Compare(second, first_pass_, kStart);
-  std::printf("localise: map %d keyframes / %d points; relocalized at frame %d (start %d), "
-              "%d / %d tracked, max %.1f mm from pass 1, %.1f mm from truth\n",
-              first_stats_.num_keyframes, first_stats_.num_map_points, e.first_tracked, kStart,
-              e.tracked, kFrames - kStart, 1000 * e.max_vs_first, 1000 * e.max_vs_truth);
+  std::printf(
+      "localise: map %d keyframes / %d points; relocalized at frame %d (start %d), "
+      "%d / %d tracked, max %.1f mm from pass 1, %.1f mm from truth\n",
+      first_stats_.num_keyframes, first_stats_.num_map_points, e.first_tracked, kStart, e.tracked,
+      kFrames - kStart, 1000 * e.max_vs_first, 1000 * e.max_vs_truth);
   ASSERT_GE(e.first_tracked, kStart);
   EXPECT_LE(e.first_tracked, kStart + 3);
   EXPECT_GE(e.tracked, kFrames - kStart - 4);
@@ -173,10 +175,11 @@ TEST_F(SystemMapIoTest, LoadedMapRelocalizesAndMapsOn) {
   constexpr int kStart = 25;
   const Centres second = Track(&slam, kStart, kFrames, /*noise=*/true);
   const PassErrors e = Compare(second, first_pass_, kStart);
-  std::printf("continue: relocalized at frame %d (start %d), %d / %d tracked, max %.1f mm from "
-              "pass 1, %.1f mm from truth\n",
-              e.first_tracked, kStart, e.tracked, kFrames - kStart, 1000 * e.max_vs_first,
-              1000 * e.max_vs_truth);
+  std::printf(
+      "continue: relocalized at frame %d (start %d), %d / %d tracked, max %.1f mm from "
+      "pass 1, %.1f mm from truth\n",
+      e.first_tracked, kStart, e.tracked, kFrames - kStart, 1000 * e.max_vs_first,
+      1000 * e.max_vs_truth);
   ASSERT_GE(e.first_tracked, kStart);
   EXPECT_LE(e.first_tracked, kStart + 3);
   EXPECT_GE(e.tracked, kFrames - kStart - 4);
@@ -247,7 +250,8 @@ TEST_F(SystemMapIoTest, MismatchesAndMisuseAreClearErrors) {
     auto extractor = FeatureExtractor::Create(extractor_options);
     for (int i = 0; i < 4; ++i) {
       cv::Mat gray;
-      cv::cvtColor(HandheldSequence(kFrames).frames[10 * i].image, gray, cv::COLOR_BGR2GRAY);
+      cv::cvtColor(HandheldSequence(kFrames).frames[static_cast<size_t>(10 * i)].image, gray,
+                   cv::COLOR_BGR2GRAY);
       images.push_back(extractor->Extract(gray).descriptors);
     }
     VocabularyTrainingOptions training;
