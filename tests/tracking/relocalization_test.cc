@@ -83,6 +83,28 @@ TEST_P(RelocalizationTest, LostTrackerRelocalizesAtAnotherMappedPlace) {
   EXPECT_EQ(rig->tracker().num_relocalizations(), 1);
 }
 
+// ORB-SLAM2: within fps frames of a relocalization local-map tracking needs 50 inliers, not 30.
+TEST_P(RelocalizationTest, FramesRightAfterARelocalizationNeedFiftyInliers) {
+  std::unique_ptr<TrackingRig> rig = MappedRig(GetParam());
+  ViewOptions sparse;
+  sparse.max_keypoints = 70;  // 35 to 45 mapped inliers at frame 44's place
+  sparse.clutter_fraction = 0.0;
+  uint64_t index = kMapFrames;
+  // Without a relocalization such a frame is tracked (>= 30 inliers)...
+  ASSERT_TRUE(rig->Step(rig->MakeFrame(index++, MotionPose(kMapFrames - 1), sparse)));
+  // ... right after one it is not.
+  EXPECT_FALSE(rig->Step(rig->ClutterFrame(index++)));
+  ASSERT_TRUE(rig->Step(rig->MakeFrame(index++, MotionPose(kMapFrames - 2))));
+  ASSERT_TRUE(rig->tracker().relocalized());
+  // (One full frame first: the sparse one then searches with the usual window, not factor 5.)
+  ASSERT_TRUE(rig->Step(rig->MakeFrame(index++, MotionPose(kMapFrames - 2))));
+  EXPECT_FALSE(rig->Step(rig->MakeFrame(index++, MotionPose(kMapFrames - 1), sparse)));
+  EXPECT_EQ(rig->tracker().state(), TrackingState::kLost);
+  // And it relocalizes again on the next full frame.
+  EXPECT_TRUE(rig->Step(rig->MakeFrame(index++, MotionPose(kMapFrames - 1))));
+  EXPECT_EQ(rig->tracker().num_relocalizations(), 2);
+}
+
 TEST_P(RelocalizationTest, TeleportedTrackerIsBackWithinThreeFrames) {
   std::unique_ptr<TrackingRig> rig = MappedRig(GetParam());
   // No lost frame in between: frame 44 -> frame 5's place (1.7 m, 9 degrees of yaw).
