@@ -25,6 +25,9 @@ static_assert(sizeof(double) == 8 && sizeof(float) == 4, "IEEE-754 sizes expecte
 
 // Offset of the file size in the preamble: magic (8), version (4), reserved (4), size (8).
 constexpr size_t kFileSizeOffset = 16;
+// Offset of the next keyframe / map point ids: preamble 24, descriptor 5, sensor 1, vocabulary
+// 32, camera 96.
+constexpr size_t kNextIdsOffset = 158;
 constexpr size_t kChecksumBytes = 8;
 
 bool IsLittleEndian() {
@@ -73,6 +76,8 @@ void PutIds(const std::vector<KeyFrameId>& ids, ByteWriter* w) {
 struct LiveSet {
   std::vector<std::shared_ptr<KeyFrame>> keyframes;
   std::vector<std::shared_ptr<MapPoint>> points;
+  // Each point's reference keyframe as collected (another thread may change it meanwhile).
+  std::vector<KeyFrameId> point_references;
   std::unordered_set<KeyFrameId> keyframe_ids;
   std::unordered_set<MapPointId> point_ids;
 };
@@ -89,6 +94,7 @@ LiveSet CollectLive(const Map& map) {
     const std::shared_ptr<KeyFrame> ref = p->reference_keyframe();
     if (ref == nullptr || live.keyframe_ids.count(ref->id()) == 0) continue;
     live.point_ids.insert(p->id());
+    live.point_references.push_back(ref->id());
     live.points.push_back(std::move(p));
   }
   return live;
@@ -150,10 +156,11 @@ void PutKeyFrame(const KeyFrame& kf, const LiveSet& live, ByteWriter* w) {
   }
 }
 
-void PutMapPoint(const MapPoint& p, const LiveSet& live, ByteWriter* w) {
+// Returns the number of observations written.
+size_t PutMapPoint(const MapPoint& p, KeyFrameId reference, const LiveSet& live, ByteWriter* w) {
   w->Put<uint64_t>(p.id());
   w->Put<uint64_t>(p.first_keyframe_id());
-  w->Put<uint64_t>(p.reference_keyframe()->id());
+  w->Put<uint64_t>(reference);
   const Eigen::Vector3d position = p.position(), normal = p.normal();
   for (int i = 0; i < 3; ++i) w->Put(position[i]);
   for (int i = 0; i < 3; ++i) w->Put(normal[i]);
@@ -171,6 +178,7 @@ void PutMapPoint(const MapPoint& p, const LiveSet& live, ByteWriter* w) {
     w->Put<uint64_t>(obs.keyframe->id());
     w->Put<int32_t>(obs.index);
   }
+  return observations.size();
 }
 
 void PutHeader(const Map& map, const MapFileContext& context, const LiveSet& live, ByteWriter* w) {
@@ -207,7 +215,10 @@ VocabularyIdentity IdentifyVocabulary(const Vocabulary& vocabulary) {
   return id;
 }
 
-std::string SerializeMap(const Map& map, const MapFileContext& context) {
+namespace {
+
+// The file image and, when `summary` is not null, what it holds (counted from the same snapshot).
+std::string Serialize(const Map& map, const MapFileContext& context, MapFileSummary* summary) {
   CHECK(IsLittleEndian()) << "map files are written little-endian";
   if (context.vocabulary == nullptr) {
     throw InvalidArgument(DescribeProblem("", "MapFileContext.vocabulary", "is null"));
@@ -224,11 +235,29 @@ std::string SerializeMap(const Map& map, const MapFileContext& context) {
   ByteWriter w;
   PutHeader(map, context, live, &w);
   for (const auto& kf : live.keyframes) PutKeyFrame(*kf, live, &w);
-  for (const auto& p : live.points) PutMapPoint(*p, live, &w);
+  size_t observations = 0;
+  for (size_t i = 0; i < live.points.size(); ++i) {
+    observations += PutMapPoint(*live.points[i], live.point_references[i], live, &w);
+  }
   PutIds(LiveIds(map.KeyFrameOrigins(), live), &w);
   w.PutAt<uint64_t>(kFileSizeOffset, w.size() + kChecksumBytes);
   w.Put<uint64_t>(Fnv1a64(w.bytes().data(), w.size()));
+  if (summary != nullptr) {
+    summary->num_keyframes = live.keyframes.size();
+    summary->num_map_points = live.points.size();
+    summary->num_observations = observations;
+    std::memcpy(&summary->next_keyframe_id, &w.bytes()[kNextIdsOffset], 8);
+    std::memcpy(&summary->next_point_id, &w.bytes()[kNextIdsOffset + 8], 8);
+    summary->bytes = w.size();
+    summary->camera = context.camera;
+  }
   return std::move(w.bytes());
+}
+
+}  // namespace
+
+std::string SerializeMap(const Map& map, const MapFileContext& context) {
+  return Serialize(map, context, nullptr);
 }
 
 MapFileSummary SaveMapFile(const Map& map, const MapFileContext& context, const std::string& path,
@@ -239,17 +268,8 @@ MapFileSummary SaveMapFile(const Map& map, const MapFileContext& context, const 
                                     "exists; refusing to overwrite the map file "
                                     "(pass overwrite to replace it)"));
   }
-  const std::string bytes = SerializeMap(map, context);
-  WriteFileAtomically(path, bytes);
   MapFileSummary summary;
-  const LiveSet live = CollectLive(map);
-  summary.num_keyframes = live.keyframes.size();
-  summary.num_map_points = live.points.size();
-  for (const auto& p : live.points) summary.num_observations += p->Observations().size();
-  summary.next_keyframe_id = map.NextKeyFrameId();
-  summary.next_point_id = map.NextMapPointId();
-  summary.bytes = bytes.size();
-  summary.camera = context.camera;
+  WriteFileAtomically(path, Serialize(map, context, &summary));
   LOG(INFO) << "Saved map " << path << ": " << summary.num_keyframes << " keyframes, "
             << summary.num_map_points << " points, " << summary.bytes << " bytes";
   return summary;

@@ -331,6 +331,11 @@ TEST_F(MapIoTest, RoundTripRestoresEverything) {
   EXPECT_EQ(summary.num_map_points, saved.num_map_points);
   EXPECT_EQ(summary.num_observations, saved.num_observations);
   EXPECT_EQ(summary.bytes, saved.bytes);
+  EXPECT_EQ(saved.next_keyframe_id, map_->NextKeyFrameId());
+  EXPECT_EQ(saved.next_point_id, map_->NextMapPointId());
+  EXPECT_EQ(summary.next_keyframe_id, saved.next_keyframe_id);
+  EXPECT_EQ(summary.next_point_id, saved.next_point_id);
+  EXPECT_GT(saved.num_observations, 2 * saved.num_map_points);
   ExpectSameMap(*map_, loaded);
 
   // Sanity of the fixture: the graph parts are really there.
