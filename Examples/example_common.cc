@@ -31,6 +31,7 @@ constexpr char kOptionsHelp[] = R"(options:
   --deterministic          run local mapping inline after every frame, so that two runs on the
                            same input give byte-identical trajectories (default: as
                            System.deterministic of SETTINGS, normally 0 = own thread)
+  --no-loop-closing        run without loop closing (ORB-SLAM2's third thread; on by default)
   --output PATH            trajectory file (default: %s, in the current folder).
                            A PATH you name is replaced if it exists; the default name is never
                            replaced: the run is refused before it starts unless --overwrite
@@ -56,9 +57,10 @@ reference keyframe so that map corrections apply (monocular: the map's arbitrary
 with Sim3). Frames that were not tracked are absent, which KITTI files cannot show (no
 timestamps): prefer tum or euroc when frames may be lost.
 
-At the end it prints frames, tracked, lost, init frame, keyframes, map points, resets and the
-tracking time per frame (the System's: the whole Track call, feature extraction included, and in
-deterministic mode the inline local mapping too).
+At the end it prints frames, tracked, lost, init frame, resets, keyframes, map points,
+relocalizations, loops closed and the tracking time per frame (the System's: the whole Track
+call, feature extraction included, and in deterministic mode the inline local mapping and loop
+closing too).
 
 exit status: 0 on success; 1 on any error (bad option, missing or malformed file, settings,
 vocabulary of the other descriptor, ...), with a message on stderr naming the file or option.
@@ -155,6 +157,10 @@ std::string SummaryJson(const ExampleInfo& info, const ExampleArgs& args, const 
     << ",\n"
     << "  \"init_frame\": " << s.init_frame << ",\n  \"keyframes\": " << s.keyframes << ",\n"
     << "  \"map_points\": " << s.map_points << ",\n  \"resets\": " << s.resets << ",\n"
+    << "  \"relocalizations\": " << s.relocalizations << ",\n"
+    << "  \"loop_closing\": " << (args.loop_closing ? "true" : "false") << ",\n"
+    << "  \"loops_detected\": " << s.loops_detected << ",\n"
+    << "  \"loops_closed\": " << s.loops_closed << ",\n"
     << "  \"trajectory_poses\": " << s.trajectory_poses << ",\n"
     << "  \"tracking_ms\": {\"median\": " << s.tracking_ms_median
     << ", \"mean\": " << s.tracking_ms_mean << ", \"max\": " << s.tracking_ms_max << "},\n"
@@ -172,7 +178,8 @@ void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFo
   std::printf("  frames %d, tracked %d (%.1f%%), lost %d, init frame %d, resets %d\n", s.frames,
               s.frames_tracked, s.frames > 0 ? 100.0 * s.frames_tracked / s.frames : 0.0,
               s.frames_lost, s.init_frame, s.resets);
-  std::printf("  keyframes %d, map points %d\n", s.keyframes, s.map_points);
+  std::printf("  keyframes %d, map points %d, relocalizations %d, loops closed %d (detected %d)\n",
+              s.keyframes, s.map_points, s.relocalizations, s.loops_closed, s.loops_detected);
   std::printf(
       "  tracking time per frame [ms]: median %.2f, mean %.2f, max %.2f (feature extraction: "
       "median %.2f)\n",
@@ -234,6 +241,9 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
     } else if (a == "--deterministic") {
       flag();
       args.deterministic = true;
+    } else if (a == "--no-loop-closing") {
+      flag();
+      args.loop_closing = false;
     } else if (a == "--output") {
       args.output = value();
       args.output_named = true;
@@ -290,6 +300,7 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
   options.descriptor = args.descriptor;
   options.descriptor_model = args.model;
   if (args.deterministic) options.deterministic = true;
+  options.loop_closing = args.loop_closing;
   std::string why;
   if (!options.Check(&why)) throw InvalidArgument(why);
 
@@ -335,6 +346,9 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
   s.keyframes = st.num_keyframes;
   s.map_points = st.num_map_points;
   s.resets = st.num_resets;
+  s.relocalizations = st.relocalizations;
+  s.loops_detected = st.loops_detected;
+  s.loops_closed = st.loops_closed;
   s.tracking_ms_median = st.tracking_ms.median;
   s.tracking_ms_mean = st.tracking_ms.mean;
   s.tracking_ms_max = st.tracking_ms.max;

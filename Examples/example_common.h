@@ -52,6 +52,7 @@ struct ExampleArgs {
   std::optional<DescriptorType> descriptor;  // --descriptor (overrides Descriptor.type)
   std::string model;                         // --model (overrides Descriptor.model; "" = keep)
   bool deterministic = false;                // --deterministic (else System.deterministic decides)
+  bool loop_closing = true;                  // false with --no-loop-closing
   std::string output;                        // --output, or the default name
   bool output_named = false;                 // --output was given
   std::optional<TrajectoryFormat> format;    // --format (else the dataset's format)
@@ -80,6 +81,9 @@ struct RunSummary {
   int keyframes = 0;         // at the end of the run
   int map_points = 0;        // at the end of the run
   int resets = 0;            // resets carried out by the System
+  int relocalizations = 0;   // frames relocalized after tracking was lost
+  int loops_detected = 0;    // verified loops (accepted Sim3)
+  int loops_closed = 0;      // loop corrections carried out
   int trajectory_poses = 0;  // poses written to the trajectory file
   // SystemStats::tracking_ms: the whole Track* call (extraction, tracking and, in deterministic
   // mode, the inline local mapping).

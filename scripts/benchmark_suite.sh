@@ -209,6 +209,7 @@ with open(runs_file) as f:
             row.update({k: s[k] for k in ("frames", "frames_tracked", "frames_lost", "tracked_ratio",
                                          "init_frame", "keyframes", "map_points", "resets",
                                          "trajectory_poses")})
+            row.update({k: s.get(k) for k in ("relocalizations", "loops_closed")})
             row["tracking_ms_median"] = s["tracking_ms"]["median"]
         e = load(base + ".eval.json")
         if e:
@@ -232,18 +233,19 @@ def fmt(v, spec):
     return "-" if v is None else format(v, spec)
 
 head = ("| data | sequence | sensor | descriptor | ATE rmse [m] | align | GT length [m] | tracked | "
-        "init frame | keyframes | median track [ms] | status |")
-sep = "|" + "---|" * 12
+        "init frame | keyframes | loops | median track [ms] | status |")
+sep = "|" + "---|" * 13
 lines = [head, sep]
 for r in rows:
     tracked = ("%d/%d (%.0f%%)" % (r["frames_tracked"], r["frames"], 100 * r["tracked_ratio"])
                if "frames" in r else "-")
     init = r.get("init_frame")
     init_text = "-" if init is None else ("never" if init < 0 else str(init))
-    lines.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+    lines.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
         r["dataset"], r["sequence"], r["sensor"], r["descriptor"], fmt(r.get("ate_rmse"), ".4f"),
         r["alignment"] + ("" if r.get("scale") is None or r["alignment"] != "sim3" else " (s=%.3g)" % r["scale"]),
         fmt(r.get("gt_length_m"), ".2f"), tracked, init_text, fmt(r.get("keyframes"), "d"),
+        fmt(r.get("loops_closed"), "d"),
         fmt(r.get("tracking_ms_median"), ".1f"), r["status"]))
 table = "\n".join(lines)
 
