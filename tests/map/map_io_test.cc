@@ -206,6 +206,7 @@ void ExpectSameKeyFrame(const KeyFrame& a, const KeyFrame& b) {
   EXPECT_EQ(a.IsBad(), b.IsBad());
   EXPECT_TRUE(b.HasBow());
   EXPECT_EQ(a.bow(), b.bow());
+  EXPECT_EQ(a.feature_vector(), b.feature_vector());
 }
 
 void ExpectSamePoint(const MapPoint& a, const MapPoint& b) {
