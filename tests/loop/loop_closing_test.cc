@@ -137,7 +137,9 @@ struct ThreadedRig {
   std::unique_ptr<LoopCloser> closer;
   std::thread mapping_thread, loop_thread;
 
-  explicit ThreadedRig(const LoopClosingOptions& options = SceneOptions()) {
+  explicit ThreadedRig(const loop_testing::LoopSceneOptions& scene_options = {},
+                       const LoopClosingOptions& options = SceneOptions())
+      : scene(scene_options) {
     for (int k = 0; k < scene.options().num_keyframes; ++k) scene.AddNextKeyFrame();
     LocalMappingOptions mapping;
     mapping.sensor = SensorType::kStereo;
@@ -221,6 +223,29 @@ TEST(LoopCloserThreaded, ShutdownWaitsForTheGlobalBAWithoutDeadlock) {
   EXPECT_FALSE(rig.closer->IsRunningGlobalBA());
   const LoopCloser::Stats s = rig.closer->stats();
   EXPECT_EQ(s.global_ba_completed + s.global_ba_aborted, 1);
+}
+
+TEST(LoopCloserThreaded, ASecondLoopAbortsTheFirstGlobalBA) {
+  // 60 keyframes: the second pass goes on past the start, so after the first loop (about
+  // keyframe 38) a second one is found 10 keyframes later while the first global BA, slowed to
+  // 100 ms per iteration, still runs.
+  loop_testing::LoopSceneOptions scene_options;
+  scene_options.num_keyframes = 60;
+  ThreadedRig rig(scene_options);
+  const double before = rig.scene.CentreRmse();
+  rig.closer->SetGlobalBundleAdjustmentObserver(
+      [](int) { std::this_thread::sleep_for(std::chrono::milliseconds(100)); });
+  rig.FeedAll();
+  ASSERT_TRUE(WaitFor([&] { return rig.closer->stats().loops_closed >= 2; }, 30.0))
+      << "second loop not closed";
+  ASSERT_TRUE(WaitFor([&] { return !rig.closer->IsRunningGlobalBA(); }, 30.0));
+  EXPECT_TRUE(rig.Shutdown(10.0));
+  const LoopCloser::Stats s = rig.closer->stats();
+  EXPECT_EQ(s.loops_closed, 2);
+  EXPECT_EQ(s.global_ba_started, 2);
+  EXPECT_EQ(s.global_ba_aborted, 1);
+  EXPECT_EQ(s.global_ba_completed, 1);
+  EXPECT_LT(rig.scene.CentreRmse(), before / 5.0);
 }
 
 TEST(LoopCloserDeterministic, ProcessQueueClosesInline) {
