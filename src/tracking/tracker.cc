@@ -262,6 +262,11 @@ bool Tracker::Impl::TrackLocalMapStep(bool relocalized_now,
     frame->SetReferenceKeyFrame(reference);
   }
   *inliers = local.inliers;
+  if (localization_mode) {
+    // ORB-SLAM2 counts every inlier in localization-only mode, visual-odometry points included.
+    *inliers = frame->NumTrackedPoints();
+    local.ok = *inliers >= MinInliers(frame->index());
+  }
   VLOG(1) << "frame " << frame->index() << ": local map " << local.inliers << " inliers"
           << (relocalized_now ? " after relocalization" : "");
   return local.ok;
@@ -403,6 +408,8 @@ void Tracker::SetLocalizationMode(bool on) {
 }
 
 bool Tracker::localization_mode() const { return impl_->localization_mode; }
+
+bool Tracker::visual_odometry() const { return impl_->visual_odometry; }
 
 bool Tracker::relocalized() const { return impl_->relocalized; }
 

@@ -221,6 +221,47 @@ TEST_P(RelocalizationTest, LocalizationModeTracksWithoutChangingTheMap) {
   EXPECT_GT(rig->map().NumKeyFrames(), keyframes);
 }
 
+// Localization mode beyond the map: sideways to x = 6.5 m (the map ends near x = 1.5 m), where
+// few map points are seen and the temporary visual-odometry points carry the tracking (ORB-SLAM2
+// mbVO), then a jump back into the mapped part: relocalized, the map still unchanged.
+TEST_P(RelocalizationTest, LocalizationModeBeyondTheMapUsesVisualOdometry) {
+  std::unique_ptr<TrackingRig> rig = MappedRig(GetParam());
+  rig->mapper().RequestStop();
+  rig->tracker().SetLocalizationMode(true);
+  const size_t keyframes = rig->map().NumKeyFrames();
+  const size_t points = rig->map().NumMapPoints();
+  uint64_t index = kMapFrames;
+  const Rigid3d last = MotionPose(kMapFrames - 1);
+  const Eigen::Vector3d start = Center(last);
+  int tracked = 0, steps = 0, visual_odometry = 0;
+  double max_error = 0.0;
+  for (double x = start.x() + 0.1; x <= 6.5; x += 0.1, ++steps) {
+    // The last mapped orientation, moved sideways.
+    const Rigid3d truth =
+        Rigid3d(last.Inverse().rotation, Eigen::Vector3d(x, start.y(), start.z())).Inverse();
+    const std::optional<Rigid3d> pose = rig->Step(rig->MakeFrame(index++, truth));
+    if (!pose) continue;
+    ++tracked;
+    visual_odometry += rig->tracker().visual_odometry() ? 1 : 0;
+    max_error = std::max(max_error, PositionError(*pose, truth));
+  }
+  const std::optional<Rigid3d> back = rig->Step(rig->MakeFrame(index++, MotionPose(20)));
+  std::printf(
+      "[%s] localization mode beyond the map: %d / %d tracked (%d on visual odometry), max error "
+      "%.1f mm; back: %s\n",
+      DescriptorTypeName(GetParam()), tracked, steps, visual_odometry, 1e3 * max_error,
+      back ? "relocalized" : "lost");
+  EXPECT_EQ(tracked, steps);
+  EXPECT_GE(visual_odometry, 3);
+  EXPECT_LT(max_error, 0.1);
+  ASSERT_TRUE(back.has_value());
+  EXPECT_TRUE(rig->tracker().relocalized());
+  EXPECT_FALSE(rig->tracker().visual_odometry());
+  EXPECT_LT(PositionError(*back, MotionPose(20)), 0.02);
+  EXPECT_EQ(rig->map().NumKeyFrames(), keyframes);
+  EXPECT_EQ(rig->map().NumMapPoints(), points);
+}
+
 INSTANTIATE_TEST_SUITE_P(Descriptors, RelocalizationTest,
                          ::testing::Values(DescriptorType::kOrb, DescriptorType::kTFeat),
                          [](const auto& info) {

@@ -192,6 +192,9 @@ class Tracker {
   // The caller stops local mapping while it is on (System::ActivateLocalizationMode does).
   void SetLocalizationMode(bool on);
   bool localization_mode() const;
+  // Localization mode: the last frame tracked fewer than steps.min_map_inliers map points and
+  // relied on visual-odometry points (ORB-SLAM2 mbVO); false otherwise.
+  bool visual_odometry() const;
   // True when the last Track call relocalized the frame and ended in kOk.
   bool relocalized() const;
   // Successful relocalizations since construction or Reset.
