@@ -10,6 +10,7 @@
 #include <cmath>
 
 #include "dfslam/util/logging.h"
+#include "dfslam/util/timer.h"
 #include "tracking/pnp_ransac.h"
 #include "tracking/tracking_rig.h"
 
@@ -156,10 +157,14 @@ TEST_P(RelocalizationTest, RelocalizeIsDeterministicAndReportsTheCandidate) {
   Rigid3d poses[2];
   for (int run = 0; run < 2; ++run) {
     Frame frame = rig->MakeFrame(100, MotionPose(30));
+    const Timer timer;
     results[run] = Relocalize(options.relocalization, options.thresholds, options.pose,
                               rig->vocabulary(), rig->database(), rig->map(), &frame);
     ASSERT_TRUE(results[run].ok);
     poses[run] = frame.cam_from_world();
+    std::printf("[%s] Relocalize: %.1f ms, %d candidates, %d inliers\n",
+                DescriptorTypeName(GetParam()), timer.ElapsedMs(), results[run].candidates,
+                results[run].inliers);
     int associated = 0;
     for (int i = 0; i < frame.size(); ++i) associated += frame.map_point(i) != nullptr ? 1 : 0;
     EXPECT_EQ(associated, results[run].inliers);
