@@ -120,6 +120,14 @@ inline InitializationSearchOptions AllLevelsInitializationSearch() {
   return options;
 }
 
+// TwoViewOptions of the monocular initialiser (see TrackerOptions::two_view).
+inline TwoViewOptions TrackerTwoViewOptions() {
+  TwoViewOptions options;
+  options.h_selection_ratio = 0.50;
+  options.h_inlier_fraction = 1.01;  // > 1: rule off
+  return options;
+}
+
 struct TrackerOptions {
   SensorType sensor = SensorType::kMonocular;
   SearchThresholds thresholds;  // descriptor thresholds (Settings::Matcher())
@@ -135,7 +143,11 @@ struct TrackerOptions {
   // least this many initialisation matches (ORB-SLAM2: 100).
   int min_mono_init_keypoints = 100;
   int min_mono_init_matches = 100;
-  TwoViewOptions two_view;       // monocular initialisation
+  // Monocular two-view reconstruction. Model selection as ORB-SLAM3 (homography when
+  // S_H / (S_H + S_F) > 0.50; ORB-SLAM2: 0.40) and without the "H explains 80% of F's inliers"
+  // rule: on the rendered rooms both picked the homography for non-planar views, whose two-fold
+  // ambiguity then delayed initialisation to frame 40-44 (docs/tracking.md).
+  TwoViewOptions two_view = TrackerTwoViewOptions();
   PoseOptimizationOptions pose;  // motion-only BA
   // Additions (session 2): defaults are ORB-SLAM2's.
   // Monocular initialisation matches (window 100, ratio 0.9). Unlike ORB-SLAM2 (level 0 only),
