@@ -31,15 +31,21 @@ class DetectAndDescribe : public FeatureExtractor {
   }
 
   Features Extract(const cv::Mat& gray) override {
+    ImagePyramid pyramid;
+    return ExtractWithPyramid(gray, &pyramid);
+  }
+
+  Features ExtractWithPyramid(const cv::Mat& gray, ImagePyramid* pyramid) override {
+    CHECK(pyramid != nullptr);
     if (gray.empty() || gray.type() != CV_8UC1) {
       throw InvalidArgument(
           "FeatureExtractor::Extract: the image must be a non-empty CV_8UC1 "
           "(grayscale) image");
     }
-    const ImagePyramid pyramid(gray, detector_.options().pyramid);
+    *pyramid = ImagePyramid(gray, detector_.options().pyramid);
     Features features;
-    features.keypoints = detector_.Detect(pyramid);
-    features.descriptors = computer_->Compute(pyramid, features.keypoints);
+    features.keypoints = detector_.Detect(*pyramid);
+    features.descriptors = computer_->Compute(*pyramid, features.keypoints);
     CHECK_EQ(features.descriptors.size(), static_cast<int>(features.keypoints.size()));
     CHECK(features.descriptors.type == computer_->type());
     VLOG(2) << "extracted " << features.keypoints.size() << " "

@@ -38,18 +38,16 @@ using system_internal::ToGray;
 
 namespace {
 
-// Features of one grey image and, when asked, the pyramid they were detected on (rebuilt with
-// the extractor's pyramid options: the extractor does not hand its own out).
+// Features of one grey image and the pyramid they were detected on (stereo matching refines
+// on its level images).
 struct ExtractedImage {
   Features features;
   ImagePyramid pyramid;
 };
 
-ExtractedImage Extract(FeatureExtractor* extractor, const cv::Mat& gray,
-                       const PyramidOptions* pyramid_options) {
+ExtractedImage Extract(FeatureExtractor* extractor, const cv::Mat& gray) {
   ExtractedImage out;
-  out.features = extractor->Extract(gray);
-  if (pyramid_options != nullptr) out.pyramid = ImagePyramid(gray, *pyramid_options);
+  out.features = extractor->ExtractWithPyramid(gray, &out.pyramid);
   return out;
 }
 
@@ -77,7 +75,6 @@ struct System::Impl {
   const Settings settings;  // after the overrides of `options`; immutable
   const bool deterministic;
   Camera camera;  // settings.camera, with the size of the first image when the settings lack it
-  PyramidOptions pyramid_options;
   std::optional<StereoRectifier> rectifier;
 
   // Declaration order = construction order; destruction runs backwards (tracker first).
@@ -117,7 +114,6 @@ System::Impl::Impl(const SystemOptions& opts)
 
   const FeatureExtractorOptions extractor_options =
       system_internal::ExtractorOptionsFromSettings(settings);
-  pyramid_options = extractor_options.detector.pyramid;
   extractor = FeatureExtractor::Create(extractor_options);
   if (sensor == SensorType::kStereo) {
     right_extractor = FeatureExtractor::Create(extractor_options);
@@ -228,13 +224,13 @@ std::optional<Rigid3d> System::Impl::Stereo(const cv::Mat& left_in, const cv::Ma
   const Timer extraction;
   ExtractedImage left_result, right_result;
   if (deterministic) {
-    left_result = Extract(extractor.get(), left_gray, &pyramid_options);
-    right_result = Extract(right_extractor.get(), right_gray, &pyramid_options);
+    left_result = Extract(extractor.get(), left_gray);
+    right_result = Extract(right_extractor.get(), right_gray);
   } else {
     // The two extractors are independent objects; the right one runs on a second thread.
     std::future<ExtractedImage> right_future = std::async(
-        std::launch::async, Extract, right_extractor.get(), right_gray, &pyramid_options);
-    left_result = Extract(extractor.get(), left_gray, &pyramid_options);
+        std::launch::async, Extract, right_extractor.get(), right_gray);
+    left_result = Extract(extractor.get(), left_gray);
     right_result = right_future.get();
   }
   const double extraction_ms = extraction.ElapsedMs();

@@ -44,6 +44,25 @@ TEST(FeatureExtractor, OrbExtractsDetectorKeypointsAndOrbDescriptors) {
   EXPECT_EQ(cv::norm(d.data, f.descriptors.data, cv::NORM_HAMMING), 0.0);
 }
 
+TEST(FeatureExtractor, ExtractWithPyramidHandsOutTheDetectionPyramid) {
+  FeatureExtractorOptions options;
+  auto extractor = FeatureExtractor::Create(options);
+  const cv::Mat image = testing::MakeTexturedImage(640, 480, 22);
+  ImagePyramid pyramid;
+  const Features with = extractor->ExtractWithPyramid(image, &pyramid);
+  const Features plain = extractor->Extract(image);
+  ASSERT_EQ(with.keypoints.size(), plain.keypoints.size());
+  EXPECT_EQ(cv::norm(with.descriptors.data, plain.descriptors.data, cv::NORM_HAMMING), 0.0);
+  const ImagePyramid expected(image, options.detector.pyramid);
+  ASSERT_EQ(pyramid.num_levels(), expected.num_levels());
+  for (int l = 0; l < expected.num_levels(); ++l) {
+    ASSERT_EQ(pyramid.level(l).size(), expected.level(l).size()) << "level " << l;
+    EXPECT_EQ(cv::norm(pyramid.level(l), expected.level(l), cv::NORM_INF), 0.0) << "level " << l;
+  }
+  ImagePyramid unused;
+  EXPECT_THROW(extractor->ExtractWithPyramid(cv::Mat(), &unused), InvalidArgument);
+}
+
 TEST(FeatureExtractor, BlackImageGivesNoFeatures) {
   auto extractor = FeatureExtractor::Create(FeatureExtractorOptions{});
   const Features f = extractor->Extract(cv::Mat::zeros(480, 640, CV_8UC1));

@@ -68,6 +68,9 @@ class FeatureExtractor {
   // `gray` must be CV_8UC1 and non-empty (InvalidArgument otherwise). A uniform image gives
   // no features, not an error.
   virtual Features Extract(const cv::Mat& gray) = 0;
+  // As Extract, and also hands out the pyramid the keypoints were detected on (for stereo
+  // matching, which refines on the level images), so callers need not build it again.
+  virtual Features ExtractWithPyramid(const cv::Mat& gray, ImagePyramid* pyramid) = 0;
   virtual DescriptorType descriptor_type() const = 0;
   // Scale of each pyramid level (for the SLAM's sigma^2 and scale-invariance ranges).
   virtual const std::vector<double>& level_scales() const = 0;
