@@ -55,7 +55,10 @@ Centres Track(System* slam, int first, int last, bool noise = false) {
   Centres centres(kFrames);
   cv::RNG rng(1234);
   for (int i = first; i < last; ++i) {
-    cv::Mat image = frames[i].image;
+    // A deep copy when noise is added: `frames` is the process-wide cache every System test
+    // reads, and convertTo into a header sharing the cached pixels would write the noise into
+    // it (the next tests, or a --gtest_repeat run, would then see other images).
+    cv::Mat image = noise ? frames[i].image.clone() : frames[i].image;
     if (noise) {
       cv::Mat n(image.size(), CV_16SC(image.channels()));
       rng.fill(n, cv::RNG::NORMAL, 0.0, 4.0);
@@ -92,6 +95,7 @@ struct FirstPass {
   std::string settings, map_path;
   Centres centres;
   SystemStats stats;
+  uint64_t input_digest = 0;  // of the cached rendered frames after the first pass
 };
 
 class SystemMapIoTest : public ::testing::Test {
@@ -106,8 +110,14 @@ class SystemMapIoTest : public ::testing::Test {
     slam.Shutdown();
     first_->stats = slam.stats();
     slam.SaveMap(first_->map_path);
+    first_->input_digest = system_testing::HandheldSequenceDigest(kFrames);
   }
-  static void TearDownTestSuite() { delete first_; }
+  static void TearDownTestSuite() {
+    // No test of the suite changed the shared rendered images (the noisy second passes work
+    // on copies); otherwise later tests and --gtest_repeat iterations would see other input.
+    EXPECT_EQ(system_testing::HandheldSequenceDigest(kFrames), first_->input_digest);
+    delete first_;
+  }
   void SetUp() override {
     settings_ = first_->settings;
     map_path_ = dir_.File("room.dfmap");

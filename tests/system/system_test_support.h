@@ -3,9 +3,12 @@
 #ifndef DFSLAM_TESTS_SYSTEM_SYSTEM_TEST_SUPPORT_H_
 #define DFSLAM_TESTS_SYSTEM_SYSTEM_TEST_SUPPORT_H_
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
+
+#include <opencv2/core.hpp>
 
 #include "dfslam/geometry/trajectory.h"
 #include "dfslam/synth/sequence.h"
@@ -52,6 +55,26 @@ inline const RenderedSequence& HandheldSequence(int num_frames) {
     cached->ground_truth = sequence.GroundTruth();
   }
   return *cached;
+}
+
+// FNV-1a digest of every pixel of the cached HandheldSequence(num_frames) (colour, right image,
+// TUM depth). The cache is shared by every test of the binary (and by --gtest_repeat
+// iterations): a test that writes into a cv::Mat header sharing its pixels changes the input of
+// all later tests; suites compare this digest before and after.
+inline uint64_t HandheldSequenceDigest(int num_frames) {
+  uint64_t h = 1469598103934665603ull;
+  auto add = [&h](const cv::Mat& m) {
+    const cv::Mat c = m.isContinuous() ? m : m.clone();
+    const auto* p = c.ptr<uint8_t>();
+    const size_t n = c.total() * c.elemSize();
+    for (size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
+  };
+  for (const auto& frame : HandheldSequence(num_frames).frames) {
+    add(frame.image);
+    add(frame.right_image);
+    add(frame.depth_tum);
+  }
+  return h;
 }
 
 }  // namespace dfslam::system_testing
