@@ -78,6 +78,7 @@ struct PassErrors {
   int tracked = 0;
   double max_vs_first = 0.0;  // m, camera centre against the first pass, same frame
   double max_vs_truth = 0.0;  // m, against the ground truth in the map's world (no alignment)
+  double rms_vs_truth = 0.0;  // m, the same as a root mean square over the tracked frames
 };
 
 // Ground-truth camera centres in the map's world (the first frame's camera, as the SLAM map).
@@ -142,8 +143,11 @@ PassErrors Compare(const Centres& second, const Centres& first, int start) {
     if (e.first_tracked < 0) e.first_tracked = i;
     ++e.tracked;
     if (first[i]) e.max_vs_first = std::max(e.max_vs_first, (*second[i] - *first[i]).norm());
-    e.max_vs_truth = std::max(e.max_vs_truth, (*second[i] - TrueCentreInMap(i)).norm());
+    const double to_truth = (*second[i] - TrueCentreInMap(i)).norm();
+    e.max_vs_truth = std::max(e.max_vs_truth, to_truth);
+    e.rms_vs_truth += to_truth * to_truth;
   }
+  if (e.tracked > 0) e.rms_vs_truth = std::sqrt(e.rms_vs_truth / e.tracked);
   return e;
 }
 
@@ -159,9 +163,9 @@ TEST_F(SystemMapIoTest, SavedMapLocalisesASecondPass) {
   const PassErrors e = Compare(second, first_pass_, kStart);
   std::printf(
       "localise: map %d keyframes / %d points; relocalized at frame %d (start %d), "
-      "%d / %d tracked, max %.1f mm from pass 1, %.1f mm from truth\n",
+      "%d / %d tracked, max %.1f mm from pass 1, %.1f mm from truth (rms %.1f mm)\n",
       first_stats_.num_keyframes, first_stats_.num_map_points, e.first_tracked, kStart, e.tracked,
-      kFrames - kStart, 1000 * e.max_vs_first, 1000 * e.max_vs_truth);
+      kFrames - kStart, 1000 * e.max_vs_first, 1000 * e.max_vs_truth, 1000 * e.rms_vs_truth);
   ASSERT_GE(e.first_tracked, kStart);
   EXPECT_LE(e.first_tracked, kStart + 3);
   EXPECT_GE(e.tracked, kFrames - kStart - 4);
@@ -305,6 +309,67 @@ TEST_F(SystemMapIoTest, SavingWhileThreadsRunGivesALoadableFile) {
   EXPECT_NO_THROW(loader.LoadMap(path));
   EXPECT_GE(loader.stats().num_keyframes, 1);
   EXPECT_GT(loader.stats().num_map_points, 100);
+}
+
+// The acceptance test with TFeat (float descriptors, L2 thresholds, the shipped TFeat
+// vocabulary): its own first pass (60 frames) builds and saves the map, a new System loads it in
+// localization-only mode and tracks the noisy second pass from frame 10 on. TFeat extraction is
+// ~4x ORB's: the whole test is about 110 TFeat frames.
+TEST(SystemMapIoTFeatTest, SavedMapLocalisesASecondPass) {
+  const std::string source = dfslam::testing::SourceDir();
+  const std::string vocabulary = source + "/Vocabulary/tfeat.dfvoc";
+  if (!PathExistsForTest(vocabulary)) GTEST_SKIP() << "no shipped TFeat vocabulary " << vocabulary;
+  TempDir dir;
+  const std::string settings = dir.File("tum.yaml");
+  WriteTumSettings(settings);
+  SystemOptions options = RgbdOptions(settings);
+  options.vocabulary_path = vocabulary;
+  options.descriptor = DescriptorType::kTFeat;
+  options.descriptor_model = source + "/models/tfeat.onnx";
+  const uint64_t digest = system_testing::HandheldSequenceDigest(kFrames);
+
+  const std::string map_path = dir.File("room_tfeat.dfmap");
+  Centres first;
+  SystemStats first_stats;
+  {
+    System slam(options);
+    first = Track(&slam, 0, kFrames);
+    slam.Shutdown();
+    first_stats = slam.stats();
+    slam.SaveMap(map_path);
+  }
+  ASSERT_GE(first_stats.frames_tracked, kFrames - 2);
+  ASSERT_GE(first_stats.num_keyframes, 3);
+
+  System slam(options);
+  slam.LoadMap(map_path);
+  EXPECT_EQ(slam.state(), TrackingState::kLost);
+  EXPECT_EQ(slam.stats().num_keyframes, first_stats.num_keyframes);
+  EXPECT_EQ(slam.stats().num_map_points, first_stats.num_map_points);
+  slam.ActivateLocalizationMode();
+  constexpr int kStart = 10;
+  const Centres second = Track(&slam, kStart, kFrames, /*noise=*/true);
+  const PassErrors e = Compare(second, first, kStart);
+  const PassErrors pass1 = Compare(first, first, 0);  // the first pass against the truth
+  std::printf(
+      "TFeat localise: map %d keyframes / %d points (pass 1: max %.1f mm, rms %.1f mm from "
+      "truth); relocalized at frame %d (start %d), %d / %d tracked, max %.1f mm from pass 1, "
+      "%.1f mm from truth (rms %.1f mm), %d relocalizations\n",
+      first_stats.num_keyframes, first_stats.num_map_points, 1000 * pass1.max_vs_truth,
+      1000 * pass1.rms_vs_truth, e.first_tracked, kStart, e.tracked, kFrames - kStart,
+      1000 * e.max_vs_first, 1000 * e.max_vs_truth, 1000 * e.rms_vs_truth,
+      slam.stats().relocalizations);
+  ASSERT_GE(e.first_tracked, kStart);
+  EXPECT_LE(e.first_tracked, kStart + 3);
+  EXPECT_GE(e.tracked, kFrames - kStart - 4);
+  EXPECT_LT(e.max_vs_first, 0.02);
+  EXPECT_LT(e.max_vs_truth, 0.03);
+  slam.Shutdown();
+  // Localization only: no keyframe or point was added (or culled) in the loaded map.
+  EXPECT_EQ(slam.stats().num_keyframes, first_stats.num_keyframes);
+  EXPECT_EQ(slam.stats().num_map_points, first_stats.num_map_points);
+  EXPECT_EQ(slam.stats().num_resets, 0);
+  EXPECT_EQ(system_testing::HandheldSequenceDigest(kFrames), digest);
 }
 
 }  // namespace
