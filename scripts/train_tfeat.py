@@ -48,6 +48,9 @@ def parse_args(argv=None):
     io = p.add_argument_group("data and outputs")
     io.add_argument("--train", help="training .dfpatch (dfslam_make_patches' train.dfpatch)")
     io.add_argument("--val", help="held-out .dfpatch for per-epoch FPR95 / mAP (optional)")
+    io.add_argument("--extra-val", action="append", default=[], metavar="NAME=FILE",
+                    help="another held-out .dfpatch evaluated (and logged as val_NAME_*) after "
+                         "every epoch, e.g. views with a larger viewpoint change; repeatable")
     io.add_argument("--out-dir", required=True,
                     help="checkpoints (checkpoint.pt), history.json and the training log")
     io.add_argument("--onnx", help="where to export the trained model (e.g. models/tfeat.onnx)")
@@ -203,6 +206,12 @@ def train(args, model, optimizer, start_epoch, step, history, device):
     train_set = tm.read_patch_set(args.train)
     starts, counts = train_set.point_ranges()
     val_set = tm.read_patch_set(args.val) if args.val else None
+    extra_sets = []
+    for spec in args.extra_val:
+        name, sep, path = spec.partition("=")
+        if not sep or not name or not path:
+            raise SystemExit(f"--extra-val: expected NAME=FILE, got {spec!r}")
+        extra_sets.append((name, tm.read_patch_set(path)))
     per_epoch = args.pairs_per_epoch or train_set.num_points
     steps_per_epoch = per_epoch // args.batch
     total_steps = steps_per_epoch * args.epochs
@@ -252,6 +261,12 @@ def train(args, model, optimizer, start_epoch, step, history, device):
             log(args.out_dir, f"epoch {epoch + 1}: loss {entry['loss']:.4f}, val FPR95 "
                               f"{metrics['fpr95'] * 100:.2f}%, val mAP {metrics['map'] * 100:.2f}% "
                               f"({metrics['points']} points), {entry['seconds']:.0f} s")
+        for name, extra in extra_sets:
+            metrics = tm.evaluate(model, extra, np.random.default_rng(12345),
+                                  max_points=args.val_points, device=device)
+            entry.update({f"val_{name}_{k}": v for k, v in metrics.items()})
+            log(args.out_dir, f"epoch {epoch + 1}: {name} FPR95 {metrics['fpr95'] * 100:.2f}%, "
+                              f"mAP {metrics['map'] * 100:.2f}% ({metrics['points']} points)")
         history.append(entry)
         save_checkpoint(os.path.join(args.out_dir, "checkpoint.pt"), model, optimizer, epoch + 1,
                         step, history, args)

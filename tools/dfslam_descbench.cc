@@ -86,7 +86,10 @@ metrics (per pair, docs/features.md): matches = mutual nearest neighbours (Hammi
 otherwise); correct = matches whose image-1 keypoint maps under the true H within 3 px of its
 partner; precision = correct / matches; matching score = correct / min(keypoints of image 1
 inside image 2, keypoints of image 2 inside image 1); homography ok = cv::findHomography
-(RANSAC, 3 px) on the matches maps the four image-1 corners within 5 px (mean) of the truth.
+(RANSAC, 3 px) on the matches maps the four image-1 corners within 5 px (mean) of the truth;
+H@1px .. H@10px = the share of pairs whose estimate has a mean corner error under 1, 3, 5, 10 px
+(HPatches homography accuracy as in the SuperPoint paper; H@5px equals H ok); RANSAC inliers
+(per pair) = inliers of that estimate.
 Exit status: 0 ok, 1 error (message on stderr).
 )";
 
@@ -290,27 +293,30 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
   std::cout << "## Descriptors on " << pairs.size() << " image pairs (--features " << args.features
             << ")\n\n"
             << "| descriptor | pairs | keypoints | matches | correct | precision | matching score "
-               "| H ok | median corner err [px] |\n"
-            << "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+               "| H ok | median corner err [px] | H@1px | H@3px | H@5px | H@10px |\n"
+            << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const Method& m : methods) {
     const Summary s = Summarise(m.metrics);
     std::cout << "| " << m.name << " | " << s.pairs << " | " << Fixed(s.keypoints, 0) << " | "
               << Fixed(s.matches, 1) << " | " << Fixed(s.correct, 1) << " | "
               << Fixed(s.precision, 3) << " | " << Fixed(s.matching_score, 3) << " | "
               << Fixed(100.0 * s.homography_rate, 0) << "% | " << Fixed(s.median_corner_error, 2)
-              << " |\n";
+              << " |";
+    for (double rate : s.homography_accuracy) std::cout << " " << Fixed(100.0 * rate, 0) << "% |";
+    std::cout << "\n";
   }
   if (!args.per_pair) return;
   std::cout << "\n| pair | descriptor | kp1 | kp2 | overlap | matches | correct | precision | "
-               "matching score | H ok | corner err [px] |\n"
-            << "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|\n";
+               "matching score | H ok | corner err [px] | RANSAC inliers |\n"
+            << "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|\n";
   for (size_t i = 0; i < pairs.size(); ++i) {
     for (const Method& m : methods) {
       const PairMetrics& p = m.metrics[i];
       std::cout << "| " << pairs[i].name << " | " << m.name << " | " << p.keypoints1 << " | "
                 << p.keypoints2 << " | " << p.overlap << " | " << p.matches << " | " << p.correct
                 << " | " << Fixed(p.precision, 3) << " | " << Fixed(p.matching_score, 3) << " | "
-                << (p.homography_ok ? "yes" : "no") << " | " << Fixed(p.corner_error, 2) << " |\n";
+                << (p.homography_ok ? "yes" : "no") << " | " << Fixed(p.corner_error, 2) << " | "
+                << p.inliers << " |\n";
     }
   }
 }
@@ -469,7 +475,13 @@ void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
       << ", \"precision\": " << JsonNumber(s.precision)
       << ", \"matching_score\": " << JsonNumber(s.matching_score)
       << ", \"homography_rate\": " << JsonNumber(s.homography_rate)
-      << ", \"median_corner_error\": " << JsonNumber(s.median_corner_error) << "},\n"
+      << ", \"median_corner_error\": " << JsonNumber(s.median_corner_error)
+      << ", \"homography_accuracy\": {";
+    for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
+      j << (t ? ", " : "") << "\"" << Fixed(kHomographyAccuracyThresholdsPx[t], 0)
+        << "px\": " << JsonNumber(s.homography_accuracy[t]);
+    }
+    j << "}},\n"
       << "     \"per_pair\": [";
     for (size_t i = 0; i < m.metrics.size(); ++i) {
       const PairMetrics& p = m.metrics[i];
@@ -479,7 +491,8 @@ void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
         << ", \"precision\": " << JsonNumber(p.precision)
         << ", \"matching_score\": " << JsonNumber(p.matching_score)
         << ", \"homography_ok\": " << (p.homography_ok ? "true" : "false")
-        << ", \"corner_error\": " << JsonNumber(p.corner_error) << "}";
+        << ", \"corner_error\": " << JsonNumber(p.corner_error)
+        << ", \"inliers\": " << p.inliers << "}";
     }
     j << "]}" << (k + 1 < methods.size() ? "," : "") << "\n";
   }

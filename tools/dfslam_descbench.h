@@ -24,6 +24,10 @@ namespace dfslam::descbench {
 constexpr double kCorrectThresholdPx = 3.0;       // reprojection error of a correct match
 constexpr double kHomographyCornerErrorPx = 5.0;  // mean corner error of a good estimate
 constexpr double kRansacThresholdPx = 3.0;        // cv::findHomography inlier threshold
+// Additional HPatches-style homography accuracy thresholds (mean corner error, px), reported
+// next to the 5-px "H ok" rate (as in the SuperPoint paper's HPatches evaluation: 1, 3, 5 px).
+constexpr double kHomographyAccuracyThresholdsPx[] = {1.0, 3.0, 5.0, 10.0};
+constexpr int kNumHomographyAccuracyThresholds = 4;
 
 // Two grey images and the homography that maps image-1 pixels to image-2 pixels.
 struct ImagePair {
@@ -148,6 +152,7 @@ struct PairMetrics {
   double precision = 0.0;       // correct / matches
   double matching_score = 0.0;  // correct / overlap
   bool homography_ok = false;   // RANSAC estimate with mean corner error < kHomographyCornerErrorPx
+  int inliers = 0;              // RANSAC inliers of the estimate
   double corner_error = std::numeric_limits<double>::infinity();  // px; inf if no estimate
 };
 
@@ -205,9 +210,11 @@ inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
   m.precision = m.matches > 0 ? static_cast<double>(m.correct) / m.matches : 0.0;
   m.matching_score = m.overlap > 0 ? static_cast<double>(m.correct) / m.overlap : 0.0;
   if (p1.size() >= 4) {
+    cv::Mat mask;
     const cv::Mat h =
-        cv::findHomography(p1, p2, cv::RANSAC, kRansacThresholdPx, cv::noArray(), 2000, 0.995);
+        cv::findHomography(p1, p2, cv::RANSAC, kRansacThresholdPx, mask, 2000, 0.995);
     if (!h.empty()) {
+      m.inliers = cv::countNonZero(mask);
       m.corner_error =
           CornerError(cv::Matx33d(h.ptr<double>()), pair.h_2_from_1, pair.gray1.size());
       m.homography_ok = m.corner_error < kHomographyCornerErrorPx;
@@ -221,6 +228,9 @@ struct Summary {
   int pairs = 0;
   double keypoints = 0.0, matches = 0.0, correct = 0.0, precision = 0.0, matching_score = 0.0;
   double homography_rate = 0.0;
+  // Share of pairs with mean corner error < kHomographyAccuracyThresholdsPx[t] (no estimate:
+  // a failure at every threshold).
+  double homography_accuracy[kNumHomographyAccuracyThresholds] = {};
   double median_corner_error = std::numeric_limits<double>::infinity();
 };
 
@@ -236,6 +246,10 @@ inline Summary Summarise(const std::vector<PairMetrics>& metrics) {
     s.precision += m.precision / s.pairs;
     s.matching_score += m.matching_score / s.pairs;
     s.homography_rate += (m.homography_ok ? 1.0 : 0.0) / s.pairs;
+    for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
+      s.homography_accuracy[t] +=
+          (m.corner_error < kHomographyAccuracyThresholdsPx[t] ? 1.0 : 0.0) / s.pairs;
+    }
     corner.push_back(m.corner_error);
   }
   std::sort(corner.begin(), corner.end());
