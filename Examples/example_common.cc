@@ -48,6 +48,8 @@ constexpr char kOptionsHelp[] = R"(options:
                            relocalizes against it, then maps on from there
   --save-map PATH          save the map at the end (docs/map_format.md); an existing PATH is
                            refused before the run starts unless --overwrite
+  --localization           localization-only mode (with --load-map): track against the loaded
+                           map without adding keyframes or points, relocalizing when lost
   -h, --help               this text
 
 Options take their value as the next argument or after '=' (--descriptor=tfeat).
@@ -270,6 +272,9 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
     } else if (a == "--save-map") {
       args.save_map = value();
       if (args.save_map.empty()) throw InvalidArgument("--save-map: empty path");
+    } else if (a == "--localization") {
+      flag();
+      args.localization = true;
     } else if (a.size() > 1 && a[0] == '-') {
       throw InvalidArgument("unknown option '" + a + "' (try --help)");
     } else {
@@ -314,11 +319,12 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
   }
   System slam(options);
   if (!args.load_map.empty()) slam.LoadMap(args.load_map);
+  if (args.localization) slam.ActivateLocalizationMode();
   const bool deterministic = args.deterministic || slam.settings().deterministic;
-  std::printf("%s: %zu frames (of %zu), %s, descriptor %s, vocabulary %s, deterministic %s\n",
+  std::printf("%s: %zu frames (of %zu), %s, descriptor %s, vocabulary %s, deterministic %s%s\n",
               info.program, n, reader.size(), SensorTypeName(info.sensor),
               DescriptorTypeName(slam.descriptor_type()), args.vocabulary.c_str(),
-              YesNo(deterministic));
+              YesNo(deterministic), args.localization ? ", localization only" : "");
   std::fflush(stdout);
 
   RunSummary s;

@@ -63,6 +63,7 @@ struct ExampleArgs {
   int progress_every = 100;                  // --progress N (0 = none)
   std::string load_map;                      // --load-map: start from a saved map ("" = none)
   std::string save_map;                      // --save-map: save the map at the end ("" = none)
+  bool localization = false;                 // --localization: localization-only mode
 };
 
 // The --help text of an example (every option documented).
