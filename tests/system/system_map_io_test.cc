@@ -314,14 +314,19 @@ TEST_F(SystemMapIoTest, SavingWhileThreadsRunGivesALoadableFile) {
 // The acceptance test with TFeat (float descriptors, L2 thresholds, the shipped TFeat
 // vocabulary): its own first pass (60 frames) builds and saves the map, a new System loads it in
 // localization-only mode and tracks the noisy second pass from frame 10 on. TFeat extraction is
-// ~4x ORB's: the whole test is about 110 TFeat frames.
+// ~4x ORB's: 700 features and 45 frames (first pass 0-44, second pass 10-44).
 TEST(SystemMapIoTFeatTest, SavedMapLocalisesASecondPass) {
   const std::string source = dfslam::testing::SourceDir();
   const std::string vocabulary = source + "/Vocabulary/tfeat.dfvoc";
   if (!PathExistsForTest(vocabulary)) GTEST_SKIP() << "no shipped TFeat vocabulary " << vocabulary;
+  constexpr int kTFeatFrames = 45;
   TempDir dir;
   const std::string settings = dir.File("tum.yaml");
-  WriteTumSettings(settings);
+  std::string text = synth::MakeOrbSlamSettings(system_testing::HandheldSpec(1));
+  const std::string features_key = "ORBextractor.nFeatures: 1000";
+  ASSERT_NE(text.find(features_key), std::string::npos);
+  text.replace(text.find(features_key), features_key.size(), "ORBextractor.nFeatures: 700");
+  dfslam::testing::WriteTextFile(settings, text);
   SystemOptions options = RgbdOptions(settings);
   options.vocabulary_path = vocabulary;
   options.descriptor = DescriptorType::kTFeat;
@@ -333,12 +338,12 @@ TEST(SystemMapIoTFeatTest, SavedMapLocalisesASecondPass) {
   SystemStats first_stats;
   {
     System slam(options);
-    first = Track(&slam, 0, kFrames);
+    first = Track(&slam, 0, kTFeatFrames);
     slam.Shutdown();
     first_stats = slam.stats();
     slam.SaveMap(map_path);
   }
-  ASSERT_GE(first_stats.frames_tracked, kFrames - 2);
+  ASSERT_GE(first_stats.frames_tracked, kTFeatFrames - 2);
   ASSERT_GE(first_stats.num_keyframes, 3);
 
   System slam(options);
@@ -348,7 +353,7 @@ TEST(SystemMapIoTFeatTest, SavedMapLocalisesASecondPass) {
   EXPECT_EQ(slam.stats().num_map_points, first_stats.num_map_points);
   slam.ActivateLocalizationMode();
   constexpr int kStart = 10;
-  const Centres second = Track(&slam, kStart, kFrames, /*noise=*/true);
+  const Centres second = Track(&slam, kStart, kTFeatFrames, /*noise=*/true);
   const PassErrors e = Compare(second, first, kStart);
   const PassErrors pass1 = Compare(first, first, 0);  // the first pass against the truth
   std::printf(
@@ -356,12 +361,12 @@ TEST(SystemMapIoTFeatTest, SavedMapLocalisesASecondPass) {
       "truth); relocalized at frame %d (start %d), %d / %d tracked, max %.1f mm from pass 1, "
       "%.1f mm from truth (rms %.1f mm), %d relocalizations\n",
       first_stats.num_keyframes, first_stats.num_map_points, 1000 * pass1.max_vs_truth,
-      1000 * pass1.rms_vs_truth, e.first_tracked, kStart, e.tracked, kFrames - kStart,
+      1000 * pass1.rms_vs_truth, e.first_tracked, kStart, e.tracked, kTFeatFrames - kStart,
       1000 * e.max_vs_first, 1000 * e.max_vs_truth, 1000 * e.rms_vs_truth,
       slam.stats().relocalizations);
   ASSERT_GE(e.first_tracked, kStart);
   EXPECT_LE(e.first_tracked, kStart + 3);
-  EXPECT_GE(e.tracked, kFrames - kStart - 4);
+  EXPECT_GE(e.tracked, kTFeatFrames - kStart - 4);
   EXPECT_LT(e.max_vs_first, 0.02);
   EXPECT_LT(e.max_vs_truth, 0.03);
   slam.Shutdown();
