@@ -19,12 +19,15 @@ endif()
 option(DFSLAM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(DFSLAM_BUILD_TOOLS "Build the command-line tools and examples" ON)
 option(DFSLAM_WERROR "Treat warnings as errors" OFF)
+# Sanitizer build (docs/sanitizers.md): thread, address or undefined; empty (default) is off.
+set(DFSLAM_SANITIZE "" CACHE STRING "Sanitizer for library, tests, tools and examples: thread, address, undefined or empty")
 # Never add -march=native to the whole build: Eigen objects crossing into Debian's prebuilt
 # libraries (Ceres, OpenCV) must agree on alignment. Hot kernels use runtime CPU dispatch.
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(GNUInstallDirs)
 include(DfslamHelpers)
+dfslam_setup_sanitizer()
 
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

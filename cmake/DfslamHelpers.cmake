@@ -2,6 +2,38 @@
 
 set(DFSLAM_EXPORT_TARGETS "" CACHE INTERNAL "")
 
+# Sanitizer flags (DFSLAM_SANITIZE, docs/sanitizers.md) for every target defined after this call.
+# Sources matching DFSLAM_SANITIZE_EXEMPT are compiled without the sanitizer: distance.cc and
+# match_kernels_scalar.cc hold GNU ifunc dispatch (target_clones), whose resolvers the loader runs
+# before the sanitizer runtime is up (the process crashed at load); the other SIMD kernel files are
+# pure arithmetic on buffers owned by the calling thread, and instrumenting them would make TFeat
+# runs much slower still.
+set(DFSLAM_SANITIZE_EXEMPT
+  "feature/distance\\.cc$;feature/match_kernels_[a-z0-9]+\\.cc$;feature/tfeat_kernels_[a-z0-9]+\\.cc$")
+macro(dfslam_setup_sanitizer)
+  if(DFSLAM_SANITIZE)
+    if(NOT DFSLAM_SANITIZE MATCHES "^(thread|address|undefined)$")
+      message(FATAL_ERROR "DFSLAM_SANITIZE must be thread, address, undefined or empty, not '${DFSLAM_SANITIZE}'")
+    endif()
+    add_compile_options(-fsanitize=${DFSLAM_SANITIZE} -fno-omit-frame-pointer)
+    add_link_options(-fsanitize=${DFSLAM_SANITIZE})
+    message(STATUS "dfslam: building with -fsanitize=${DFSLAM_SANITIZE}")
+  endif()
+endmacro()
+
+function(dfslam_sanitizer_exempt_sources)
+  if(NOT DFSLAM_SANITIZE)
+    return()
+  endif()
+  foreach(src IN LISTS ARGN)
+    foreach(pattern IN LISTS DFSLAM_SANITIZE_EXEMPT)
+      if(src MATCHES "${pattern}")
+        set_source_files_properties(${src} PROPERTIES COMPILE_OPTIONS "-fno-sanitize=${DFSLAM_SANITIZE}")
+      endif()
+    endforeach()
+  endforeach()
+endfunction()
+
 function(dfslam_set_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wno-unused-parameter)
   if(DFSLAM_WERROR)
@@ -23,6 +55,7 @@ function(dfslam_add_library module)
   target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   set_target_properties(${target} PROPERTIES EXPORT_NAME ${module})
   dfslam_set_warnings(${target})
+  dfslam_sanitizer_exempt_sources(${ARG_SRCS})
   install(TARGETS ${target} EXPORT dfslamTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
     LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -76,15 +76,15 @@ struct LoopCloser::Impl {
   }
   void ProcessKeyFrame(const std::shared_ptr<KeyFrame>& keyframe, bool inline_gba);
   void Correct(const std::shared_ptr<KeyFrame>& keyframe, const LoopMatch& match, bool inline_gba);
-  void StopMapping() const;
+  void StopMapping(LocalMapper::StopOwner owner) const;
   void AbortGlobalBA();  // abort + join
   void JoinGlobalBA();   // wait for it to end by itself
   void GlobalBA(bool threaded);
   void ResetLocked();
 };
 
-void LoopCloser::Impl::StopMapping() const {
-  mapper->RequestStop();
+void LoopCloser::Impl::StopMapping(LocalMapper::StopOwner owner) const {
+  mapper->RequestStop(owner);
   while (!mapper->IsStopped() && !mapper->IsFinished()) {
     std::this_thread::sleep_for(std::chrono::microseconds(500));
   }
@@ -115,9 +115,11 @@ void LoopCloser::Impl::GlobalBA(bool threaded) {
   const GlobalBundleAdjustmentResult result = RunGlobalBundleAdjustment(*map, ba);
   bool applied = false;
   if (!result.aborted && !gba_abort.load()) {
-    if (threaded) StopMapping();  // inline: the caller has local mapping stopped
+    // Inline: the caller has local mapping stopped. Per-owner stop: this Release does not resume
+    // local mapping while another owner (the localization mode) holds a stop.
+    if (threaded) StopMapping(LocalMapper::StopOwner::kGlobalBA);
     const int propagated = ApplyGlobalBundleAdjustment(result, map);
-    if (threaded) mapper->Release();
+    if (threaded) mapper->Release(LocalMapper::StopOwner::kGlobalBA);
     applied = true;
     LOG(INFO) << "global BA: " << result.keyframes.size() << " keyframes, "
               << result.points.size() << " points, " << result.summary.num_iterations()
@@ -135,7 +137,7 @@ void LoopCloser::Impl::Correct(const std::shared_ptr<KeyFrame>& keyframe, const 
                                bool inline_gba) {
   // Abort (and join) a running global BA first: it may itself be stopping local mapping.
   AbortGlobalBA();
-  StopMapping();
+  StopMapping(LocalMapper::StopOwner::kLoopCorrection);
   CorrectLoop(keyframe, match, options, map);
   detection.last_loop_keyframe = keyframe->id();
   {
@@ -147,10 +149,10 @@ void LoopCloser::Impl::Correct(const std::shared_ptr<KeyFrame>& keyframe, const 
   }
   if (options.run_global_ba && inline_gba) {
     GlobalBA(/*threaded=*/false);
-    mapper->Release();
+    mapper->Release(LocalMapper::StopOwner::kLoopCorrection);
     return;
   }
-  mapper->Release();
+  mapper->Release(LocalMapper::StopOwner::kLoopCorrection);
   if (options.run_global_ba) {
     std::lock_guard<std::mutex> lock(gba_mutex);
     gba_abort.store(false);

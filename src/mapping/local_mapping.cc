@@ -57,7 +57,8 @@ struct LocalMapper::Impl {
   std::condition_variable cv;
   std::deque<std::shared_ptr<KeyFrame>> queue;
   bool accept_keyframes = true;
-  bool stop_requested = false;
+  bool stop_requested = false;  // stop_owners != 0
+  unsigned stop_owners = 0;      // bit per StopOwner holding a stop
   bool stopped = false;
   bool not_stop = false;
   bool reset_requested = false;
@@ -260,8 +261,13 @@ void LocalMapper::Run() {
   m.cv.notify_all();
 }
 
-void LocalMapper::RequestStop() {
+namespace {
+unsigned OwnerBit(LocalMapper::StopOwner owner) { return 1u << static_cast<unsigned>(owner); }
+}  // namespace
+
+void LocalMapper::RequestStop(StopOwner owner) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
+  impl_->stop_owners |= OwnerBit(owner);
   impl_->stop_requested = true;
   impl_->abort_ba.store(true);
   // Without a running thread (deterministic mode) nothing is processing: stop at once.
@@ -272,6 +278,11 @@ void LocalMapper::RequestStop() {
 bool LocalMapper::StopRequested() const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   return impl_->stop_requested;
+}
+
+bool LocalMapper::StopRequestedBy(StopOwner owner) const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return (impl_->stop_owners & OwnerBit(owner)) != 0;
 }
 
 bool LocalMapper::IsStopped() const {
@@ -288,9 +299,14 @@ bool LocalMapper::SetNotStop(bool not_stop) {
   return true;
 }
 
-void LocalMapper::Release() {
+void LocalMapper::Release(StopOwner owner) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   if (impl_->run_finished) return;
+  impl_->stop_owners &= ~OwnerBit(owner);
+  if (impl_->stop_owners != 0) {  // another owner still holds its stop
+    VLOG(1) << "local mapping: one stop released, " << impl_->stop_owners << " still held";
+    return;
+  }
   impl_->stopped = false;
   impl_->stop_requested = false;
   impl_->queue.clear();

@@ -451,7 +451,7 @@ void System::ActivateLocalizationMode() {
   while (s.mapper->KeyFramesInQueue() > 0 && !s.mapper->IsStopped()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
-  s.mapper->RequestStop();
+  s.mapper->RequestStop(LocalMapper::StopOwner::kLocalizationMode);
   while (!s.mapper->IsStopped()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   s.tracker->SetLocalizationMode(true);
   s.localization_mode.store(true);
@@ -463,7 +463,7 @@ void System::DeactivateLocalizationMode() {
   s.RequireRunning("DeactivateLocalizationMode");
   if (!s.localization_mode.load()) return;
   s.tracker->SetLocalizationMode(false);
-  s.mapper->Release();
+  s.mapper->Release(LocalMapper::StopOwner::kLocalizationMode);
   s.localization_mode.store(false);
   LOG(INFO) << "System: localization-only mode off";
 }

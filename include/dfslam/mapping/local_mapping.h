@@ -93,14 +93,22 @@ class LocalMapper {
   // Threaded mode: the body of the local-mapping thread; returns after RequestFinish().
   void Run();
 
+  // Who holds a stop. Stops are per owner: local mapping stays stopped while any owner holds one,
+  // so one party's Release cannot undo another's stop (a global BA ending in localization mode
+  // must not resume mapping). Requesting twice for one owner is the same as once.
+  enum class StopOwner { kOther = 0, kLoopCorrection, kGlobalBA, kLocalizationMode };
+
   // Stop handshake (the loop closer stops local mapping while it corrects a loop).
-  void RequestStop();
-  bool StopRequested() const;
+  void RequestStop(StopOwner owner = StopOwner::kOther);
+  bool StopRequested() const;                  // by any owner
+  bool StopRequestedBy(StopOwner owner) const;  // by this owner
   bool IsStopped() const;
   // Returns false (and does nothing) if a stop is already under way; otherwise forbids stopping
   // while `not_stop` is true (the tracker sets it while it inserts a keyframe).
   bool SetNotStop(bool not_stop);
-  void Release();  // resumes after a stop and drops the queued keyframes (as ORB-SLAM2)
+  // Withdraws `owner`'s stop; when no owner holds one any more, resumes after the stop and drops
+  // the queued keyframes (as ORB-SLAM2).
+  void Release(StopOwner owner = StopOwner::kOther);
 
   // Reset: empties the queue and the recent-points list. In threaded mode blocks until the
   // thread has done it (also while it is stopped, unlike ORB-SLAM2); without a running Run()
