@@ -1,6 +1,8 @@
 // dfslam_eval: compares estimated trajectories with a ground truth (ATE after SE3 / Sim3 / no
 // alignment, RPE), prints a table or JSON, and draws a PNG / SVG plot. A thin main() over
 // dfslam::eval and dfslam::io; see --help and docs/evaluation.md.
+#include <sys/stat.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -9,6 +11,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dfslam/eval/evaluation.h"
@@ -229,6 +232,39 @@ void ApplyFlag(const std::string& flag, const std::string& value, Args* args) {
   }
 }
 
+// True when `a` and `b` name the same existing file (same device and inode; links included).
+bool SameExistingFile(const std::string& a, const std::string& b) {
+  struct stat sa {}, sb {};
+  return ::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev &&
+         sa.st_ino == sb.st_ino;
+}
+
+// Refuses an output (--json-out, --plot, --svg) that names an input file or another output, so
+// that a slip of the command line never replaces the user's trajectories.
+void CheckOutputsAgainstInputs(const Args& args) {
+  std::vector<std::pair<std::string, std::string>> inputs = {{"--gt", args.gt_path}};
+  for (const EstimateArg& e : args.estimates) inputs.emplace_back("--est", e.path);
+  if (!args.gt_extrinsic_file.empty())
+    inputs.emplace_back("--gt-extrinsic-file", args.gt_extrinsic_file);
+  const std::vector<std::pair<std::string, std::string>> outputs = {
+      {"--json-out", args.json_out}, {"--plot", args.plot_png}, {"--svg", args.plot_svg}};
+  for (size_t i = 0; i < outputs.size(); ++i) {
+    const auto& [flag, path] = outputs[i];
+    if (path.empty()) continue;
+    for (const auto& [in_flag, in_path] : inputs) {
+      if (path == in_path || SameExistingFile(path, in_path)) {
+        throw UsageError(flag + " " + path + ": is the input file of " + in_flag +
+                         "; refusing to replace it (name another output file)");
+      }
+    }
+    for (size_t j = i + 1; j < outputs.size(); ++j) {
+      if (path == outputs[j].second) {
+        throw UsageError(flag + " and " + outputs[j].first + " name the same file " + path);
+      }
+    }
+  }
+}
+
 Args ParseArgs(int argc, char** argv) {
   Args args;
   for (int i = 1; i < argc; ++i) {
@@ -256,6 +292,7 @@ Args ParseArgs(int argc, char** argv) {
   }
   std::string why;
   if (!args.options.Check(&why)) throw UsageError(why);
+  CheckOutputsAgainstInputs(args);
   return args;
 }
 
