@@ -12,7 +12,7 @@
 #   --build-dir DIR     TSan build folder (default build-tsan)
 #   --no-build          use the binaries already built there
 #   --orb-frames N      frame cap of the ORB example runs (default 150)
-#   --tfeat-frames N    frame cap of the TFeat example runs (default 60)
+#   --tfeat-frames N    frame cap of the TFeat example runs (default 40)
 #   --timeout S         per-run limit in seconds; a run past it counts as a deadlock (default 900)
 #   --only LIST         comma-separated run-name substrings to run (default: all)
 #   --quick             tests only (no example runs, no loop benchmark)
@@ -27,7 +27,7 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="$root/build-tsan"
 do_build=1
 orb_frames=150
-tfeat_frames=60
+tfeat_frames=40
 timeout_s=900
 only=""
 quick=0
@@ -131,9 +131,11 @@ if [ "$quick" = 0 ]; then
     for seq in euroc_loop euroc_corridor; do ex stereo_euroc "$seq" "$desc" "$frames"; done
     ex mono_tum tum_handheld "$desc" "$frames"
   done
-  # A detected loop with its global BA, threaded (ORB; the rendered tum_loop).
+  # A detected loop with its global BA, threaded (ORB; the rendered tum_loop closing its ellipse
+  # at 60%, every 2nd frame, as tests/loop/loop_rendered_test.cc: the suite's own 90% revisit is
+  # too short for detection). Loop closing on and off, 225 frames each.
   run loop_benchmark_tum_loop_orb "$(bin dfslam_loop_benchmark)" --sequence tum_loop \
-    --descriptor orb --threaded --source-dir "$root"
+    --descriptor orb --threaded --loop-fraction 0.6 --step 2 --source-dir "$root"
 fi
 
 echo

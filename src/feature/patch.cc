@@ -57,7 +57,15 @@ inline double SampleInside(const cv::Mat& img, double x, double y) {
 template <class F>
 void ForEachPatch(int n, const F& f) {
   constexpr int kMinParallel = 128;
-  if (n < kMinParallel) {
+#if defined(__SANITIZE_THREAD__)
+  // ThreadSanitizer builds (docs/sanitizers.md): OpenCV's parallel_for_ runs on TBB, whose
+  // hand-off to its workers TSan cannot see, so every patch loop was reported as a race. Serial
+  // here; the result does not depend on the split.
+  constexpr bool kSerial = true;
+#else
+  constexpr bool kSerial = false;
+#endif
+  if (kSerial || n < kMinParallel) {
     for (int i = 0; i < n; ++i) f(i);
     return;
   }
