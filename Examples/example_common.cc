@@ -1,15 +1,20 @@
 // Shared driver of the example binaries; see example_common.h.
 #include "example_common.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cinttypes>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dfslam/system/system.h"
@@ -34,7 +39,10 @@ constexpr char kOptionsHelp[] = R"(options:
   --no-loop-closing        run without loop closing (ORB-SLAM2's third thread; on by default)
   --output PATH            trajectory file (default: %s, in the current folder).
                            A PATH you name is replaced if it exists; the default name is never
-                           replaced: the run is refused before it starts unless --overwrite
+                           replaced: the run is refused before it starts unless --overwrite.
+                           Outputs are checked before the run: their folder must be writable,
+                           no two outputs may name one file, and no output may name an input
+                           (VOCAB, SETTINGS, dataset files, --model, --load-map)
   --overwrite              allow replacing the default output file
   --format tum|euroc|kitti trajectory file format (default: %s, the dataset's own).
                            tum: "t tx ty tz qx qy qz qw" (s); euroc: CSV, ns, quaternion w x y z;
@@ -125,21 +133,101 @@ std::optional<Rigid3d> TrackFrame(System& slam, SensorType sensor, const Dataset
   return std::nullopt;
 }
 
-// Refuses, before anything runs, outputs that could not be written or must not be replaced.
+// True when `a` and `b` name the same file: the same existing file (same device and inode, so
+// links count) or, for files not yet there, the same normalised absolute path ("o.txt", "./o.txt").
+bool SameFile(const std::string& a, const std::string& b) {
+  if (a == b) return true;
+  struct stat sa {}, sb {};
+  if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0) {
+    return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+  }
+  std::error_code ec_a, ec_b;
+  namespace fs = std::filesystem;
+  const fs::path pa = fs::weakly_canonical(fs::absolute(a, ec_a), ec_a);
+  const fs::path pb = fs::weakly_canonical(fs::absolute(b, ec_b), ec_b);
+  return !ec_a && !ec_b && pa == pb;
+}
+
+// Throws FileError unless a file can be created in the folder of `path` (a probe file is created
+// and removed at once), so that a run is not lost at its end to a folder it cannot write.
+void RequireWritableFolder(const std::string& path, const std::string& option) {
+  const size_t slash = path.find_last_of('/');
+  const std::string dir =
+      slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  struct stat st {};
+  if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+    throw FileError(DescribeProblem(path, option, "its folder '" + dir + "' does not exist"));
+  }
+  const std::string probe = JoinPath(dir, ".dfslam_write_probe." + std::to_string(::getpid()));
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
+  if (fd < 0) {
+    throw FileError(DescribeProblem(path, option,
+                                    "cannot create a file in its folder '" + dir +
+                                        "': " + std::strerror(errno)));
+  }
+  ::close(fd);
+  ::unlink(probe.c_str());
+}
+
+// TrackFrame, with the frame's image file(s) named in the message of an error about its images
+// (wrong size, wrong type: the System's messages name the field, not the file).
+void TrackFrameNamingFiles(System& slam, SensorType sensor, const DatasetFrame& frame) {
+  try {
+    TrackFrame(slam, sensor, frame);
+  } catch (const InvalidArgument& e) {
+    std::string files = frame.image_path;
+    if (!frame.second_path.empty()) files += " / " + frame.second_path;
+    if (files.empty()) throw;
+    throw DatasetError(DescribeProblem(files, "frame " + std::to_string(frame.index), e.what()));
+  }
+}
+
+// Refuses, before anything runs, outputs that could not be written or must not be replaced:
+// the default output when it exists (unless --overwrite), a folder, an output in a folder that
+// cannot be written, two outputs naming the same file, and an output naming one of the inputs
+// (vocabulary, settings, dataset files, model, loaded map): those are never replaced.
 void CheckOutputs(const ExampleInfo& info, const ExampleArgs& args) {
   if (!args.output_named && !args.overwrite && PathExists(args.output)) {
     throw FileError(DescribeProblem(
         args.output, "default output",
         "exists and is not replaced; name the output with --output PATH, or pass --overwrite"));
   }
-  for (const std::string* path : {&args.output, &args.keyframe_output, &args.summary_output}) {
-    if (path->empty()) continue;
-    const size_t slash = path->find_last_of('/');
-    const std::string dir = slash == std::string::npos ? "." : path->substr(0, slash);
+  const std::vector<std::pair<const char*, const std::string*>> outputs = {
+      {"--output", &args.output},
+      {"--keyframes", &args.keyframe_output},
+      {"--summary", &args.summary_output},
+      {"--save-map", &args.save_map}};
+  std::vector<std::pair<std::string, std::string>> inputs;
+  for (size_t i = 0; i < args.positional.size(); ++i) {
+    inputs.emplace_back(i == 0 ? "VOCAB" : i == 1 ? "SETTINGS" : "dataset argument",
+                        args.positional[i]);
+  }
+  if (!args.model.empty()) inputs.emplace_back("--model", args.model);
+  if (!args.load_map.empty()) inputs.emplace_back("--load-map", args.load_map);
+  for (size_t i = 0; i < outputs.size(); ++i) {
+    const std::string& path = *outputs[i].second;
+    const char* option = outputs[i].first;
+    if (path.empty()) continue;
     struct stat st {};
-    if (!dir.empty() && (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))) {
-      throw FileError(DescribeProblem(*path, "", "its folder '" + dir + "' does not exist"));
+    if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
+      throw FileError(DescribeProblem(path, option, "is a folder; name a file"));
     }
+    for (const auto& [what, in_path] : inputs) {
+      if (SameFile(path, in_path)) {
+        throw FileError(DescribeProblem(path, option,
+                                        "is the " + what + " input of this run; refusing to "
+                                        "replace it (name another output file)"));
+      }
+    }
+    for (size_t j = i + 1; j < outputs.size(); ++j) {
+      const std::string& other = *outputs[j].second;
+      if (!other.empty() && SameFile(other, path)) {
+        throw FileError(DescribeProblem(path, option,
+                                        std::string("is also named by ") + outputs[j].first +
+                                            "; one file cannot hold both"));
+      }
+    }
+    RequireWritableFolder(path, option);
   }
   (void)info;
 }
@@ -311,7 +399,10 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
 
   const size_t n =
       args.max_frames > 0 ? std::min<size_t>(reader.size(), args.max_frames) : reader.size();
-  if (n == 0) throw DatasetError("the sequence has no frames");
+  if (n == 0) {
+    throw DatasetError(DescribeProblem(args.positional.back(), "",
+                                       "the sequence has no frames (empty frame list)"));
+  }
   // Map files (docs/map_format.md): an existing --save-map file is refused before the run.
   if (!args.save_map.empty() && !args.overwrite && PathExists(args.save_map)) {
     throw FileError(DescribeProblem(args.save_map, "--save-map",
@@ -331,7 +422,7 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
   Timer total;
   for (size_t i = 0; i < n; ++i) {
     const DatasetFrame frame = reader.Read(i);
-    TrackFrame(slam, info.sensor, frame);
+    TrackFrameNamingFiles(slam, info.sensor, frame);
     if (s.init_frame < 0 && slam.state() == TrackingState::kOk) s.init_frame = static_cast<int>(i);
     if (args.progress_every > 0 && ((i + 1) % args.progress_every == 0 || i + 1 == n)) {
       const SystemStats st = slam.stats();

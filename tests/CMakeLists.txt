@@ -14,6 +14,11 @@ foreach(module IN ITEMS util geometry io eval synth feature vocabulary map match
   endif()
 endforeach()
 
+# The shared driver of the example binaries (Examples/example_common.h): tests/examples.
+if(TARGET dfslam_example_common AND IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/examples")
+  dfslam_add_test_module(examples DEPS dfslam::dfslam dfslam_example_common GTest::gtest_main)
+endif()
+
 # The installed package works from an external project (find_package(dfslam)).
 add_test(NAME install.find_package
   COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}

@@ -1,0 +1,170 @@
+// Bad-input behaviour of the shared driver of the example binaries (Examples/example_common.h):
+// outputs refused before the run (inputs, folders, duplicates, unwritable folders), errors on a
+// frame naming its image file, an empty frame list naming the file that lists the frames.
+#include <sys/stat.h>
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "example_common.h"
+#include "dfslam/util/error.h"
+#include "testing/test_support.h"
+
+namespace dfslam::examples {
+namespace {
+
+using ::testing::HasSubstr;
+
+const ExampleInfo kMonoInfo = {
+    "mono_test", SensorType::kMonocular, "VOCAB SETTINGS SEQUENCE", "", "", {3},
+    TrajectoryFormat::kTum, "CameraTrajectory.txt"};
+
+// A monocular reader of `count` frames whose images have the given size.
+class FakeReader final : public DatasetReader {
+ public:
+  FakeReader(size_t count, cv::Size size) : count_(count), size_(size) {}
+  SensorType sensor() const override { return SensorType::kMonocular; }
+  size_t size() const override { return count_; }
+  double timestamp(size_t i) const override { return 0.1 * static_cast<double>(i + 1); }
+  DatasetFrame Read(size_t i) const override {
+    DatasetFrame frame;
+    frame.index = i;
+    frame.timestamp = timestamp(i);
+    frame.image = cv::Mat(size_, CV_8UC1, cv::Scalar(0));
+    frame.image_path = "/fake/rgb/" + std::to_string(i) + ".png";
+    return frame;
+  }
+
+ private:
+  size_t count_;
+  cv::Size size_;
+};
+
+std::string Settings() {
+  return testing::SourceDir() + "/data/benchmark/tum_handheld_20/settings.yaml";  // 640x480
+}
+std::string Vocabulary() { return testing::SourceDir() + "/Vocabulary/orb.dfvoc"; }
+
+ExampleArgs Parse(const std::vector<std::string>& words) {
+  std::vector<std::string> storage = {"mono_test"};
+  storage.insert(storage.end(), words.begin(), words.end());
+  std::vector<char*> argv;
+  for (std::string& w : storage) argv.push_back(w.data());
+  return ParseExampleArgs(kMonoInfo, static_cast<int>(argv.size()), argv.data()).value();
+}
+
+// The message of the FileError that RunExample throws before it runs anything.
+std::string RefusalOf(const ExampleArgs& args) {
+  const FakeReader reader(3, cv::Size(640, 480));
+  try {
+    RunExample(kMonoInfo, args, reader);
+  } catch (const FileError& e) {
+    return e.what();
+  }
+  return "(not refused)";
+}
+
+TEST(ExampleOutputsTest, OutputNamingAnInputIsRefusedAndTheInputKept) {
+  testing::TempDir dir;
+  const std::string settings = dir.File("settings.yaml");
+  const std::string contents = "%YAML:1.0\nCamera.fx: 1\n";
+  testing::WriteTextFile(settings, contents);
+  const std::string message =
+      RefusalOf(Parse({Vocabulary(), settings, dir.path(), "--output", settings}));
+  EXPECT_THAT(message, HasSubstr(settings));
+  EXPECT_THAT(message, HasSubstr("--output"));
+  EXPECT_THAT(message, HasSubstr("SETTINGS input"));
+  // The same file through another spelling, and the vocabulary through --keyframes.
+  EXPECT_THAT(RefusalOf(Parse({Vocabulary(), settings, dir.path(), "--output",
+                               dir.path() + "/./settings.yaml"})),
+              HasSubstr("SETTINGS input"));
+  EXPECT_THAT(RefusalOf(Parse({Vocabulary(), settings, dir.path(), "--output", dir.File("o.txt"),
+                               "--keyframes", Vocabulary()})),
+              HasSubstr("VOCAB input"));
+  struct stat st {};
+  ASSERT_EQ(::stat(settings.c_str(), &st), 0);
+  EXPECT_EQ(static_cast<size_t>(st.st_size), contents.size());  // untouched
+}
+
+TEST(ExampleOutputsTest, TwoOutputsNamingOneFileAreRefused) {
+  testing::TempDir dir;
+  const std::string message =
+      RefusalOf(Parse({Vocabulary(), Settings(), dir.path(), "--output", dir.File("o.txt"),
+                       "--keyframes", dir.path() + "/./o.txt"}));
+  EXPECT_THAT(message, HasSubstr("is also named by --keyframes"));
+}
+
+TEST(ExampleOutputsTest, FolderOrUnwritableOutputIsRefusedBeforeTheRun) {
+  testing::TempDir dir;
+  EXPECT_THAT(RefusalOf(Parse({Vocabulary(), Settings(), dir.path(), "--output", dir.path()})),
+              HasSubstr("is a folder"));
+  EXPECT_THAT(RefusalOf(Parse({Vocabulary(), Settings(), dir.path(), "--output",
+                               dir.File("o.txt"), "--summary", "/proc/dfslam_summary.json"})),
+              HasSubstr("--summary: cannot create a file in its folder '/proc'"));
+  EXPECT_THAT(RefusalOf(Parse({Vocabulary(), Settings(), dir.path(), "--output",
+                               dir.File("missing/o.txt")})),
+              HasSubstr("does not exist"));
+  // A successful probe leaves nothing behind.
+  EXPECT_THROW(RunExample(kMonoInfo,
+                          Parse({Vocabulary(), Settings(), dir.path(), "--output",
+                                 dir.File("o.txt")}),
+                          FakeReader(0, cv::Size(640, 480))),
+               DatasetError);
+  EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
+}
+
+TEST(ExampleRunTest, EmptyFrameListNamesTheListingArgument) {
+  testing::TempDir dir;
+  const ExampleArgs args =
+      Parse({Vocabulary(), Settings(), dir.File("associations.txt"), "--output", dir.File("o")});
+  const FakeReader reader(0, cv::Size(640, 480));
+  try {
+    RunExample(kMonoInfo, args, reader);
+    FAIL() << "no error";
+  } catch (const DatasetError& e) {
+    EXPECT_THAT(e.what(), HasSubstr(dir.File("associations.txt")));
+    EXPECT_THAT(e.what(), HasSubstr("no frames"));
+  }
+}
+
+TEST(ExampleRunTest, WrongSizeImageErrorNamesTheImageFileAndFrame) {
+  testing::TempDir dir;
+  const ExampleArgs args = Parse(
+      {Vocabulary(), Settings(), dir.path(), "--output", dir.File("o.txt"), "--progress", "0"});
+  const FakeReader reader(2, cv::Size(320, 240));
+  try {
+    RunExample(kMonoInfo, args, reader);
+    FAIL() << "no error";
+  } catch (const DatasetError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("/fake/rgb/0.png"));
+    EXPECT_THAT(e.what(), HasSubstr("frame 0"));
+    EXPECT_THAT(e.what(), HasSubstr("320x240"));
+  }
+  struct stat st {};
+  EXPECT_NE(::stat(dir.File("o.txt").c_str(), &st), 0);  // nothing written
+}
+
+TEST(ExampleArgsTest, MalformedCommandLinesAreRefused) {
+  const std::vector<std::vector<std::string>> bad = {
+      {"a", "b"},                            // too few positional arguments
+      {"a", "b", "c", "d"},                  // too many
+      {"a", "b", "c", "--bogus"},            // unknown option
+      {"a", "b", "c", "--max-frames", "-1"}, // negative count
+      {"a", "b", "c", "--max-frames"},       // missing value
+      {"a", "b", "c", "--descriptor", "sift"},
+      {"a", "b", "c", "--format", "csv"},
+      {"a", "b", "c", "--deterministic=1"},  // a flag with a value
+  };
+  for (const auto& words : bad) {
+    EXPECT_THROW(Parse(words), InvalidArgument) << words.back();
+  }
+}
+
+}  // namespace
+}  // namespace dfslam::examples
