@@ -5,6 +5,9 @@
 // lifted to 3D with its depth image, and the relative pose comes from PnP inside RANSAC. It is the
 // stand-in estimator of the quick start until the SLAM core lands, and a lower bound that the
 // SLAM must beat. Drift accumulates without bound by design.
+#include <sys/stat.h>
+
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -47,6 +50,11 @@ options:
   --max-frames N           stop after N frames (default: all)
   -h, --help               this text
 
+Every image must have the size of Camera.width x Camera.height (when 0: the first image's) and
+each depth image the size of its colour image. Frames whose motion cannot be estimated (too few
+PnP inliers, e.g. black images or no depth) keep the previous motion (constant velocity) and are
+counted as failures. --out may not name SETTINGS or ASSOCIATIONS, and its folder must exist.
+
 Prints per-frame tracking statistics and the median time per frame. Exit status 1 on error.
 )";
 
@@ -77,7 +85,13 @@ Args ParseArgs(int argc, char** argv) {
     } else if (a == "--overwrite") {
       args.overwrite = true;
     } else if (a == "--max-frames") {
-      args.max_frames = std::atol(value("--max-frames").c_str());
+      const std::string text = value("--max-frames");
+      char* end = nullptr;
+      errno = 0;
+      args.max_frames = std::strtol(text.c_str(), &end, 10);
+      if (text.empty() || *end != '\0' || errno != 0 || args.max_frames < 1) {
+        throw InvalidArgument("--max-frames: expected a positive integer, got '" + text + "'");
+      }
     } else if (!a.empty() && a[0] == '-') {
       throw InvalidArgument("unknown option " + a + " (try --help)");
     } else {
@@ -179,6 +193,58 @@ bool EstimateMotion(const OdometryFrame& prev, const OdometryFrame& cur, const S
   return true;
 }
 
+// The output must not replace an input or an existing file (without --overwrite), nor be a
+// folder, and its folder must exist: checked before the run.
+void CheckOutput(const Args& args) {
+  struct stat out {};
+  const bool exists = ::stat(args.out.c_str(), &out) == 0;
+  if (exists && S_ISDIR(out.st_mode)) {
+    throw FileError(DescribeProblem(args.out, "--out", "is a folder; name a file"));
+  }
+  for (const std::string* input : {&args.settings, &args.associations}) {
+    struct stat in {};
+    if (*input == args.out || (exists && ::stat(input->c_str(), &in) == 0 &&
+                               in.st_dev == out.st_dev && in.st_ino == out.st_ino)) {
+      throw FileError(DescribeProblem(args.out, "--out", "is an input of this run; refusing to "
+                                                         "replace it"));
+    }
+  }
+  if (exists && !args.overwrite) {
+    throw FileError(DescribeProblem(args.out, "--out", "exists; pass --overwrite to replace it"));
+  }
+  const size_t slash = args.out.find_last_of('/');
+  const std::string dir =
+      slash == std::string::npos ? "." : (slash == 0 ? "/" : args.out.substr(0, slash));
+  struct stat d {};
+  if (::stat(dir.c_str(), &d) != 0 || !S_ISDIR(d.st_mode)) {
+    throw FileError(DescribeProblem(args.out, "--out", "its folder '" + dir + "' does not exist"));
+  }
+}
+
+// Image size against the settings (Camera.width / height 0: taken from the first image) and the
+// depth size against the image; a mismatch would silently give wrong depths / intrinsics.
+void CheckFrameSizes(const DatasetFrame& frame, Settings* settings) {
+  Camera& cam = settings->camera;
+  if (cam.width == 0 && cam.height == 0) {
+    cam.width = frame.image.cols;
+    cam.height = frame.image.rows;
+  }
+  if (frame.image.cols != cam.width || frame.image.rows != cam.height) {
+    throw DatasetError(DescribeProblem(
+        frame.image_path, "image size",
+        "is " + std::to_string(frame.image.cols) + "x" + std::to_string(frame.image.rows) +
+            ", expected " + std::to_string(cam.width) + "x" + std::to_string(cam.height) +
+            " (Camera.width x Camera.height of SETTINGS; when 0, the first image's size)"));
+  }
+  if (frame.second.size() != frame.image.size()) {
+    throw DatasetError(DescribeProblem(
+        frame.second_path, "depth size",
+        "is " + std::to_string(frame.second.cols) + "x" + std::to_string(frame.second.rows) +
+            ", expected the colour image's " + std::to_string(frame.image.cols) + "x" +
+            std::to_string(frame.image.rows)));
+  }
+}
+
 int Run(const Args& args) {
   Settings settings = LoadSettings(args.settings, SensorType::kRgbd);
   if (!args.descriptor.empty()) {
@@ -187,10 +253,11 @@ int Run(const Args& args) {
     settings.descriptor = *type;
   }
   if (!args.model.empty()) settings.descriptor_model = args.model;
-  if (!args.overwrite && std::ifstream(args.out).good()) {
-    throw FileError(DescribeProblem(args.out, "--out", "exists; pass --overwrite to replace it"));
-  }
+  CheckOutput(args);
   const TumReader reader = TumReader::Rgbd(args.sequence, args.associations);
+  if (reader.size() == 0) {
+    throw DatasetError(DescribeProblem(args.associations, "", "no frames (empty association file)"));
+  }
   auto extractor = FeatureExtractor::Create(ExtractorOptionsFrom(settings));
   std::printf("rgbd_odometry_tum: %zu frames, descriptor %s, %d features\n", reader.size(),
               DescriptorTypeName(settings.descriptor), settings.extractor.num_features);
@@ -204,6 +271,7 @@ int Run(const Args& args) {
   const size_t n = args.max_frames > 0 ? std::min<size_t>(reader.size(), args.max_frames) : reader.size();
   for (size_t i = 0; i < n; ++i) {
     const DatasetFrame frame = reader.Read(i);
+    CheckFrameSizes(frame, &settings);
     Timer timer;
     OdometryFrame cur = ProcessFrame(*extractor, settings, frame);
     if (i > 0) {
