@@ -471,10 +471,25 @@ int Train(const Args& a) {
   std::error_code ec;
   std::vector<std::string> outputs = {a.output};
   for (const Args::Shape& shape : a.shapes) outputs.push_back(shape.output);
-  for (const std::string& output : outputs) {  // refuse before the long extraction
+  for (size_t i = 0; i < outputs.size(); ++i) {  // refuse before the long extraction
+    const std::string& output = outputs[i];
     if (!a.overwrite && std::filesystem::exists(output, ec)) {
       throw FileError(
           DescribeProblem(output, "", "already exists (pass --overwrite to replace it)"));
+    }
+    if (std::filesystem::is_directory(output, ec)) {
+      throw FileError(DescribeProblem(output, "", "is a folder; name a .dfvoc file"));
+    }
+    const std::filesystem::path parent = std::filesystem::path(output).parent_path();
+    if (!parent.empty() && !std::filesystem::is_directory(parent, ec)) {
+      throw FileError(DescribeProblem(output, "",
+                                      "its folder '" + parent.string() + "' does not exist"));
+    }
+    for (size_t j = 0; j < i; ++j) {
+      if (std::filesystem::weakly_canonical(std::filesystem::absolute(outputs[j]), ec) ==
+          std::filesystem::weakly_canonical(std::filesystem::absolute(output), ec)) {
+        throw FileError(DescribeProblem(output, "", "named twice (--output / --shape)"));
+      }
     }
   }
   std::vector<ImageTask> tasks;
@@ -504,6 +519,11 @@ int Train(const Args& a) {
   for (const Descriptors& d : images) total += d.size();
   std::printf("descriptors: %zu (%.0f per image) in %.1f s\n", total,
               images.empty() ? 0.0 : double(total) / images.size(), timer.ElapsedSeconds());
+  if (total == 0) {
+    throw DatasetError(DescribeProblem(a.output, "", "the " + std::to_string(tasks.size()) +
+                                                         " input images gave no features "
+                                                         "(black or textureless images?)"));
+  }
   std::vector<Args::Shape> shapes = {{a.tree.branching, a.tree.depth, a.output}};
   shapes.insert(shapes.end(), a.shapes.begin(), a.shapes.end());
   for (const Args::Shape& shape : shapes) {
