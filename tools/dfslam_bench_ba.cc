@@ -1,5 +1,6 @@
 // dfslam_bench_ba: times a synthetic bundle adjustment with each Schur linear solver.
 // Thin main() over dfslam::MakeSyntheticScene and dfslam::BundleAdjust.
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -66,6 +67,21 @@ int ToInt(const std::string& key, const std::string& value) {
   return v;
 }
 
+double ToReal(const std::string& key, const std::string& value) {
+  size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(value, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (value.empty() || used != value.size() || !std::isfinite(v) || v < 0.0) {
+    throw dfslam::InvalidArgument(dfslam::DescribeProblem(
+        "command line", key, "expected a non-negative number, got '" + value + "'"));
+  }
+  return v;
+}
+
 Args Parse(int argc, char** argv, bool* help) {
   Args args;
   for (int i = 1; i < argc; ++i) {
@@ -97,9 +113,9 @@ Args Parse(int argc, char** argv, bool* help) {
     else if (key == "seed")
       args.seed = static_cast<uint64_t>(ToInt(key, value));
     else if (key == "noise")
-      args.noise = std::atof(value.c_str());
+      args.noise = ToReal(key, value);
     else if (key == "step")
-      args.step = std::atof(value.c_str());
+      args.step = ToReal(key, value);
     else if (key == "solvers")
       args.solvers = value;
     else if (key == "layout")

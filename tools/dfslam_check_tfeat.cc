@@ -2,6 +2,7 @@
 // kernels, every ISA this CPU supports) on the patches of a .dfpatch file, normalised by the
 // runtime convention (patch.h), prints the largest differences and writes the descriptors for
 // a comparison with the training framework (scripts/train_tfeat.py does that after export).
+#include <cmath>
 #include <cstdio>
 #include <exception>
 #include <fstream>
@@ -102,9 +103,27 @@ int main(int argc, char** argv) {
       } else if (flag == "--out") {
         out = value;
       } else if (flag == "--max") {
-        max_patches = std::stoi(value);
+        size_t used = 0;
+        try {
+          max_patches = std::stoi(value, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (value.empty() || used != value.size() || max_patches < 1) {
+          throw dfslam::InvalidArgument("--max: expected an integer >= 1, got '" + value + "'");
+        }
       } else if (flag == "--tolerance") {
-        tolerance = std::stod(value);
+        size_t used = 0;
+        try {
+          tolerance = std::stod(value, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (value.empty() || used != value.size() || !(tolerance >= 0.0) ||
+            !std::isfinite(tolerance)) {
+          throw dfslam::InvalidArgument("--tolerance: expected a number >= 0, got '" + value +
+                                        "'");
+        }
       } else {
         throw dfslam::InvalidArgument("unknown option '" + flag + "' (see --help)");
       }

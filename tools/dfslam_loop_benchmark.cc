@@ -3,6 +3,7 @@
 // once (loop closing on / off, ORB / TFeat), then prints the ATE of each and the loop statistics.
 // A thin main() over dfslam::synth, dfslam::System and dfslam::eval; see --help and
 // docs/loop_closing.md.
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <unistd.h>
@@ -32,10 +33,10 @@ options:
   --sequence NAME     tum_loop (RGB-D, 450 frames) | euroc_loop (stereo, 400 frames); default
                       tum_loop
   --descriptor D      orb | tfeat | both (default both)
-  --frames N          render only the first N frames of the sequence (default: all)
+  --frames N          render only the first N frames of the sequence (default 0: all)
   --step K            use every K-th frame (default 1); the trajectory keeps its speed, so K > 1
                       means larger motion between frames
-  --features N        ORBextractor.nFeatures (default: the settings' 1000)
+  --features N        ORBextractor.nFeatures (default 0: the settings' 1000)
   --loop-fraction F   the trajectory closes its ellipse at this fraction of the sequence and then
                       repeats its start (suite: 0.9; (0.2, 1])
   --threaded          run the worker threads (default: deterministic, workers inline)
@@ -60,6 +61,36 @@ struct Args {
   std::string source_dir = ".";
 };
 
+// Whole text as a number, else InvalidArgument naming the option (std::stoi accepted "12abc"
+// and said only "stoi" for "abc").
+int IntOf(const std::string& option, const std::string& text) {
+  size_t used = 0;
+  int v = 0;
+  try {
+    v = std::stoi(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (text.empty() || used != text.size()) {
+    throw dfslam::InvalidArgument(option + ": expected an integer, got '" + text + "'");
+  }
+  return v;
+}
+
+double RealOf(const std::string& option, const std::string& text) {
+  size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (text.empty() || used != text.size() || !std::isfinite(v)) {
+    throw dfslam::InvalidArgument(option + ": expected a number, got '" + text + "'");
+  }
+  return v;
+}
+
 Args Parse(int argc, char** argv) {
   Args args;
   auto value = [&](int* i) -> std::string {
@@ -76,13 +107,13 @@ Args Parse(int argc, char** argv) {
     } else if (a == "--descriptor") {
       args.descriptor = value(&i);
     } else if (a == "--frames") {
-      args.frames = std::stoi(value(&i));
+      args.frames = IntOf(a, value(&i));
     } else if (a == "--step") {
-      args.step = std::stoi(value(&i));
+      args.step = IntOf(a, value(&i));
     } else if (a == "--features") {
-      args.features = std::stoi(value(&i));
+      args.features = IntOf(a, value(&i));
     } else if (a == "--loop-fraction") {
-      args.loop_fraction = std::stod(value(&i));
+      args.loop_fraction = RealOf(a, value(&i));
     } else if (a == "--threaded") {
       args.threaded = true;
     } else if (a == "--source-dir") {

@@ -48,7 +48,7 @@ what to render:
                           (default: yes for tum_*, no for euroc_*). The TUM layout always has depth
   --rate HZ               frame rate (default: 30 for tum_*, 20 for euroc_*)
   --colour / --gray       RGB or gray textures and images (default: colour for tum_*, gray
-                          for euroc_*)
+                          for euroc_*); --color and --grey are accepted too
 
 photometric effects (each with a strength; 0 switches it off):
   --no-noise              no sensor noise (same as --noise 0)
