@@ -517,6 +517,20 @@ TimesFileReader::TimesFileReader(const std::string& left_folder, const std::stri
     timestamps_ns_.push_back(ns);
   }
   if (timestamps_ns_.empty()) throw DatasetError(DescribeProblem(times_file, "", "no timestamps"));
+  // Every listed image must exist: checked now (a stat per frame) rather than at the frame, so
+  // that a long run does not fail near its end.
+  for (size_t i = 0; i < timestamps_ns_.size(); ++i) {
+    const std::string name = std::to_string(timestamps_ns_[i]) + ".png";
+    for (const std::string* folder : {&left_folder_, &right_folder_}) {
+      if (folder->empty()) continue;
+      const std::string path = JoinPath(*folder, name);
+      if (!PathExists(path)) {
+        throw DatasetError(DescribeProblem(
+            path, "", "does not exist (listed by " + times_file + ", frame " + std::to_string(i) +
+                          ")"));
+      }
+    }
+  }
 }
 
 double TimesFileReader::timestamp(size_t i) const {

@@ -150,6 +150,29 @@ TEST(ExampleRunTest, WrongSizeImageErrorNamesTheImageFileAndFrame) {
   EXPECT_NE(::stat(dir.File("o.txt").c_str(), &st), 0);  // nothing written
 }
 
+TEST(TimesFileReaderTest, BadTimesFilesAndMissingImagesAreRefusedAtOpen) {
+  testing::TempDir dir;
+  const std::string times = dir.File("times.txt");
+  for (const char* name : {"100.png", "200.png"}) testing::WriteTextFile(dir.File(name), "x");
+  auto message_of = [&](const std::string& contents) -> std::string {
+    testing::WriteTextFile(times, contents);
+    try {
+      TimesFileReader reader(dir.path(), "", times);
+      return "(opened, " + std::to_string(reader.size()) + " frames)";
+    } catch (const DatasetError& e) {
+      return e.what();
+    }
+  };
+  EXPECT_EQ(message_of("# ok\n100\n200\n"), "(opened, 2 frames)");
+  const std::string missing = message_of("100\n200\n300\n");
+  EXPECT_THAT(missing, HasSubstr(dir.File("300.png")));
+  EXPECT_THAT(missing, HasSubstr("frame 2"));
+  EXPECT_THAT(message_of("100\n1.5\n"), HasSubstr("line 2"));
+  EXPECT_THAT(message_of("200\n100\n"), HasSubstr("strictly increase"));
+  EXPECT_THAT(message_of("100\n100\n"), HasSubstr("strictly increase"));
+  EXPECT_THAT(message_of("# nothing\n"), HasSubstr("no timestamps"));
+}
+
 TEST(ExampleArgsTest, MalformedCommandLinesAreRefused) {
   const std::vector<std::vector<std::string>> bad = {
       {"a", "b"},                            // too few positional arguments
