@@ -19,6 +19,9 @@ std::string DepthTypeProblem(const cv::Mat& depth) {
          std::to_string(depth.depth());
 }
 
+// Colour / depth timestamp difference above which an association line is reported.
+constexpr double kAssociationWarnSeconds = 0.05;
+
 }  // namespace
 
 std::vector<TimedPath> ReadTumFileList(const std::string& path) {
@@ -39,6 +42,9 @@ std::vector<TimedPath> ReadTumFileList(const std::string& path) {
 
 std::vector<TumAssociation> ReadTumAssociations(const std::string& path) {
   std::vector<TumAssociation> entries;
+  // Only the colour timestamp is used, as in ORB-SLAM2; a depth image far from its colour image
+  // is probably a broken association, so say so (TUM's associate.py pairs within 0.02 s).
+  int far_pairs = 0, first_far_line = 0;
   for (const TextLine& line : io_internal::ReadDataLines(path, "TUM association file")) {
     const std::vector<std::string> f = io_internal::SplitWhitespace(line.text);
     if (f.size() != 4) {
@@ -51,7 +57,16 @@ std::vector<TumAssociation> ReadTumAssociations(const std::string& path) {
     a.depth = {io_internal::FieldAsDouble(path, line, f, 2), f[3]};
     io_internal::RequireIncreasing(path, line, entries.empty() ? 0.0 : entries.back().rgb.timestamp,
                                    a.rgb.timestamp, !entries.empty());
+    if (std::abs(a.depth.timestamp - a.rgb.timestamp) > kAssociationWarnSeconds &&
+        far_pairs++ == 0) {
+      first_far_line = line.number;
+    }
     entries.push_back(a);
+  }
+  if (far_pairs > 0) {
+    LOG(WARNING) << path << ": " << far_pairs << " line(s), the first line " << first_far_line
+                 << ", pair a depth image more than " << kAssociationWarnSeconds
+                 << " s from its colour image (only the colour timestamp is used)";
   }
   return entries;
 }
