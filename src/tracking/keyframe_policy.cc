@@ -29,7 +29,11 @@ KeyFrameDecision DecideKeyFrame(const KeyFramePolicyOptions& options,
   if (inputs.keyframes_in_map < 2) ref_ratio = options.ref_ratio_single_keyframe;
   if (mono) ref_ratio = options.ref_ratio_mono;
 
-  const double tracked = inputs.tracked_inliers;
+  // Stereo / RGB-D with ratio_counts_confirmed: like with like. A keyframe's own depth points
+  // have 2 observations, below nMinObs = 3, so the reference count leaves them out; counted in
+  // the numerator they keep it above the reference count until almost nothing is tracked.
+  const bool confirmed = !mono && options.ratio_counts_confirmed && inputs.tracked_confirmed >= 0;
+  const double tracked = confirmed ? inputs.tracked_confirmed : inputs.tracked_inliers;
   const bool c1a = inputs.frame_index >= inputs.last_keyframe_index + max_frames;
   const bool c1b = inputs.frame_index >=
                        inputs.last_keyframe_index + static_cast<uint64_t>(options.min_frames) &&
@@ -45,6 +49,16 @@ KeyFrameDecision DecideKeyFrame(const KeyFramePolicyOptions& options,
   decision.interrupt_ba = true;
   decision.insert = !mono && inputs.mapping_queue < static_cast<size_t>(options.max_queue);
   return decision;
+}
+
+int CountConfirmedInliers(const Frame& frame, int min_observations) {
+  int count = 0;
+  for (int i = 0; i < frame.size(); ++i) {
+    const std::shared_ptr<MapPoint>& point = frame.map_point(i);
+    if (point == nullptr || frame.IsOutlier(i) || point->IsBad()) continue;
+    if (point->NumObservations() >= min_observations) ++count;
+  }
+  return count;
 }
 
 void CountClosePoints(const Frame& frame, double close_depth, int* tracked, int* untracked) {
@@ -70,9 +84,12 @@ KeyFrameInputs GatherKeyFrameInputs(const TrackerOptions& options, const Frame& 
   inputs.frame_index = frame.index();
   inputs.keyframes_in_map = static_cast<int>(map.NumKeyFrames());
   inputs.tracked_inliers = tracked_inliers;
-  inputs.reference_tracked =
-      reference.TrackedMapPoints(ReferenceMinObservations(inputs.keyframes_in_map));
+  const int min_observations = ReferenceMinObservations(inputs.keyframes_in_map);
+  inputs.reference_tracked = reference.TrackedMapPoints(min_observations);
   if (options.sensor != SensorType::kMonocular) {
+    if (options.keyframes.ratio_counts_confirmed) {
+      inputs.tracked_confirmed = CountConfirmedInliers(frame, min_observations);
+    }
     CountClosePoints(frame, options.close_point_depth, &inputs.tracked_close,
                      &inputs.untracked_close);
   }

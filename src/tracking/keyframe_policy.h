@@ -29,6 +29,9 @@ struct KeyFrameInputs {
   std::optional<uint64_t> last_relocalization_index;  // none yet (issue 7)
   int keyframes_in_map = 0;
   int tracked_inliers = 0;       // mapped inliers of local-map tracking (mnMatchesInliers)
+  // ... of which the points with >= nMinObs observations (ratio_counts_confirmed); < 0: not
+  // counted, the ratio tests use tracked_inliers
+  int tracked_confirmed = -1;
   int reference_tracked = 0;     // reference keyframe points with >= nMinObs observations
   int tracked_close = 0;         // keypoints with depth < close_point_depth and an inlier point
   int untracked_close = 0;       // ... without one
@@ -47,6 +50,10 @@ KeyFrameDecision DecideKeyFrame(const KeyFramePolicyOptions& options, const KeyF
 
 // nMinObs of ORB-SLAM2: points of the reference keyframe count when observed this often.
 int ReferenceMinObservations(int keyframes_in_map);
+
+// The frame's inliers (not flagged outlier) whose point is live and has >= min_observations
+// observations (ORB-SLAM2 Observations(): a stereo / RGB-D observation counts 2).
+int CountConfirmedInliers(const Frame& frame, int min_observations);
 
 // Counts the frame's keypoints with depth in (0, close_depth) with / without an inlier point.
 void CountClosePoints(const Frame& frame, double close_depth, int* tracked, int* untracked);

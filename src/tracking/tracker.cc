@@ -345,9 +345,10 @@ void Tracker::Impl::MaybeInsertKeyFrame(int inliers, Frame* frame) {
   inputs.last_relocalization_index = last_relocalization_index;
   const tracking::KeyFrameDecision decision = tracking::DecideKeyFrame(options.keyframes, inputs);
   VLOG(2) << "frame " << frame->index() << ": keyframe decision inliers " << inputs.tracked_inliers
-          << " reference " << inputs.reference_tracked << " close " << inputs.tracked_close << "/"
-          << inputs.untracked_close << " keyframes " << inputs.keyframes_in_map << " accepts "
-          << inputs.mapping_accepts << " -> " << decision.insert;
+          << " reference " << inputs.reference_tracked << " confirmed " << inputs.tracked_confirmed
+          << " close " << inputs.tracked_close << "/" << inputs.untracked_close << " keyframes "
+          << inputs.keyframes_in_map << " accepts " << inputs.mapping_accepts << " -> "
+          << decision.insert;
   if (decision.interrupt_ba) mapper->InterruptBA();
   if (!decision.insert) return;
   if (!mapper->SetNotStop(true)) return;

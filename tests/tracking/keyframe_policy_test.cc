@@ -148,6 +148,67 @@ TEST(KeyFramePolicyTest, CountClosePoints) {
   EXPECT_GT(close, 100);
 }
 
+// Stereo / RGB-D ratio tests compare the inliers with >= nMinObs observations against the
+// reference count (ratio_counts_confirmed, default); ORB-SLAM2 compares every inlier. Case from
+// rendered tum_loop: right after a keyframe, 500 inliers of which ~100 are confirmed, reference
+// ~100: ORB-SLAM2's c2 stays false until fewer than 100 close points are tracked.
+TEST(KeyFramePolicyTest, RatioTestsCountConfirmedInliersForDepthSensors) {
+  KeyFrameInputs in = Base();
+  in.tracked_inliers = 500;  // not below 0.75 * 400
+  in.tracked_confirmed = 299;
+  EXPECT_TRUE(Insert(in));  // c1b and c2: 299 < 300
+  KeyFramePolicyOptions orbslam2;
+  orbslam2.ratio_counts_confirmed = false;
+  EXPECT_FALSE(DecideKeyFrame(orbslam2, in).insert);
+  in.tracked_confirmed = 300;
+  EXPECT_FALSE(Insert(in));
+  in.tracked_confirmed = -1;  // not counted: every inlier, as ORB-SLAM2
+  EXPECT_FALSE(Insert(in));
+  // c1c (weak tracking) with a busy mapper, 10 frames after the last keyframe.
+  in.mapping_accepts = false;
+  in.tracked_confirmed = 99;  // < 0.25 * 400
+  KeyFrameDecision d = DecideKeyFrame({}, in);
+  EXPECT_TRUE(d.insert);
+  EXPECT_TRUE(d.interrupt_ba);
+  in.tracked_confirmed = 100;
+  EXPECT_FALSE(DecideKeyFrame({}, in).insert);
+  // c2 still needs more than 15 inliers of any kind.
+  in.mapping_accepts = true;
+  in.tracked_inliers = 15;
+  in.tracked_confirmed = 10;
+  EXPECT_FALSE(Insert(in));
+  // Monocular ignores the confirmed count (0.9 ratio on every inlier).
+  in = Base();
+  in.sensor = SensorType::kMonocular;
+  in.tracked_inliers = 380;
+  in.tracked_confirmed = 10;
+  EXPECT_FALSE(Insert(in));
+}
+
+// A fresh RGB-D keyframe's own points have 2 observations (one stereo observation): confirmed
+// at nMinObs 2, not at 3; an outlier-flagged association never counts.
+TEST(KeyFramePolicyTest, CountConfirmedInliers) {
+  WorldOptions world;
+  const SyntheticWorld w(world);
+  const std::unique_ptr<Vocabulary> vocabulary = w.TrainVocabulary();
+  Map map;
+  Frame frame = w.RgbdFrame(0, Rigid3d(), {}, 1);
+  frame.SetPose(Rigid3d());
+  TrackerOptions options = RigTrackerOptions(SensorType::kRgbd, DescriptorType::kOrb);
+  options.close_point_depth = 3.2;
+  int created = 0;
+  ASSERT_NE(tracking::CreateKeyFrame(options, *vocabulary, &map, &frame, &created), nullptr);
+  ASSERT_GT(created, 100);
+  EXPECT_EQ(tracking::CountConfirmedInliers(frame, 2), created);
+  EXPECT_EQ(tracking::CountConfirmedInliers(frame, 3), 0);
+  for (int i = 0; i < frame.size(); ++i) {
+    if (frame.map_point(i) == nullptr) continue;
+    frame.SetOutlier(i, true);
+    break;
+  }
+  EXPECT_EQ(tracking::CountConfirmedInliers(frame, 2), created - 1);
+}
+
 // New keyframe of an RGB-D frame without associations: points for every keypoint closer than
 // close_point_depth plus one (ORB-SLAM2 creates before it tests), at least 101; all in the map,
 // observed by the keyframe, which is not yet in the map.

@@ -88,7 +88,7 @@ TEST_P(RelocalizationTest, LostTrackerRelocalizesAtAnotherMappedPlace) {
 TEST_P(RelocalizationTest, FramesRightAfterARelocalizationNeedFiftyInliers) {
   std::unique_ptr<TrackingRig> rig = MappedRig(GetParam());
   ViewOptions sparse;
-  sparse.max_keypoints = 70;  // 35 to 45 mapped inliers at frame 44's place
+  sparse.max_keypoints = 55;  // 30 to 50 mapped inliers at frame 44's place
   sparse.clutter_fraction = 0.0;
   uint64_t index = kMapFrames;
   // Without a relocalization such a frame is tracked (>= 30 inliers)...
@@ -220,7 +220,8 @@ TEST_P(RelocalizationTest, LocalizationModeTracksWithoutChangingTheMap) {
   // Mapping again: keyframes are inserted as the camera leaves the mapped part.
   rig->tracker().SetLocalizationMode(false);
   rig->mapper().Release();
-  for (int k = 41; k < 60; ++k) {
+  // (The map's last keyframe may be frame 44's: go 25 frames beyond it.)
+  for (int k = 41; k < 70; ++k) {
     ASSERT_TRUE(rig->Step(rig->MakeFrame(index++, MotionPose(k)))) << k;
   }
   EXPECT_GT(rig->map().NumKeyFrames(), keyframes);

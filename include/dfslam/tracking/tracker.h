@@ -110,6 +110,11 @@ struct KeyFramePolicyOptions {
   // Stereo / RGB-D keyframes make points for untracked depth measurements: all closer than
   // close_point_depth, and at least this many of the closest (ORB-SLAM2: 100).
   int min_new_points = 100;
+  // Stereo / RGB-D: the ratio tests (c1c, c2) count only the inliers whose point has at least
+  // nMinObs observations, the population the reference count uses (deviation from ORB-SLAM2,
+  // which counts every mapped inlier there; docs/tracking.md "Keyframe decision"). false:
+  // ORB-SLAM2's rule.
+  bool ratio_counts_confirmed = true;
   bool Check(std::string* why) const;
 };
 
