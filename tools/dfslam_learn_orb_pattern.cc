@@ -47,7 +47,8 @@ learning:
                         read as grey). Files named graf*, and anything under /work/shared/data,
                         are refused: they are evaluation data.
   --out FILE            write the learned table as C++ initialiser rows {x1, y1, x2, y2}, five
-                        per line (paste into src/feature/orb_pattern.cc), most balanced test first
+                        per line (paste into src/feature/orb_pattern.cc), most balanced test
+                        first; FILE is replaced if it exists
   --features N          keypoints detected per image (dfslam detector, ORB-SLAM2 defaults
                         otherwise; default 1000)
   --max-keypoints N     keep at most N keypoints in total, chosen by seeded subsampling
@@ -354,6 +355,12 @@ cv::Mat CollectSamples(const Args& args, const std::vector<cv::Point>& points) {
               << samples.size() / n_points - before << " keypoints\n";
   }
   const int total = static_cast<int>(samples.size() / n_points);
+  if (total == 0) {  // the correlation pass divides by the keypoint count
+    throw DatasetError(DescribeProblem(args.images, "--images",
+                                       "no keypoints detected in its " +
+                                           std::to_string(paths.size()) +
+                                           " images (black or textureless?)"));
+  }
   std::vector<int> chosen(total);
   for (int i = 0; i < total; ++i) chosen[i] = i;
   if (args.max_keypoints > 0 && total > args.max_keypoints) {
