@@ -55,6 +55,9 @@ def parse_args(argv=None):
                     help="checkpoints (checkpoint.pt), history.json and the training log")
     io.add_argument("--onnx", help="where to export the trained model (e.g. models/tfeat.onnx)")
     io.add_argument("--resume", help="checkpoint to continue from (e.g. OUT/checkpoint.pt)")
+    io.add_argument("--init", help="start from the weights (and descriptor-BN statistics) of this "
+                    "checkpoint with a fresh optimiser and schedule: a second training stage, e.g. "
+                    "on a dataset with larger viewpoint changes")
     io.add_argument("--export-only", action="store_true",
                     help="no training: export and check the model of --resume")
     tr = p.add_argument_group("recipe")
@@ -97,6 +100,9 @@ def parse_args(argv=None):
         p.error("--train is required unless --export-only")
     if args.export_only and not args.resume:
         p.error("--export-only needs --resume CHECKPOINT")
+    if args.init and args.resume:
+        p.error("--init and --resume exclude each other (--resume continues a run; --init "
+                "starts a new one from trained weights)")
     return args
 
 
@@ -409,6 +415,15 @@ def main(argv=None):
     optimizer = torch.optim.SGD(model.parameters(), lr=args.lr, momentum=args.momentum,
                                 weight_decay=args.weight_decay)
     start_epoch, step, history = 0, 0, []
+    if args.init:
+        init = torch.load(args.init, map_location=device)
+        if bool(init["args"].get("descriptor_bn")) != bool(args.descriptor_bn):
+            raise SystemExit(f"--init: {args.init} has descriptor_bn="
+                             f"{init['args'].get('descriptor_bn')}, the command line "
+                             f"{args.descriptor_bn}; use the same network")
+        model.load_state_dict(init["model"])
+        log(args.out_dir, f"initialised from {args.init} (its epoch {init['epoch']}, step "
+                          f"{init['step']}); fresh optimiser and schedule")
     if args.resume:
         ckpt = torch.load(args.resume, map_location=device)
         if not args.export_only:
