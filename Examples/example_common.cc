@@ -212,6 +212,11 @@ void CheckOutputs(const ExampleInfo& info, const ExampleArgs& args) {
     if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
       throw FileError(DescribeProblem(path, option, "is a folder; name a file"));
     }
+    if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+      throw FileError(DescribeProblem(path, option,
+                                      "is not a regular file (a device such as /dev/null, a "
+                                      "FIFO); it would be replaced, name a file"));
+    }
     for (const auto& [what, in_path] : inputs) {
       if (SameFile(path, in_path)) {
         throw FileError(DescribeProblem(path, option,

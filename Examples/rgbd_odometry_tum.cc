@@ -201,6 +201,9 @@ void CheckOutput(const Args& args) {
   if (exists && S_ISDIR(out.st_mode)) {
     throw FileError(DescribeProblem(args.out, "--out", "is a folder; name a file"));
   }
+  if (exists && !S_ISREG(out.st_mode)) {
+    throw FileError(DescribeProblem(args.out, "--out", "is not a regular file (a device, a FIFO)"));
+  }
   for (const std::string* input : {&args.settings, &args.associations}) {
     struct stat in {};
     if (*input == args.out || (exists && ::stat(input->c_str(), &in) == 0 &&

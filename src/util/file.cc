@@ -38,7 +38,22 @@ std::string ReadFileToString(const std::string& path) {
   return buffer.str();
 }
 
-void WriteFileAtomically(const std::string& path, const std::string& contents) {
+void WriteFileAtomically(const std::string& requested_path, const std::string& contents) {
+  // The rename below replaces whatever `path` names: a link is followed to its file, and
+  // anything but a regular file (a device such as /dev/null, a FIFO, a folder) is refused rather
+  // than replaced by a plain file.
+  std::error_code status_ec;
+  std::string path = requested_path;
+  if (fs::is_symlink(fs::symlink_status(path, status_ec))) {
+    path = fs::weakly_canonical(path, status_ec).string();
+    if (status_ec) path = requested_path;
+  }
+  const fs::file_status status = fs::status(path, status_ec);
+  if (fs::exists(status) && !fs::is_regular_file(status)) {
+    throw FileError(DescribeProblem(requested_path, "",
+                                    "exists and is not a regular file (a folder, device or "
+                                    "FIFO); it is not replaced"));
+  }
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);

@@ -2,6 +2,7 @@
 // outputs refused before the run (inputs, folders, duplicates, unwritable folders), errors on a
 // frame naming its image file, an empty frame list naming the file that lists the frames.
 #include <sys/stat.h>
+#include <sys/types.h>
 
 #include <filesystem>
 #include <memory>
@@ -104,6 +105,13 @@ TEST(ExampleOutputsTest, FolderOrUnwritableOutputIsRefusedBeforeTheRun) {
   testing::TempDir dir;
   EXPECT_THAT(RefusalOf(Parse({Vocabulary(), Settings(), dir.path(), "--output", dir.path()})),
               HasSubstr("is a folder"));
+  const std::string fifo = dir.File("fifo");  // a FIFO or device would become a plain file
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_THAT(RefusalOf(Parse({Vocabulary(), Settings(), dir.path(), "--output",
+                               dir.File("o.txt"), "--keyframes", fifo})),
+              HasSubstr("--keyframes: is not a regular file"));
+  EXPECT_TRUE(std::filesystem::is_fifo(fifo));
+  std::filesystem::remove(fifo);
   EXPECT_THAT(RefusalOf(Parse({Vocabulary(), Settings(), dir.path(), "--output",
                                dir.File("o.txt"), "--summary", "/proc/dfslam_summary.json"})),
               HasSubstr("--summary: cannot create a file in its folder '/proc'"));

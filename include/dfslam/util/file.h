@@ -14,7 +14,9 @@ void RequireFile(const std::string& path, const std::string& what);
 void RequireDirectory(const std::string& path, const std::string& what);
 // Reads the whole file; throws FileError if it cannot.
 std::string ReadFileToString(const std::string& path);
-// Writes atomically: to "<path>.tmp.<pid>" then rename(2). Throws FileError on failure.
+// Writes atomically: to "<path>.tmp.<pid>" then rename(2); a link is followed to its file.
+// Throws FileError on failure, and when path exists but is not a regular file (folder, device
+// such as /dev/null, FIFO): rename would replace it with a plain file.
 void WriteFileAtomically(const std::string& path, const std::string& contents);
 // Creates the directory and its parents if needed; throws FileError on failure.
 void MakeDirectories(const std::string& path);

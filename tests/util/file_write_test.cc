@@ -1,0 +1,44 @@
+// WriteFileAtomically never replaces what is not a regular file (it once turned an output named
+// /dev/null into a plain file) and writes through a link to its file.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "dfslam/util/error.h"
+#include "dfslam/util/file.h"
+#include "testing/test_support.h"
+
+namespace dfslam {
+namespace {
+namespace fs = std::filesystem;
+
+TEST(WriteFileAtomicallyTest, RefusesFifoAndFolderAndFollowsLinks) {
+  testing::TempDir dir;
+  const std::string fifo = dir.File("fifo");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_THROW(WriteFileAtomically(fifo, "x"), FileError);
+  EXPECT_TRUE(fs::is_fifo(fifo));  // still a FIFO
+  EXPECT_THROW(WriteFileAtomically(dir.path(), "x"), FileError);
+  EXPECT_TRUE(fs::is_directory(dir.path()));
+
+  const std::string target = dir.File("target.txt"), link = dir.File("link.txt");
+  testing::WriteTextFile(target, "old");
+  fs::create_symlink(target, link);
+  WriteFileAtomically(link, "new");
+  EXPECT_TRUE(fs::is_symlink(link));  // the link is kept, its file replaced
+  EXPECT_EQ(ReadFileToString(target), "new");
+
+  WriteFileAtomically(dir.File("plain.txt"), "a");  // new and existing regular files
+  WriteFileAtomically(dir.File("plain.txt"), "b");
+  EXPECT_EQ(ReadFileToString(dir.File("plain.txt")), "b");
+  for (const auto& entry : fs::directory_iterator(dir.path())) {  // no temporary left over
+    EXPECT_EQ(entry.path().string().find(".tmp."), std::string::npos) << entry.path();
+  }
+}
+
+}  // namespace
+}  // namespace dfslam
