@@ -4,8 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/random.h"
@@ -82,6 +84,26 @@ TEST(DescbenchTest, MostlyWrongMatchesFailTheHomography) {
   EXPECT_EQ(summary.pairs, 2);
   EXPECT_DOUBLE_EQ(summary.homography_rate, 0.5);
   EXPECT_NEAR(summary.correct, (3 + 150) / 2.0, 1e-12);
+}
+
+TEST(DescbenchTest, HomographyAccuracyAtSeveralThresholds) {
+  // Corner errors 0.5, 2, 4, 8 px and one pair without an estimate: the shares under 1, 3, 5,
+  // 10 px are 1/5, 2/5, 3/5, 4/5; the 5-px share equals the "H ok" rate.
+  std::vector<PairMetrics> metrics(5);
+  const double errors[5] = {0.5, 2.0, 4.0, 8.0, std::numeric_limits<double>::infinity()};
+  for (int i = 0; i < 5; ++i) {
+    metrics[i].corner_error = errors[i];
+    metrics[i].homography_ok = errors[i] < kHomographyCornerErrorPx;
+  }
+  const Summary s = Summarise(metrics);
+  ASSERT_EQ(kNumHomographyAccuracyThresholds, 4);
+  EXPECT_DOUBLE_EQ(kHomographyAccuracyThresholdsPx[2], kHomographyCornerErrorPx);
+  EXPECT_NEAR(s.homography_accuracy[0], 0.2, 1e-12);
+  EXPECT_NEAR(s.homography_accuracy[1], 0.4, 1e-12);
+  EXPECT_NEAR(s.homography_accuracy[2], 0.6, 1e-12);
+  EXPECT_NEAR(s.homography_accuracy[3], 0.8, 1e-12);
+  EXPECT_NEAR(s.homography_accuracy[2], s.homography_rate, 1e-12);
+  EXPECT_DOUBLE_EQ(s.median_corner_error, 4.0);
 }
 
 TEST(DescbenchTest, ReadsHPatchesLayout) {
