@@ -88,7 +88,16 @@ bool ParseInt(const std::string& s, int* value) {
 }
 
 void ThrowLineError(const std::string& path, int line, const std::string& problem) {
-  throw DatasetError(DescribeProblem(path, "line " + std::to_string(line), problem));
+  // The problem quotes the line: control bytes (of a binary file: escape sequences) are shown as
+  // '?' and a very long line is cut, so the message stays one readable line.
+  constexpr size_t kMaxProblem = 300;
+  std::string shown;
+  for (const char c : problem.substr(0, kMaxProblem)) {
+    const unsigned char u = static_cast<unsigned char>(c);
+    shown += (u < 0x20 && c != '\t') || u == 0x7f ? '?' : c;
+  }
+  if (problem.size() > kMaxProblem) shown += "... (" + std::to_string(problem.size()) + " bytes)";
+  throw DatasetError(DescribeProblem(path, "line " + std::to_string(line), shown));
 }
 
 double FieldAsDouble(const std::string& path, const TextLine& line,
