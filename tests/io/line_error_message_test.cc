@@ -14,7 +14,8 @@ namespace {
 TEST(LineErrorMessageTest, ControlBytesAreMaskedAndLongLinesCut) {
   testing::TempDir dir;
   const std::string list = dir.File("rgb.txt");
-  testing::WriteTextFile(list, "1.0 rgb/a.png\n\x1b[2J\x07garbage " + std::string(5000, 'x') + "\n");
+  const std::string huge(5000, 'x');
+  testing::WriteTextFile(list, "1.0 rgb/a.png\n\x1b[2J\x07garbage " + huge + "\n");
   try {
     ReadTumFileList(list);
     FAIL() << "no error";
