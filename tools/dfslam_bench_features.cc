@@ -25,6 +25,7 @@
 #include "dfslam/feature/matcher.h"
 #include "dfslam/feature/orb.h"
 #include "dfslam/util/error.h"
+#include "dfslam/util/file.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
 #include "dfslam/util/timer.h"
@@ -478,8 +479,7 @@ void PrintTable(const std::vector<Row>& rows, const std::string& section, const 
 }
 
 void WriteJson(const std::string& path, const Args& args, const std::vector<Row>& rows) {
-  std::ofstream out(path);
-  if (!out) throw FileError(DescribeProblem(path, "", "cannot write the JSON report"));
+  std::ostringstream out;
   out << "{\n  \"cpu\": \"" << CpuModel() << "\",\n  \"simd\": \""
       << SimdLevelName(SupportedSimdLevel()) << "\",\n  \"load_average\": \"" << LoadAverage()
       << "\",\n  \"runs\": " << args.runs << ",\n  \"clock\": \""
@@ -491,11 +491,16 @@ void WriteJson(const std::string& path, const Args& args, const std::vector<Row>
     out << "}" << (i + 1 < rows.size() ? "," : "") << "\n";
   }
   out << "  ]\n}\n";
-  if (!out) throw FileError(DescribeProblem(path, "", "write failed"));
+  WriteFileAtomically(path, out.str());  // never a half-written report or a replaced device
 }
 
 int Main(int argc, char** argv) {
   const Args args = ParseArgs(argc, argv);
+  if (!args.json.empty() && std::filesystem::exists(args.json) &&
+      std::filesystem::exists(args.model) &&
+      std::filesystem::equivalent(args.json, args.model)) {
+    throw FileError(DescribeProblem(args.json, "--json", "is the --model file; not replaced"));
+  }
   std::vector<Row> rows;
   if (args.detection) {
     for (Row& r : BenchDetection(args)) rows.push_back(std::move(r));

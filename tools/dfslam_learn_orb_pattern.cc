@@ -29,6 +29,7 @@
 #include "dfslam/feature/distance.h"
 #include "dfslam/feature/orb.h"
 #include "dfslam/util/error.h"
+#include "dfslam/util/file.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
 #include "dfslam_descbench.h"
@@ -438,9 +439,7 @@ void WriteTable(const Args& args, const std::vector<cv::Point>& points, const Le
       << points[c.a].y << ", " << points[c.b].x << ", " << points[c.b].y << "},";
   }
   s << "\n";
-  std::ofstream out(args.out);
-  out << s.str();
-  if (!out) throw FileError(DescribeProblem(args.out, "--out", "cannot write the table"));
+  WriteFileAtomically(args.out, s.str());
   std::cerr << "wrote " << args.out << ": 256 tests, max |mean - 0.5| = " << worst
             << ", threshold " << learned.threshold << "\n";
 }
