@@ -232,11 +232,19 @@ void ApplyFlag(const std::string& flag, const std::string& value, Args* args) {
   }
 }
 
-// True when `a` and `b` name the same existing file (same device and inode; links included).
-bool SameExistingFile(const std::string& a, const std::string& b) {
+// True when `a` and `b` name the same file: the same existing file (same device and inode, so
+// links count) or, for files not yet there, the same normalised absolute path ("o.txt", "./o.txt").
+bool SameFile(const std::string& a, const std::string& b) {
+  if (a == b) return true;
   struct stat sa {}, sb {};
-  return ::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev &&
-         sa.st_ino == sb.st_ino;
+  if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0) {
+    return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+  }
+  std::error_code ec_a, ec_b;
+  namespace fs = std::filesystem;
+  const fs::path pa = fs::weakly_canonical(fs::absolute(a, ec_a), ec_a);
+  const fs::path pb = fs::weakly_canonical(fs::absolute(b, ec_b), ec_b);
+  return !ec_a && !ec_b && pa == pb;
 }
 
 // Refuses an output (--json-out, --plot, --svg) that names an input file or another output, so
@@ -252,13 +260,13 @@ void CheckOutputsAgainstInputs(const Args& args) {
     const auto& [flag, path] = outputs[i];
     if (path.empty()) continue;
     for (const auto& [in_flag, in_path] : inputs) {
-      if (path == in_path || SameExistingFile(path, in_path)) {
+      if (SameFile(path, in_path)) {
         throw UsageError(flag + " " + path + ": is the input file of " + in_flag +
                          "; refusing to replace it (name another output file)");
       }
     }
     for (size_t j = i + 1; j < outputs.size(); ++j) {
-      if (path == outputs[j].second) {
+      if (!outputs[j].second.empty() && SameFile(path, outputs[j].second)) {
         throw UsageError(flag + " and " + outputs[j].first + " name the same file " + path);
       }
     }
