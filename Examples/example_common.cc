@@ -416,6 +416,10 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
   System slam(options);
   if (!args.load_map.empty()) slam.LoadMap(args.load_map);
   if (args.localization) slam.ActivateLocalizationMode();
+  if (!args.model.empty() && slam.descriptor_type() != DescriptorType::kTFeat) {
+    std::fprintf(stderr, "%s: warning: --model %s is not used: the descriptor is %s\n",
+                 info.program, args.model.c_str(), DescriptorTypeName(slam.descriptor_type()));
+  }
   const bool deterministic = args.deterministic || slam.settings().deterministic;
   std::printf("%s: %zu frames (of %zu), %s, descriptor %s, vocabulary %s, deterministic %s%s\n",
               info.program, n, reader.size(), SensorTypeName(info.sensor),
