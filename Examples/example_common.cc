@@ -381,6 +381,12 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
                           " positional arguments (" + info.synopsis + "), got " +
                           std::to_string(args.positional.size()) + " (try --help)");
   }
+  for (size_t i = 0; i < args.positional.size(); ++i) {
+    if (args.positional[i].empty()) {
+      throw InvalidArgument("positional argument " + std::to_string(i + 1) + " (" +
+                            info.synopsis + ") is empty (try --help)");
+    }
+  }
   args.vocabulary = args.positional[0];
   args.settings = args.positional[1];
   if (!args.output_named) args.output = info.default_output;

@@ -191,6 +191,7 @@ TEST(ExampleArgsTest, MalformedCommandLinesAreRefused) {
       {"a", "b", "c", "--descriptor", "sift"},
       {"a", "b", "c", "--format", "csv"},
       {"a", "b", "c", "--deterministic=1"},  // a flag with a value
+      {"", "b", "c"},                        // an empty positional argument
   };
   for (const auto& words : bad) {
     EXPECT_THROW(Parse(words), InvalidArgument) << words.back();
