@@ -1,6 +1,7 @@
 #include "dfslam/feature/tfeat_model.h"
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 #include "dfslam/util/error.h"
@@ -192,6 +193,13 @@ class TFeatChecker {
       if (t.dims != dims) {
         Fail(std::string(what) + " '" + name + "'", "shape " + ShapeString(t.dims) + ", expected " +
                                                         ShapeString(dims) + "; " + kArchitecture);
+      }
+      const auto bad = std::find_if(t.floats.begin(), t.floats.end(),
+                                    [](float v) { return !std::isfinite(v); });
+      if (bad != t.floats.end()) {
+        Fail(std::string(what) + " '" + name + "'",
+             "value " + std::to_string(bad - t.floats.begin()) + " is not finite (" +
+                 std::to_string(*bad) + "): the model is broken");
       }
       return t.floats;
     }

@@ -164,7 +164,9 @@ void System::Impl::RequireRunning(const std::string& caller) const {
 void System::Impl::BeginFrame(const cv::Mat& image, const std::string& what, double timestamp,
                               const std::string& caller) {
   RequireRunning(caller);
-  CheckImage(image, what, cv::Size(camera.width, camera.height));
+  CheckImage(image, what, cv::Size(camera.width, camera.height),
+             settings.camera.width > 0 ? "Camera.width x Camera.height of the settings"
+                                       : "the size of the first image; the settings give none");
   CheckTimestamp(last_timestamp, timestamp, caller);
 }
 
@@ -206,12 +208,14 @@ std::optional<Rigid3d> System::Impl::Stereo(const cv::Mat& left_in, const cv::Ma
   RequireRunning("TrackStereo");
   cv::Mat left = left_in, right = right_in;
   if (rectifier) {
-    CheckImage(left_in, "TrackStereo: left image", rectifier->left_size());
-    CheckImage(right_in, "TrackStereo: right image", rectifier->right_size());
+    CheckImage(left_in, "TrackStereo: left image", rectifier->left_size(),
+               "LEFT.width x LEFT.height of the settings");
+    CheckImage(right_in, "TrackStereo: right image", rectifier->right_size(),
+               "RIGHT.width x RIGHT.height of the settings");
     rectifier->Rectify(left_in, right_in, &left, &right);
   }
   BeginFrame(left, "TrackStereo: left image", timestamp, "TrackStereo");
-  CheckImage(right, "TrackStereo: right image", left.size());
+  CheckImage(right, "TrackStereo: right image", left.size(), "the size of the left image");
   if (right.type() != left.type()) {
     throw InvalidArgument(
         DescribeProblem("", "TrackStereo: right image", "must have the type of the left image"));

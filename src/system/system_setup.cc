@@ -74,7 +74,7 @@ std::string ResolveVocabularyPath(const SystemOptions& options, const Settings& 
   throw SettingsError(DescribeProblem(
       settings.source_path, "Vocabulary.path",
       "not given: set it in the settings file or pass SystemOptions::vocabulary_path (the "
-      "--vocabulary flag of the examples)"));
+      "VOCAB argument of the examples)"));
 }
 
 FeatureExtractorOptions ExtractorOptionsFromSettings(const Settings& settings) {
@@ -117,7 +117,8 @@ TrackerOptions TrackerOptionsFromSettings(const Settings& settings, SensorType s
   return options;
 }
 
-void CheckImage(const cv::Mat& image, const std::string& what, const cv::Size& expected) {
+void CheckImage(const cv::Mat& image, const std::string& what, const cv::Size& expected,
+                const std::string& expected_from) {
   if (image.empty()) throw InvalidArgument(DescribeProblem("", what, "is empty"));
   if (image.type() != CV_8UC1 && image.type() != CV_8UC3) {
     throw InvalidArgument(DescribeProblem(
@@ -126,7 +127,7 @@ void CheckImage(const cv::Mat& image, const std::string& what, const cv::Size& e
   if (expected.area() > 0 && image.size() != expected) {
     throw InvalidArgument(DescribeProblem("", what,
                                           "must be " + SizeText(expected) +
-                                              " (Camera.width x Camera.height), got " +
+                                              " (" + expected_from + "), got " +
                                               SizeText(image.size())));
   }
 }

@@ -31,9 +31,11 @@ LocalMappingOptions LocalMappingOptionsFromSettings(const Settings& settings, Se
 TrackerOptions TrackerOptionsFromSettings(const Settings& settings, SensorType sensor);
 
 // Checks a colour / grey input image: non-empty, CV_8UC1 or CV_8UC3, and `expected` size when
-// expected has a positive area. `what` names the argument in messages ("TrackRGBD: image").
+// expected has a positive area. `what` names the argument in messages ("TrackRGBD: image"),
+// `expected_from` where the expected size comes from ("Camera.width x Camera.height ...").
 // Throws InvalidArgument.
-void CheckImage(const cv::Mat& image, const std::string& what, const cv::Size& expected);
+void CheckImage(const cv::Mat& image, const std::string& what, const cv::Size& expected,
+                const std::string& expected_from);
 // Checks a depth image: non-empty, CV_16UC1 or CV_32FC1, the size of the colour image.
 void CheckDepth(const cv::Mat& depth, const std::string& what, const cv::Size& image_size);
 // Throws InvalidArgument naming both values unless `timestamp` is finite and > *previous.

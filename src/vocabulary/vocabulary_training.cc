@@ -163,7 +163,10 @@ VocabularyTree<Traits> VocabularyTree<Traits>::Train(const std::vector<Descripto
   for (const Descriptors& image : images) {
     for (int r = 0; r < image.data.rows; ++r) rows.push_back(image.data.ptr<Element>(r));
   }
-  if (rows.empty()) throw InvalidArgument("vocabulary training: no descriptors");
+  if (rows.empty()) {
+    throw InvalidArgument("vocabulary training: the " + std::to_string(images.size()) +
+                          " training images gave no descriptors (all black or textureless?)");
+  }
   if (rows.size() >= (size_t{1} << 32)) {
     throw InvalidArgument("vocabulary training: more than 2^32 descriptors; use a sample");
   }

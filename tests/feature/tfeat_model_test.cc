@@ -2,6 +2,8 @@
 // every kind of bad file is a ModelError naming the file and the problem, at load time.
 #include "dfslam/feature/tfeat_model.h"
 
+#include <limits>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -168,6 +170,22 @@ TEST(TFeatModelTest, WrongWeightShapeIsNamed) {
   error = LoadError(WriteModel(dir, "matmul.onnx", testing::WriteTFeatOnnx(spec)));
   EXPECT_THAT(error,
               AllOf(HasSubstr("fc weight"), HasSubstr("[128,4096]"), HasSubstr("[4096,128]")));
+}
+
+TEST(TFeatModelTest, NonFiniteWeightsAreNamed) {
+  // A NaN or an infinity in any layer made every descriptor NaN: a silent wrong answer at run time.
+  testing::TempDir dir;
+  testing::TestModelSpec spec;
+  spec.weights = testing::RandomTFeatWeights(1);
+  spec.weights.conv1_weight[5] = std::numeric_limits<float>::quiet_NaN();
+  std::string error = LoadError(WriteModel(dir, "nan.onnx", testing::WriteTFeatOnnx(spec)));
+  EXPECT_THAT(error, AllOf(HasSubstr("nan.onnx"), HasSubstr("conv1 weight"), HasSubstr("value 5"),
+                           HasSubstr("not finite")));
+
+  spec.weights = testing::RandomTFeatWeights(1);
+  spec.weights.fc_weight.back() = std::numeric_limits<float>::infinity();
+  error = LoadError(WriteModel(dir, "inf.onnx", testing::WriteTFeatOnnx(spec)));
+  EXPECT_THAT(error, AllOf(HasSubstr("inf.onnx"), HasSubstr("fc weight"), HasSubstr("not finite")));
 }
 
 TEST(TFeatModelTest, AcceptsAnL2NormalisationTailButNoOtherOps) {

@@ -179,6 +179,7 @@ TEST_F(SystemTest, InvalidImagesAreInvalidArgument) {
   m = ThrownMessage<InvalidArgument>(
       [&] { slam.TrackRGBD(cv::Mat(240, 320, CV_8UC3, cv::Scalar::all(0)), NoDepth(), 1.0); });
   EXPECT_NE(m.find("640x480"), std::string::npos) << m;
+  EXPECT_NE(m.find("Camera.width x Camera.height of the settings"), std::string::npos) << m;
 
   m = ThrownMessage<InvalidArgument>(
       [&] { slam.TrackRGBD(cv::Mat(480, 640, CV_32FC1, cv::Scalar::all(0)), NoDepth(), 1.0); });
@@ -272,6 +273,7 @@ TEST_F(SystemTest, FirstImageFixesTheSizeWhenTheSettingsLackIt) {
   const std::string m =
       ThrownMessage<InvalidArgument>([&] { slam.TrackRGBD(Black(), NoDepth(), 2.0); });
   EXPECT_NE(m.find("320x240"), std::string::npos) << m;
+  EXPECT_NE(m.find("the size of the first image"), std::string::npos) << m;
 }
 
 TEST_F(SystemTest, MonocularAndStereoValidateTheirImages) {
@@ -288,6 +290,7 @@ TEST_F(SystemTest, MonocularAndStereoValidateTheirImages) {
   const std::string m = ThrownMessage<InvalidArgument>(
       [&] { stereo.TrackStereo(grey, cv::Mat(480, 320, CV_8UC1, cv::Scalar::all(0)), 1.0); });
   EXPECT_NE(m.find("right"), std::string::npos) << m;
+  EXPECT_NE(m.find("the size of the left image"), std::string::npos) << m;
   EXPECT_THROW(stereo.TrackStereo(grey, cv::Mat(480, 640, CV_8UC3, cv::Scalar::all(0)), 1.0),
                InvalidArgument);
   EXPECT_FALSE(stereo.TrackStereo(grey, grey, 1.0));
