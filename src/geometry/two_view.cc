@@ -310,6 +310,8 @@ bool TwoViewOptions::Check(std::string* why) const {
     problem << "h_selection_ratio must be in [0, 1] (got " << h_selection_ratio << ")";
   } else if (!(h_inlier_fraction >= 0.0) || std::isnan(h_inlier_fraction)) {
     problem << "h_inlier_fraction must be >= 0 (got " << h_inlier_fraction << ")";
+  } else if (!(rotation_check_support >= 0.0) || std::isnan(rotation_check_support)) {
+    problem << "rotation_check_support must be >= 0 (got " << rotation_check_support << ")";
   } else if (!(min_parallax_deg >= 0.0 && min_parallax_deg < 180.0)) {
     problem << "min_parallax_deg must be in [0, 180) (got " << min_parallax_deg << ")";
   } else if (min_triangulated < 0) {
@@ -426,6 +428,30 @@ TwoViewResult ReconstructTwoView(const Eigen::Matrix3d& K,
       hypotheses, K, pixels1, pixels2, chosen.inliers,
       result.used_homography ? options.ambiguity_ratio_h : options.ambiguity_ratio_f, options,
       &result);
+  VLOG(2) << "two-view rotation check: H inliers " << h.score.num_inliers << ", F inliers "
+          << chosen.num_inliers;
+  if (result.success && !result.used_homography &&
+      h.score.num_inliers >= options.rotation_check_support * chosen.num_inliers) {
+    // The homography fits nearly every F inlier: its translation must support the parallax.
+    const Eigen::Vector3d sv =
+        Eigen::JacobiSVD<Eigen::Matrix3d>(K.inverse() * h.model * K).singularValues();
+    const double relative_translation = sv(2) > 0.0 ? sv(0) / sv(2) - 1.0 : 0.0;
+    const double needed = std::tan(options.min_parallax_deg * M_PI / 180.0);
+    VLOG(2) << "two-view rotation check: |t| / depth " << relative_translation << ", needed "
+            << needed;
+    if (!(relative_translation >= needed)) {
+      std::ostringstream why;
+      why << "no parallax: the homography fits " << h.score.num_inliers << " of F's "
+          << chosen.num_inliers << " inliers and implies |t| / depth " << relative_translation
+          << " < tan(min_parallax_deg) " << needed << " (rotating camera)";
+      result.success = false;
+      result.failure = why.str();
+      result.cam2_from_cam1 = Rigid3d();
+      result.points_in_cam1.assign(n, Eigen::Vector3d::Zero());
+      result.triangulated.assign(n, false);
+      result.num_triangulated = 0;
+    }
+  }
   VLOG(1) << "two-view: S_H " << result.score_h << " S_F " << result.score_f << " -> "
           << (result.used_homography ? "H" : "F") << (result.success ? " accepted" : " rejected: ")
           << result.failure;

@@ -44,6 +44,11 @@ struct TwoViewOptions {
   // score R_H just under 0.40 about 1 time in 10 here. Not in ORB-SLAM2; a value > 1 disables it.
   double h_inlier_fraction = 0.8;
   double min_parallax_deg = 1.0;  // median-ish parallax required (ORB-SLAM2: 1.0)
+  // F chosen while the homography explains at least this fraction of F's inliers: F is
+  // degenerate for a rotating camera (any epipole fits), so the translation must also show in
+  // the homography: d1 / d3 - 1 of K^-1 H K (about |t| / plane depth) must reach
+  // tan(min_parallax_deg), else "no parallax". Not in ORB-SLAM2; a value > 1 disables it.
+  double rotation_check_support = 1.01;
   int min_triangulated = 50;      // points with good geometry required (ORB-SLAM2: 50)
   // Ambiguity: the second-best hypothesis must have fewer good points than this fraction of the
   // best's (ORB-SLAM2: 0.75 for H, 0.7 for F).

@@ -130,6 +130,7 @@ inline TwoViewOptions TrackerTwoViewOptions() {
   TwoViewOptions options;
   options.h_selection_ratio = 0.50;
   options.h_inlier_fraction = 1.01;  // > 1: rule off
+  options.rotation_check_support = 0.8;  // a rotating camera must not initialise on F
   return options;
 }
 
