@@ -136,6 +136,9 @@ if [ "$quick" = 0 ]; then
   # too short for detection). Loop closing on and off, 225 frames each.
   run loop_benchmark_tum_loop_orb "$(bin dfslam_loop_benchmark)" --sequence tum_loop \
     --descriptor orb --threaded --loop-fraction 0.6 --step 2 --source-dir "$root"
+  # The same with TFeat, every 3rd frame (150 frames each).
+  run loop_benchmark_tum_loop_tfeat "$(bin dfslam_loop_benchmark)" --sequence tum_loop \
+    --descriptor tfeat --threaded --loop-fraction 0.6 --step 3 --source-dir "$root"
 fi
 
 echo
