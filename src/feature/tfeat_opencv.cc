@@ -22,7 +22,6 @@ class OpenCvTFeatNetwork final : public TFeatNetwork {
 
   void Run(const float* input, int n, float* output) override {
     if (n <= 0) return;
-    if (num_threads_ > 0 && cv::getNumThreads() != num_threads_) cv::setNumThreads(num_threads_);
     const int dims[4] = {n, 1, kPatchSize, kPatchSize};
     // OpenCV only reads the blob; the const_cast avoids copying the batch.
     const cv::Mat blob(4, dims, CV_32F, const_cast<float*>(input));
@@ -79,6 +78,10 @@ std::unique_ptr<TFeatNetwork> CreateOpenCvTFeatNetwork(const std::string& model_
   }
   net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
   net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+  // Once, here, not before each batch: the stereo System runs two extractors on two threads, and
+  // OpenCV's thread-count setting is process-wide and not safe to change while another thread is
+  // inside cv::parallel_for_.
+  if (num_threads > 0 && cv::getNumThreads() != num_threads) cv::setNumThreads(num_threads);
   return std::make_unique<OpenCvTFeatNetwork>(net, num_threads, model_path);
 }
 

@@ -55,7 +55,8 @@ class TFeatNetwork {
 cv::Mat RunTFeat(TFeatNetwork& network, const cv::Mat& input);
 
 // The OpenCV DNN executor. num_threads > 0 is passed to cv::setNumThreads (a process-wide
-// OpenCV setting) before each batch; 0 leaves OpenCV's setting alone (all cores by default).
+// OpenCV setting) once, when the network is created (not per batch: changing it while another
+// thread runs OpenCV is unsafe); 0 leaves OpenCV's setting alone (all cores by default).
 // Throws ModelError if the file is missing or is not a TFeat model (tfeat_model.h's checks),
 // or if OpenCV cannot load it.
 std::unique_ptr<TFeatNetwork> CreateOpenCvTFeatNetwork(const std::string& model_path,
