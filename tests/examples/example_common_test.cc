@@ -48,7 +48,8 @@ class FakeReader final : public DatasetReader {
 };
 
 std::string Settings() {
-  return testing::SourceDir() + "/data/benchmark/tum_handheld_20/settings.yaml";  // 640x480
+  // Committed, 640x480 (data/benchmark/ holds generated sequences that a clean clone lacks).
+  return testing::SourceDir() + "/Examples/Monocular/TUM1.yaml";
 }
 std::string Vocabulary() { return testing::SourceDir() + "/Vocabulary/orb.dfvoc"; }
 
