@@ -10,7 +10,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -131,21 +130,6 @@ std::optional<Rigid3d> TrackFrame(System& slam, SensorType sensor, const Dataset
       return slam.TrackRGBD(frame.image, frame.second, frame.timestamp);
   }
   return std::nullopt;
-}
-
-// True when `a` and `b` name the same file: the same existing file (same device and inode, so
-// links count) or, for files not yet there, the same normalised absolute path ("o.txt", "./o.txt").
-bool SameFile(const std::string& a, const std::string& b) {
-  if (a == b) return true;
-  struct stat sa {}, sb {};
-  if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0) {
-    return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
-  }
-  std::error_code ec_a, ec_b;
-  namespace fs = std::filesystem;
-  const fs::path pa = fs::weakly_canonical(fs::absolute(a, ec_a), ec_a);
-  const fs::path pb = fs::weakly_canonical(fs::absolute(b, ec_b), ec_b);
-  return !ec_a && !ec_b && pa == pb;
 }
 
 // Throws FileError unless a file can be created in the folder of `path` (a probe file is created

@@ -1,7 +1,6 @@
 // dfslam_eval: compares estimated trajectories with a ground truth (ATE after SE3 / Sim3 / no
 // alignment, RPE), prints a table or JSON, and draws a PNG / SVG plot. A thin main() over
 // dfslam::eval and dfslam::io; see --help and docs/evaluation.md.
-#include <sys/stat.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -230,21 +229,6 @@ void ApplyFlag(const std::string& flag, const std::string& value, Args* args) {
   } else {
     throw UsageError("unknown option '" + flag + "' (see --help)");
   }
-}
-
-// True when `a` and `b` name the same file: the same existing file (same device and inode, so
-// links count) or, for files not yet there, the same normalised absolute path ("o.txt", "./o.txt").
-bool SameFile(const std::string& a, const std::string& b) {
-  if (a == b) return true;
-  struct stat sa {}, sb {};
-  if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0) {
-    return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
-  }
-  std::error_code ec_a, ec_b;
-  namespace fs = std::filesystem;
-  const fs::path pa = fs::weakly_canonical(fs::absolute(a, ec_a), ec_a);
-  const fs::path pb = fs::weakly_canonical(fs::absolute(b, ec_b), ec_b);
-  return !ec_a && !ec_b && pa == pb;
 }
 
 // Refuses an output (--json-out, --plot, --svg) that names an input file or another output, so

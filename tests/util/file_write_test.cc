@@ -40,5 +40,22 @@ TEST(WriteFileAtomicallyTest, RefusesFifoAndFolderAndFollowsLinks) {
   }
 }
 
+TEST(SameFileTest, SamePathInodeOrNormalisedPath) {
+  testing::TempDir dir;
+  const std::string a = dir.File("a.txt"), b = dir.File("b.txt");
+  WriteFileAtomically(a, "a");
+  WriteFileAtomically(b, "b");
+  EXPECT_TRUE(SameFile(a, a));
+  EXPECT_FALSE(SameFile(a, b));
+  const std::string link = dir.File("link.txt");
+  ASSERT_EQ(::symlink(a.c_str(), link.c_str()), 0);
+  EXPECT_TRUE(SameFile(link, a));  // same inode through the link
+  EXPECT_FALSE(SameFile(link, b));
+  // Files not there yet: compared by normalised absolute path.
+  EXPECT_TRUE(SameFile(dir.File("new.txt"), dir.path() + "/./new.txt"));
+  EXPECT_TRUE(SameFile(dir.File("new.txt"), dir.path() + "/sub/../new.txt"));
+  EXPECT_FALSE(SameFile(dir.File("new.txt"), dir.File("other.txt")));
+}
+
 }  // namespace
 }  // namespace dfslam

@@ -18,6 +18,10 @@ std::string ReadFileToString(const std::string& path);
 // Throws FileError on failure, and when path exists but is not a regular file (folder, device
 // such as /dev/null, FIFO): rename would replace it with a plain file.
 void WriteFileAtomically(const std::string& path, const std::string& contents);
+// True when `a` and `b` name the same file: the same existing file (same device and inode, so
+// links count) or, for files not yet there, the same normalised absolute path ("o.txt",
+// "./o.txt"). Tools use it to refuse an output that would replace one of their inputs.
+bool SameFile(const std::string& a, const std::string& b);
 // Creates the directory and its parents if needed; throws FileError on failure.
 void MakeDirectories(const std::string& path);
 // "a/b" + "c" -> "a/b/c".
