@@ -244,13 +244,13 @@ void CheckOutputsAgainstInputs(const Args& args) {
     const auto& [flag, path] = outputs[i];
     if (path.empty()) continue;
     for (const auto& [in_flag, in_path] : inputs) {
-      if (SameFile(path, in_path)) {
+      if (dfslam::SameFile(path, in_path)) {
         throw UsageError(flag + " " + path + ": is the input file of " + in_flag +
                          "; refusing to replace it (name another output file)");
       }
     }
     for (size_t j = i + 1; j < outputs.size(); ++j) {
-      if (!outputs[j].second.empty() && SameFile(path, outputs[j].second)) {
+      if (!outputs[j].second.empty() && dfslam::SameFile(path, outputs[j].second)) {
         throw UsageError(flag + " and " + outputs[j].first + " name the same file " + path);
       }
     }
