@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "dfslam/io/parse_number.h"
 #include "dfslam/optim/bundle_adjustment.h"
 #include "dfslam/optim/pose_optimization.h"
 #include "dfslam/optim/synthetic_scene.h"
@@ -53,14 +54,8 @@ struct Args {
 };
 
 int ToInt(const std::string& key, const std::string& value) {
-  size_t used = 0;
   int v = 0;
-  try {
-    v = std::stoi(value, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != value.size() || v < 0) {
+  if (!dfslam::ParseInt(value, &v) || v < 0) {
     throw dfslam::InvalidArgument(dfslam::DescribeProblem(
         "command line", key, "expected a non-negative integer, got '" + value + "'"));
   }
@@ -68,14 +63,8 @@ int ToInt(const std::string& key, const std::string& value) {
 }
 
 double ToReal(const std::string& key, const std::string& value) {
-  size_t used = 0;
   double v = 0.0;
-  try {
-    v = std::stod(value, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (value.empty() || used != value.size() || !std::isfinite(v) || v < 0.0) {
+  if (!dfslam::ParseDouble(value, &v) || v < 0.0) {
     throw dfslam::InvalidArgument(dfslam::DescribeProblem(
         "command line", key, "expected a non-negative number, got '" + value + "'"));
   }

@@ -15,6 +15,7 @@
 #include "dfslam/feature/patch.h"
 #include "dfslam/feature/tfeat.h"
 #include "dfslam/feature/tfeat_model.h"
+#include "dfslam/io/parse_number.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
 #include "make_patches/patch_dataset.h"
@@ -103,24 +104,11 @@ int main(int argc, char** argv) {
       } else if (flag == "--out") {
         out = value;
       } else if (flag == "--max") {
-        size_t used = 0;
-        try {
-          max_patches = std::stoi(value, &used);
-        } catch (const std::exception&) {
-          used = 0;
-        }
-        if (value.empty() || used != value.size() || max_patches < 1) {
+        if (!dfslam::ParseInt(value, &max_patches) || max_patches < 1) {
           throw dfslam::InvalidArgument("--max: expected an integer >= 1, got '" + value + "'");
         }
       } else if (flag == "--tolerance") {
-        size_t used = 0;
-        try {
-          tolerance = std::stod(value, &used);
-        } catch (const std::exception&) {
-          used = 0;
-        }
-        if (value.empty() || used != value.size() || !(tolerance >= 0.0) ||
-            !std::isfinite(tolerance)) {
+        if (!dfslam::ParseDouble(value, &tolerance) || tolerance < 0.0) {
           throw dfslam::InvalidArgument("--tolerance: expected a number >= 0, got '" + value +
                                         "'");
         }

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "dfslam/eval/ate.h"
+#include "dfslam/io/parse_number.h"
 #include "dfslam/synth/sequence.h"
 #include "dfslam/synth/writer.h"
 #include "dfslam/system/system.h"
@@ -64,28 +65,16 @@ struct Args {
 // Whole text as a number, else InvalidArgument naming the option (std::stoi accepted "12abc"
 // and said only "stoi" for "abc").
 int IntOf(const std::string& option, const std::string& text) {
-  size_t used = 0;
   int v = 0;
-  try {
-    v = std::stoi(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (text.empty() || used != text.size()) {
+  if (!dfslam::ParseInt(text, &v)) {
     throw dfslam::InvalidArgument(option + ": expected an integer, got '" + text + "'");
   }
   return v;
 }
 
 double RealOf(const std::string& option, const std::string& text) {
-  size_t used = 0;
   double v = 0.0;
-  try {
-    v = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (text.empty() || used != text.size() || !std::isfinite(v)) {
+  if (!dfslam::ParseDouble(text, &v)) {
     throw dfslam::InvalidArgument(option + ": expected a number, got '" + text + "'");
   }
   return v;

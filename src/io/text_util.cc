@@ -58,35 +58,6 @@ std::vector<std::string> SplitOn(const std::string& s, char separator) {
   return fields;
 }
 
-bool ParseDouble(const std::string& s, double* value) {
-  if (s.empty()) return false;
-  const char* begin = s.data();
-  if (*begin == '+') ++begin;  // from_chars rejects a leading '+', text files may have it
-  double parsed = 0.0;
-  const auto [end, ec] = std::from_chars(begin, s.data() + s.size(), parsed);
-  if (ec != std::errc() || end != s.data() + s.size() || !std::isfinite(parsed)) return false;
-  *value = parsed;
-  return true;
-}
-
-bool ParseInt64(const std::string& s, int64_t* value) {
-  if (s.empty()) return false;
-  const char* begin = s.data();
-  if (*begin == '+') ++begin;
-  int64_t parsed = 0;
-  const auto [end, ec] = std::from_chars(begin, s.data() + s.size(), parsed);
-  if (ec != std::errc() || end != s.data() + s.size()) return false;
-  *value = parsed;
-  return true;
-}
-
-bool ParseInt(const std::string& s, int* value) {
-  int64_t wide = 0;
-  if (!ParseInt64(s, &wide) || wide < INT32_MIN || wide > INT32_MAX) return false;
-  *value = static_cast<int>(wide);
-  return true;
-}
-
 void ThrowLineError(const std::string& path, int line, const std::string& problem) {
   // The problem quotes the line: control bytes (of a binary file: escape sequences) are shown as
   // '?' and a very long line is cut, so the message stays one readable line.
@@ -145,3 +116,36 @@ std::string FormatFixed(double value, int min_decimals) {
 }
 
 }  // namespace dfslam::io_internal
+
+namespace dfslam {
+
+bool ParseDouble(const std::string& s, double* value) {
+  if (s.empty()) return false;
+  const char* begin = s.data();
+  if (*begin == '+') ++begin;  // from_chars rejects a leading '+', text files may have it
+  double parsed = 0.0;
+  const auto [end, ec] = std::from_chars(begin, s.data() + s.size(), parsed);
+  if (ec != std::errc() || end != s.data() + s.size() || !std::isfinite(parsed)) return false;
+  *value = parsed;
+  return true;
+}
+
+bool ParseInt64(const std::string& s, int64_t* value) {
+  if (s.empty()) return false;
+  const char* begin = s.data();
+  if (*begin == '+') ++begin;
+  int64_t parsed = 0;
+  const auto [end, ec] = std::from_chars(begin, s.data() + s.size(), parsed);
+  if (ec != std::errc() || end != s.data() + s.size()) return false;
+  *value = parsed;
+  return true;
+}
+
+bool ParseInt(const std::string& s, int* value) {
+  int64_t wide = 0;
+  if (!ParseInt64(s, &wide) || wide < INT32_MIN || wide > INT32_MAX) return false;
+  *value = static_cast<int>(wide);
+  return true;
+}
+
+}  // namespace dfslam

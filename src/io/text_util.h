@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "dfslam/io/parse_number.h"
+
 namespace dfslam::io_internal {
 
 struct TextLine {
@@ -26,10 +28,10 @@ std::vector<std::string> SplitWhitespace(const std::string& s);
 // Fields separated by `separator`, each trimmed (empty fields kept).
 std::vector<std::string> SplitOn(const std::string& s, char separator);
 
-// Whole-string parses; false on any trailing garbage, overflow, or a non-finite double.
-bool ParseDouble(const std::string& s, double* value);
-bool ParseInt64(const std::string& s, int64_t* value);
-bool ParseInt(const std::string& s, int* value);
+// Whole-string number parses, public in dfslam/io/parse_number.h.
+using dfslam::ParseDouble;
+using dfslam::ParseInt;
+using dfslam::ParseInt64;
 
 // "<path>: line <n>: <problem>" as a DatasetError.
 [[noreturn]] void ThrowLineError(const std::string& path, int line, const std::string& problem);
