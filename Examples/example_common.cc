@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "dfslam/io/parse_number.h"
 #include "dfslam/system/system.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
@@ -82,10 +83,8 @@ std::string Format(const char* fmt, const char* a, const char* b) {
 }
 
 int64_t ParseCount(const std::string& option, const std::string& text) {
-  char* end = nullptr;
-  errno = 0;
-  const long long v = std::strtoll(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0' || errno != 0 || v < 0) {
+  int64_t v = 0;
+  if (!ParseInt64(text, &v) || v < 0) {
     throw InvalidArgument(option + ": expected a non-negative integer, got '" + text + "'");
   }
   return v;
@@ -501,10 +500,8 @@ TimesFileReader::TimesFileReader(const std::string& left_folder, const std::stri
     if (first == std::string::npos || line[first] == '#') continue;
     const size_t last = line.find_last_not_of(" \t\r");
     const std::string token = line.substr(first, last - first + 1);
-    char* end = nullptr;
-    errno = 0;
-    const long long ns = std::strtoll(token.c_str(), &end, 10);
-    if (*end != '\0' || errno != 0 || ns < 0) {
+    int64_t ns = 0;
+    if (!ParseInt64(token, &ns) || ns < 0) {
       throw DatasetError(
           DescribeProblem(times_file, "line " + std::to_string(line_number),
                           "expected one integer nanosecond timestamp, got '" + token + "'"));

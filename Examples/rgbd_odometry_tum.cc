@@ -7,7 +7,6 @@
 // SLAM must beat. Drift accumulates without bound by design.
 #include <sys/stat.h>
 
-#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -23,6 +22,7 @@
 #include "dfslam/feature/extractor.h"
 #include "dfslam/feature/matcher.h"
 #include "dfslam/io/datasets.h"
+#include "dfslam/io/parse_number.h"
 #include "dfslam/io/settings.h"
 #include "dfslam/io/trajectory_io.h"
 #include "dfslam/util/error.h"
@@ -86,12 +86,11 @@ Args ParseArgs(int argc, char** argv) {
       args.overwrite = true;
     } else if (a == "--max-frames") {
       const std::string text = value("--max-frames");
-      char* end = nullptr;
-      errno = 0;
-      args.max_frames = std::strtol(text.c_str(), &end, 10);
-      if (text.empty() || *end != '\0' || errno != 0 || args.max_frames < 1) {
+      int64_t max_frames = 0;
+      if (!dfslam::ParseInt64(text, &max_frames) || max_frames < 1) {
         throw InvalidArgument("--max-frames: expected a positive integer, got '" + text + "'");
       }
+      args.max_frames = static_cast<long>(max_frames);
     } else if (!a.empty() && a[0] == '-') {
       throw InvalidArgument("unknown option " + a + " (try --help)");
     } else {

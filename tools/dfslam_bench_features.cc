@@ -24,6 +24,7 @@
 #include "dfslam/feature/extractor.h"
 #include "dfslam/feature/matcher.h"
 #include "dfslam/feature/orb.h"
+#include "dfslam/io/parse_number.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
 #include "dfslam/util/logging.h"
@@ -90,13 +91,12 @@ std::vector<std::string> SplitList(const std::string& text) {
 }
 
 int ParseInt(const std::string& flag, const std::string& text, int min_value) {
-  char* end = nullptr;
-  const long value = std::strtol(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0' || value < min_value || value > 1000000) {
+  int value = 0;
+  if (!dfslam::ParseInt(text, &value) || value < min_value || value > 1000000) {
     throw SettingsError(DescribeProblem(
         "", flag, "expected an integer >= " + std::to_string(min_value) + ", got '" + text + "'"));
   }
-  return static_cast<int>(value);
+  return value;
 }
 
 std::vector<int> ParseIntList(const std::string& flag, const std::string& text, int min_value) {

@@ -26,6 +26,7 @@
 #include "dfslam/feature/patch.h"
 #include "dfslam/feature/pyramid.h"
 #include "dfslam/feature/tfeat.h"
+#include "dfslam/io/parse_number.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
@@ -116,14 +117,8 @@ struct Args {
 };
 
 int ParsePositive(const std::string& flag, const std::string& value, int min_value) {
-  size_t used = 0;
   int v = 0;
-  try {
-    v = std::stoi(value, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != value.size() || v < min_value) {
+  if (!dfslam::ParseInt(value, &v) || v < min_value) {
     throw InvalidArgument(flag + ": expected an integer >= " + std::to_string(min_value) +
                           ", got '" + value + "'");
   }

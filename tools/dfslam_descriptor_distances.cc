@@ -23,6 +23,7 @@
 #include "dfslam/feature/orb.h"
 #include "dfslam/feature/pyramid.h"
 #include "dfslam/feature/tfeat.h"
+#include "dfslam/io/parse_number.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
@@ -91,14 +92,8 @@ struct Args {
 };
 
 int ParseInt(const std::string& flag, const std::string& value, int min_value) {
-  size_t used = 0;
   int v = 0;
-  try {
-    v = std::stoi(value, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != value.size() || v < min_value) {
+  if (!dfslam::ParseInt(value, &v) || v < min_value) {
     throw InvalidArgument(flag + ": expected an integer >= " + std::to_string(min_value) +
                           ", got '" + value + "'");
   }
@@ -133,13 +128,7 @@ Args ParseArgs(int argc, char** argv) {
       a.seed = static_cast<uint64_t>(ParseInt(flag, value(), 0));
     } else if (flag == "--true-px") {
       const std::string v = value();
-      size_t used = 0;
-      try {
-        a.true_px = std::stod(v, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != v.size() || !(a.true_px > 0)) {
+      if (!dfslam::ParseDouble(v, &a.true_px) || !(a.true_px > 0)) {
         throw InvalidArgument("--true-px: expected a positive number, got '" + v + "'");
       }
     } else if (flag == "--no-opencv-orb") {

@@ -15,6 +15,7 @@
 
 #include "dfslam/eval/evaluation.h"
 #include "dfslam/eval/plot.h"
+#include "dfslam/io/parse_number.h"
 #include "dfslam/io/trajectory_io.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
@@ -104,9 +105,8 @@ struct Args {
 };
 
 double ParseNumber(const std::string& flag, const std::string& text) {
-  char* end = nullptr;
-  const double value = std::strtod(text.c_str(), &end);
-  if (text.empty() || end == nullptr || *end != '\0' || !std::isfinite(value)) {
+  double value = 0.0;
+  if (!dfslam::ParseDouble(text, &value)) {
     throw UsageError(flag + ": expected a number, got '" + text + "'");
   }
   return value;
@@ -130,9 +130,8 @@ std::vector<double> NumbersIn(const std::string& text, const std::string& source
   std::vector<double> values;
   std::string token;
   while (in >> token) {
-    char* end = nullptr;
-    const double v = std::strtod(token.c_str(), &end);
-    if (end == nullptr || *end != '\0') {
+    double v = 0.0;
+    if (!dfslam::ParseDouble(token, &v)) {
       throw dfslam::SettingsError(
           dfslam::DescribeProblem(source, "", "'" + token + "' is not a number"));
     }

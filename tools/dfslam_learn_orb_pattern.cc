@@ -28,6 +28,7 @@
 #include "dfslam/feature/detector.h"
 #include "dfslam/feature/distance.h"
 #include "dfslam/feature/orb.h"
+#include "dfslam/io/parse_number.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
 #include "dfslam/util/logging.h"
@@ -109,9 +110,8 @@ Args ParseArgs(int argc, char** argv) {
     };
     auto number = [&](double lo, double hi) {
       const std::string v = value();
-      char* end = nullptr;
-      const double x = std::strtod(v.c_str(), &end);
-      if (v.empty() || *end != '\0' || !(x >= lo && x <= hi)) {
+      double x = 0.0;
+      if (!ParseDouble(v, &x) || !(x >= lo && x <= hi)) {
         throw InvalidArgument(flag + ": '" + v + "' is not a number in [" +
                               std::to_string(lo) + ", " + std::to_string(hi) + "]");
       }

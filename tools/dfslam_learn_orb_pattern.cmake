@@ -2,4 +2,4 @@
 # the compiled one (--eval). See docs/orb_pattern.md.
 dfslam_add_tool(dfslam_learn_orb_pattern
   SRCS dfslam_learn_orb_pattern.cc
-  DEPS dfslam::feature dfslam::util ${OpenCV_LIBS})
+  DEPS dfslam::feature dfslam::io dfslam::util ${OpenCV_LIBS})

@@ -16,6 +16,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "dfslam/io/parse_number.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
 #include "dfslam/util/logging.h"
@@ -110,16 +111,15 @@ struct Args {
 };
 
 double Number(const std::string& flag, const std::string& text) {
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || *end != '\0') throw UsageError(flag + ": expected a number, got '" + text + "'");
+  double v = 0.0;
+  if (!dfslam::ParseDouble(text, &v)) throw UsageError(flag + ": expected a number, got '" + text + "'");
   return v;
 }
 
 int Integer(const std::string& flag, const std::string& text) {
-  const double v = Number(flag, text);
-  if (v != static_cast<int>(v)) throw UsageError(flag + ": expected an integer, got '" + text + "'");
-  return static_cast<int>(v);
+  int v = 0;
+  if (!dfslam::ParseInt(text, &v)) throw UsageError(flag + ": expected an integer, got '" + text + "'");
+  return v;
 }
 
 std::vector<std::string> SplitComma(const std::string& text) {
@@ -163,8 +163,8 @@ const std::map<std::string, Setter>& ValueFlags() {
       {"--max-angle-diff", [](auto& f, auto& v, Args* a) { a->build.mining.max_angle_difference_deg = Number(f, v); }},
       {"--min-views", [](auto& f, auto& v, Args* a) { a->build.mining.min_views = Integer(f, v); }},
       {"--seed", [](auto& f, auto& v, Args* a) {
-         const double s = Number(f, v);
-         if (s < 0 || s != static_cast<double>(static_cast<uint64_t>(s))) throw UsageError(f + ": expected an integer >= 0");
+         int64_t s = 0;
+         if (!dfslam::ParseInt64(v, &s) || s < 0) throw UsageError(f + ": expected an integer >= 0");
          a->build.seed = static_cast<uint64_t>(s);
        }},
       {"--threads", [](auto& f, auto& v, Args* a) { a->build.threads = Integer(f, v); }},

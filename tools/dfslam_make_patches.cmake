@@ -6,5 +6,5 @@ dfslam_add_tool(dfslam_make_patches
        make_patches/view_synthesis.cc
        make_patches/scene_patches.cc
        make_patches/dataset_builder.cc
-  DEPS dfslam::feature dfslam::util ${OpenCV_LIBS})
+  DEPS dfslam::feature dfslam::io dfslam::util ${OpenCV_LIBS})
 target_include_directories(dfslam_make_patches PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

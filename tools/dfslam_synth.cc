@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "dfslam/io/parse_number.h"
 #include "dfslam/synth/realism.h"
 #include "dfslam/synth/sequence.h"
 #include "dfslam/synth/writer.h"
@@ -98,21 +99,19 @@ struct Args {
 }
 
 double ParseNumber(const std::string& option, const std::string& value) {
-  try {
-    size_t used = 0;
-    const double v = std::stod(value, &used);
-    if (used != value.size()) throw std::invalid_argument("trailing characters");
-    return v;
-  } catch (const std::exception&) {
+  double v = 0.0;
+  if (!dfslam::ParseDouble(value, &v)) {
     Fail("option " + option + ": expected a number, got '" + value + "'");
   }
+  return v;
 }
 
 int ParseInt(const std::string& option, const std::string& value) {
-  const double v = ParseNumber(option, value);
-  if (v != static_cast<int>(v))
+  int v = 0;
+  if (!dfslam::ParseInt(value, &v)) {
     Fail("option " + option + ": expected an integer, got '" + value + "'");
-  return static_cast<int>(v);
+  }
+  return v;
 }
 
 // Options that modify the spec are applied in order after --sequence has chosen the base.
@@ -185,14 +184,11 @@ Modifier ParseModifier(const std::string& a, const std::function<std::string()>&
   }
   if (a == "--seed") {
     const std::string v = next();
-    uint64_t seed = 0;
-    try {
-      size_t used = 0;
-      seed = std::stoull(v, &used);
-      if (used != v.size() || v[0] == '-') throw std::invalid_argument(v);
-    } catch (const std::exception&) {
+    int64_t parsed = 0;
+    if (!dfslam::ParseInt64(v, &parsed) || parsed < 0) {
       Fail("option --seed: expected a non-negative integer, got '" + v + "'");
     }
+    const uint64_t seed = static_cast<uint64_t>(parsed);
     return [seed](SequenceSpec& s) { s.seed = seed; };
   }
   if (a == "--layout") {

@@ -19,6 +19,7 @@
 
 #include "dfslam/feature/extractor.h"
 #include "dfslam/io/datasets.h"
+#include "dfslam/io/parse_number.h"
 #include "dfslam/io/trajectory_io.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
@@ -130,28 +131,16 @@ struct Args {
 }
 
 long long ParseInteger(const std::string& flag, const std::string& text, long long min) {
-  size_t used = 0;
-  long long value = 0;
-  try {
-    value = std::stoll(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || value < min) {
+  int64_t value = 0;
+  if (!dfslam::ParseInt64(text, &value) || value < min) {
     UsageError(flag + " needs an integer >= " + std::to_string(min) + ", got '" + text + "'");
   }
   return value;
 }
 
 double ParseNumber(const std::string& flag, const std::string& text, double min) {
-  size_t used = 0;
   double value = 0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || !(value >= min)) {
+  if (!dfslam::ParseDouble(text, &value) || !(value >= min)) {
     UsageError(flag + " needs a number >= " + std::to_string(min) + ", got '" + text + "'");
   }
   return value;
