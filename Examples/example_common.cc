@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -86,6 +87,17 @@ int64_t ParseCount(const std::string& option, const std::string& text) {
   int64_t v = 0;
   if (!ParseInt64(text, &v) || v < 0) {
     throw InvalidArgument(option + ": expected a non-negative integer, got '" + text + "'");
+  }
+  return v;
+}
+
+// A count stored in an int (--progress): refuses values above INT_MAX instead of wrapping them.
+int ParseIntCount(const std::string& option, const std::string& text) {
+  int v = 0;
+  if (!ParseInt(text, &v) || v < 0) {
+    throw InvalidArgument(option + ": expected an integer from 0 to " +
+                          std::to_string(std::numeric_limits<int>::max()) + ", got '" + text +
+                          "'");
   }
   return v;
 }
@@ -341,7 +353,7 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
     } else if (a == "--max-frames") {
       args.max_frames = ParseCount(a, value());
     } else if (a == "--progress") {
-      args.progress_every = static_cast<int>(ParseCount(a, value()));
+      args.progress_every = ParseIntCount(a, value());
     } else if (a == "--load-map") {
       args.load_map = value();
       if (args.load_map.empty()) throw InvalidArgument("--load-map: empty path");

@@ -81,28 +81,40 @@ struct Args {
   std::string json;
 };
 
-std::vector<std::string> SplitList(const std::string& text) {
+// The comma-separated items of `flag`'s value; refuses an empty list and empty items
+// ("", "1,,2", "1,").
+std::vector<std::string> SplitList(const std::string& flag, const std::string& text,
+                                   const std::string& what) {
   std::vector<std::string> items;
-  std::stringstream in(text);
-  for (std::string item; std::getline(in, item, ',');) {
-    if (!item.empty()) items.push_back(item);
+  for (size_t begin = 0;;) {
+    const size_t comma = std::min(text.find(',', begin), text.size());
+    items.push_back(text.substr(begin, comma - begin));
+    if (items.back().empty()) {
+      throw SettingsError(DescribeProblem(
+          "", flag, "expected a comma-separated list of " + what + ", got '" + text + "'"));
+    }
+    if (comma == text.size()) return items;
+    begin = comma + 1;
   }
-  return items;
 }
 
 int ParseInt(const std::string& flag, const std::string& text, int min_value) {
+  constexpr int kMaxValue = 1000000;
   int value = 0;
-  if (!dfslam::ParseInt(text, &value) || value < min_value || value > 1000000) {
-    throw SettingsError(DescribeProblem(
-        "", flag, "expected an integer >= " + std::to_string(min_value) + ", got '" + text + "'"));
+  if (!dfslam::ParseInt(text, &value) || value < min_value || value > kMaxValue) {
+    throw SettingsError(DescribeProblem("", flag,
+                                        "expected an integer from " + std::to_string(min_value) +
+                                            " to " + std::to_string(kMaxValue) + ", got '" +
+                                            text + "'"));
   }
   return value;
 }
 
 std::vector<int> ParseIntList(const std::string& flag, const std::string& text, int min_value) {
   std::vector<int> values;
-  for (const std::string& item : SplitList(text)) values.push_back(ParseInt(flag, item, min_value));
-  if (values.empty()) throw SettingsError(DescribeProblem("", flag, "empty list"));
+  for (const std::string& item : SplitList(flag, text, "integers")) {
+    values.push_back(ParseInt(flag, item, min_value));
+  }
   return values;
 }
 
@@ -132,7 +144,9 @@ Args ParseArgs(int argc, char** argv) {
       args.features = ParseIntList(flag, value, 1);
     } else if (flag == "--sizes") {
       args.sizes.clear();
-      for (const std::string& s : SplitList(value)) args.sizes.push_back(ParseSize(s));
+      for (const std::string& s : SplitList(flag, value, "WxH sizes")) {
+        args.sizes.push_back(ParseSize(s));
+      }
     } else if (flag == "--images") {
       args.images = value;
     } else if (flag == "--model") {
@@ -144,7 +158,8 @@ Args ParseArgs(int argc, char** argv) {
     } else if (flag == "--match-threads") {
       args.match_threads = ParseIntList(flag, value, 1);
     } else if (flag == "--skip") {
-      for (const std::string& part : SplitList(value)) {
+      const std::string kParts = "parts (detection, tfeat, matching)";
+      for (const std::string& part : SplitList(flag, value, kParts)) {
         if (part == "detection")
           args.detection = false;
         else if (part == "tfeat")

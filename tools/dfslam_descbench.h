@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "dfslam/util/error.h"
+#include "hpatches_homography.h"
 
 namespace dfslam::descbench {
 
@@ -40,25 +41,6 @@ inline cv::Mat ReadGray(const std::string& path) {
   cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE);
   if (img.empty()) throw DatasetError(DescribeProblem(path, "", "cannot read the image"));
   return img;
-}
-
-// Nine numbers (row-major), whitespace separated: HPatches' H_1_k files.
-inline cv::Matx33d ReadHomographyText(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw DatasetError(DescribeProblem(path, "", "cannot open the homography file"));
-  cv::Matx33d h;
-  for (int k = 0; k < 9; ++k) {
-    if (!(in >> h.val[k])) {
-      throw DatasetError(DescribeProblem(path, "value " + std::to_string(k + 1),
-                                         "expected 9 numbers (a row-major 3x3 homography)"));
-    }
-  }
-  std::string extra;
-  if (in >> extra) {
-    throw DatasetError(
-        DescribeProblem(path, "", "more than 9 values (unexpected '" + extra + "')"));
-  }
-  return h;
 }
 
 // A 3x3 matrix stored by cv::FileStorage under `key` (OpenCV's H1to3p.xml uses "H13").
@@ -98,7 +80,7 @@ inline std::vector<ImagePair> LoadHPatchesSequence(const std::string& dir) {
     const std::string homography = (fs::path(dir) / ("H_1_" + std::to_string(k))).string();
     if (!fs::exists(image) && !fs::exists(homography)) continue;
     pairs.push_back(ImagePair{name + " 1-" + std::to_string(k), gray1, ReadGray(image),
-                              ReadHomographyText(homography)});
+                              ReadHPatchesHomography(homography)});
   }
   if (pairs.empty()) {
     throw DatasetError(DescribeProblem(dir, "", "no image k.ppm with homography H_1_k"));

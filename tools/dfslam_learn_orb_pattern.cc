@@ -117,6 +117,16 @@ Args ParseArgs(int argc, char** argv) {
       }
       return x;
     };
+    // Integer options: no decimals or exponents ('500.5', '1e3'), and nothing that would wrap.
+    auto integer = [&](int64_t lo, int64_t hi) {
+      const std::string v = value();
+      int64_t x = 0;
+      if (!ParseInt64(v, &x) || x < lo || x > hi) {
+        throw InvalidArgument(flag + ": '" + v + "' is not an integer in [" +
+                              std::to_string(lo) + ", " + std::to_string(hi) + "]");
+      }
+      return x;
+    };
     if (flag == "--images") {
       a.images = value();
     } else if (flag == "--out") {
@@ -128,15 +138,15 @@ Args ParseArgs(int argc, char** argv) {
     } else if (flag == "--match-graf") {
       a.match_graf = value();
     } else if (flag == "--features") {
-      a.features = static_cast<int>(number(10, 100000));
+      a.features = static_cast<int>(integer(10, 100000));
     } else if (flag == "--max-keypoints") {
-      a.max_keypoints = static_cast<int>(number(0, 10000000));
+      a.max_keypoints = static_cast<int>(integer(0, 10000000));
     } else if (flag == "--seed") {
-      a.seed = static_cast<uint64_t>(number(0, 9.0e15));
+      a.seed = static_cast<uint64_t>(integer(0, 9000000000000000));
     } else if (flag == "--min-separation") {
-      a.min_separation = static_cast<int>(number(1, 20));
+      a.min_separation = static_cast<int>(integer(1, 20));
     } else if (flag == "--candidates") {
-      a.candidates = static_cast<int>(number(0, 1.0e8));
+      a.candidates = static_cast<int>(integer(0, 100000000));
     } else if (flag == "--max-imbalance") {
       a.max_imbalance = number(0.01, 0.5);
     } else if (flag == "--threshold") {

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <opencv2/core.hpp>
@@ -130,10 +131,21 @@ struct Args {
   throw SettingsError("command line: " + message + " (see --help)");
 }
 
+// An option stored in a 64-bit count or seed (size_t, uint64_t).
 long long ParseInteger(const std::string& flag, const std::string& text, long long min) {
   int64_t value = 0;
   if (!dfslam::ParseInt64(text, &value) || value < min) {
     UsageError(flag + " needs an integer >= " + std::to_string(min) + ", got '" + text + "'");
+  }
+  return value;
+}
+
+// An option stored in an int: refuses values above INT_MAX instead of wrapping them.
+int ParseIntOption(const std::string& flag, const std::string& text, int min) {
+  int value = 0;
+  if (!dfslam::ParseInt(text, &value) || value < min) {
+    UsageError(flag + " needs an integer from " + std::to_string(min) + " to " +
+               std::to_string(std::numeric_limits<int>::max()) + ", got '" + text + "'");
   }
   return value;
 }
@@ -153,8 +165,8 @@ Args::Shape ParseShape(const std::string& text) {
     UsageError("--shape needs K,L,FILE, got '" + text + "'");
   }
   Args::Shape shape;
-  shape.branching = static_cast<int>(ParseInteger("--shape", text.substr(0, c1), 2));
-  shape.depth = static_cast<int>(ParseInteger("--shape", text.substr(c1 + 1, c2 - c1 - 1), 1));
+  shape.branching = ParseIntOption("--shape", text.substr(0, c1), 2);
+  shape.depth = ParseIntOption("--shape", text.substr(c1 + 1, c2 - c1 - 1), 1);
   shape.output = text.substr(c2 + 1);
   return shape;
 }
@@ -182,9 +194,9 @@ bool ParseArgs(int argc, char** argv, Args* a) {
     else if (flag == "--euroc")
       a->euroc_dirs.push_back(v);
     else if (flag == "--frame-step")
-      a->frame_step = static_cast<int>(ParseInteger(flag, v, 1));
+      a->frame_step = ParseIntOption(flag, v, 1);
     else if (flag == "--photo-views")
-      a->photo_views = static_cast<int>(ParseInteger(flag, v, 0));
+      a->photo_views = ParseIntOption(flag, v, 0);
     else if (flag == "--max-images")
       a->max_images = ParseInteger(flag, v, 0);
     else if (flag == "--descriptor")
@@ -192,23 +204,23 @@ bool ParseArgs(int argc, char** argv, Args* a) {
     else if (flag == "--model")
       a->model = v;
     else if (flag == "--features")
-      a->features = static_cast<int>(ParseInteger(flag, v, 1));
+      a->features = ParseIntOption(flag, v, 1);
     else if (flag == "--levels")
-      a->levels = static_cast<int>(ParseInteger(flag, v, 1));
+      a->levels = ParseIntOption(flag, v, 1);
     else if (flag == "--scale-factor")
       a->scale_factor = ParseNumber(flag, v, 1.0);
     else if (flag == "--branching")
-      a->tree.branching = static_cast<int>(ParseInteger(flag, v, 0));
+      a->tree.branching = ParseIntOption(flag, v, 0);
     else if (flag == "--depth")
-      a->tree.depth = static_cast<int>(ParseInteger(flag, v, 0));
+      a->tree.depth = ParseIntOption(flag, v, 0);
     else if (flag == "--max-iterations")
-      a->tree.max_iterations = static_cast<int>(ParseInteger(flag, v, 1));
+      a->tree.max_iterations = ParseIntOption(flag, v, 1);
     else if (flag == "--max-descriptors")
       a->tree.max_cluster_descriptors = ParseInteger(flag, v, 0);
     else if (flag == "--seed")
       a->tree.seed = static_cast<uint64_t>(ParseInteger(flag, v, 0));
     else if (flag == "--threads")
-      a->tree.num_threads = static_cast<int>(ParseInteger(flag, v, 0));
+      a->tree.num_threads = ParseIntOption(flag, v, 0);
     else if (flag == "--output")
       a->output = v;
     else if (flag == "--shape")
@@ -216,7 +228,7 @@ bool ParseArgs(int argc, char** argv, Args* a) {
     else if (flag == "--evaluate")
       a->evaluate.push_back(v);
     else if (flag == "--keyframe-step")
-      a->keyframe_step = static_cast<int>(ParseInteger(flag, v, 1));
+      a->keyframe_step = ParseIntOption(flag, v, 1);
     else if (flag == "--radius")
       a->radius = ParseNumber(flag, v, 0.0);
     else if (flag == "--max-angle")

@@ -199,5 +199,20 @@ TEST(ExampleArgsTest, MalformedCommandLinesAreRefused) {
   }
 }
 
+TEST(ExampleArgsTest, ProgressMustFitAnInt) {
+  EXPECT_EQ(Parse({"a", "b", "c", "--progress", "2147483647"}).progress_every, 2147483647);
+  EXPECT_EQ(Parse({"a", "b", "c", "--progress=0"}).progress_every, 0);
+  // 2^32 + 1 used to wrap to 1; 2^31 to a negative count.
+  for (const char* bad : {"4294967297", "2147483648", "-1", "1.5", "10abc"}) {
+    try {
+      Parse({"a", "b", "c", "--progress", bad});
+      ADD_FAILURE() << "--progress " << bad << " was accepted";
+    } catch (const InvalidArgument& e) {
+      EXPECT_THAT(e.what(), HasSubstr("--progress"));
+      EXPECT_THAT(e.what(), HasSubstr(std::string("'") + bad + "'"));
+    }
+  }
+}
+
 }  // namespace
 }  // namespace dfslam::examples

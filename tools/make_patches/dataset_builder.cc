@@ -20,6 +20,7 @@
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
 #include "dfslam/util/random.h"
+#include "hpatches_homography.h"
 
 namespace dfslam {
 namespace {
@@ -55,16 +56,9 @@ cv::Mat ReadGray(const std::string& path) {
   return image;
 }
 
+// The strict reader shared with dfslam_descbench, plus what the view synthesis needs.
 cv::Matx33d ReadHomography(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw FileError(DescribeProblem(path, "", "cannot read homography"));
-  cv::Matx33d h;
-  for (int i = 0; i < 9; ++i) {
-    if (!(in >> h.val[i])) {
-      throw DatasetError(DescribeProblem(path, "value " + std::to_string(i + 1),
-                                         "expected 9 numbers (3x3 homography, row-major)"));
-    }
-  }
+  const cv::Matx33d h = ReadHPatchesHomography(path);
   if (std::abs(cv::determinant(h)) < 1e-12) {
     throw DatasetError(DescribeProblem(path, "", "singular homography"));
   }
