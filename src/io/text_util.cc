@@ -122,7 +122,11 @@ namespace dfslam {
 bool ParseDouble(const std::string& s, double* value) {
   if (s.empty()) return false;
   const char* begin = s.data();
-  if (*begin == '+') ++begin;  // from_chars rejects a leading '+', text files may have it
+  // from_chars rejects a leading '+', text files may have it; a sign after it ("+-5") is refused.
+  if (*begin == '+') {
+    ++begin;
+    if (begin == s.data() + s.size() || *begin == '-' || *begin == '+') return false;
+  }
   double parsed = 0.0;
   const auto [end, ec] = std::from_chars(begin, s.data() + s.size(), parsed);
   if (ec != std::errc() || end != s.data() + s.size() || !std::isfinite(parsed)) return false;
@@ -133,7 +137,10 @@ bool ParseDouble(const std::string& s, double* value) {
 bool ParseInt64(const std::string& s, int64_t* value) {
   if (s.empty()) return false;
   const char* begin = s.data();
-  if (*begin == '+') ++begin;
+  if (*begin == '+') {
+    ++begin;
+    if (begin == s.data() + s.size() || *begin == '-' || *begin == '+') return false;
+  }
   int64_t parsed = 0;
   const auto [end, ec] = std::from_chars(begin, s.data() + s.size(), parsed);
   if (ec != std::errc() || end != s.data() + s.size()) return false;
