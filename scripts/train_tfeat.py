@@ -411,6 +411,13 @@ def main(argv=None):
     device = torch.device(args.device)
     if device.type == "cuda" and not torch.cuda.is_available():
         raise SystemExit("--device cuda: CUDA is not available in this torch build")
+    if args.export_only:
+        # The network (with or without descriptor BN) is the checkpoint's, not the command line's.
+        saved_bn = bool(torch.load(args.resume, map_location="cpu")["args"].get("descriptor_bn"))
+        if saved_bn != bool(args.descriptor_bn):
+            log(args.out_dir, f"--export-only: {args.resume} was trained with descriptor_bn="
+                              f"{saved_bn}; exporting that network")
+        args.descriptor_bn = saved_bn
     model = tm.TFeat(descriptor_bn=args.descriptor_bn).to(device)
     optimizer = torch.optim.SGD(model.parameters(), lr=args.lr, momentum=args.momentum,
                                 weight_decay=args.weight_decay)
