@@ -136,10 +136,11 @@ def read_patch_set(path):
     geometry = take("<f4", 3 * n).reshape(n, 3)
     names = []
     for _ in range(sources):
-        (length,) = struct.unpack_from("<I", raw, off)
-        off += 4
-        names.append(raw[off:off + length].decode("utf-8"))
-        off += length
+        (length,) = take("<u4", 1)
+        try:
+            names.append(bytes(take(np.uint8, int(length))).decode("utf-8"))
+        except UnicodeDecodeError:
+            raise ValueError(f"{path}: a source name is not UTF-8")
     if n and (np.any(np.diff(point_id) < 0) or point_id[0] < 0 or point_id[-1] >= points):
         raise ValueError(f"{path}: point ids are not sorted or out of range")
     return PatchSet(patches, point_id, source_id, scene_id, view_id, octave, geometry, names,

@@ -95,11 +95,16 @@ def parse_args(argv=None):
                           "build*/tools/)")
     run.add_argument("--skip-cpp-check", action="store_true",
                      help="do not run the C++ executor check (the OpenCV check still runs)")
+    run.add_argument("--stop-after", type=int, default=0, metavar="EPOCH",
+                     help="end this run after epoch EPOCH of --epochs (checkpoint written, no "
+                          "export); continue later with --resume. 0: train all --epochs")
     args = p.parse_args(argv)
     if not args.export_only and not args.train:
         p.error("--train is required unless --export-only")
     if args.export_only and not args.resume:
         p.error("--export-only needs --resume CHECKPOINT")
+    if args.stop_after < 0:
+        p.error("--stop-after: expected an epoch number >= 0")
     if args.init and args.resume:
         p.error("--init and --resume exclude each other (--resume continues a run; --init "
                 "starts a new one from trained weights)")
@@ -111,6 +116,35 @@ def log(out_dir, text):
     print(line, flush=True)
     with open(os.path.join(out_dir, "train.log"), "a") as f:
         f.write(line + "\n")
+
+
+def read_patch_file(option, path):
+    """tm.read_patch_set, with a missing, unreadable or corrupt file reported as a clean error
+    naming the option and the file (no traceback)."""
+    try:
+        return tm.read_patch_set(path)
+    except OSError as e:
+        raise SystemExit(f"train_tfeat.py: error: {option} {path}: cannot read: "
+                         f"{e.strerror or e}")
+    except ValueError as e:  # tfeat_model's messages start with the path
+        raise SystemExit(f"train_tfeat.py: error: {option}: {e}")
+
+
+def load_checkpoint(option, path, device):
+    try:
+        ckpt = torch.load(path, map_location=device)
+    except OSError as e:
+        raise SystemExit(f"train_tfeat.py: error: {option} {path}: cannot read: "
+                         f"{e.strerror or e}")
+    except Exception as e:  # torch raises RuntimeError / UnpicklingError on corrupt files
+        raise SystemExit(f"train_tfeat.py: error: {option} {path}: not a train_tfeat.py "
+                         f"checkpoint ({type(e).__name__}: {e})")
+    missing = [k for k in ("model", "optimizer", "epoch", "step", "history", "args")
+               if not isinstance(ckpt, dict) or k not in ckpt]
+    if missing:
+        raise SystemExit(f"train_tfeat.py: error: {option} {path}: not a train_tfeat.py "
+                         f"checkpoint (missing {', '.join(missing)})")
+    return ckpt
 
 
 # ----------------------------------------------------------------------------------------------
@@ -209,15 +243,15 @@ def check_resume_compatible(saved, args):
 # Training
 
 def train(args, model, optimizer, start_epoch, step, history, device):
-    train_set = tm.read_patch_set(args.train)
+    train_set = read_patch_file("--train", args.train)
     starts, counts = train_set.point_ranges()
-    val_set = tm.read_patch_set(args.val) if args.val else None
+    val_set = read_patch_file("--val", args.val) if args.val else None
     extra_sets = []
     for spec in args.extra_val:
         name, sep, path = spec.partition("=")
         if not sep or not name or not path:
             raise SystemExit(f"--extra-val: expected NAME=FILE, got {spec!r}")
-        extra_sets.append((name, tm.read_patch_set(path)))
+        extra_sets.append((name, read_patch_file("--extra-val", path)))
     per_epoch = args.pairs_per_epoch or train_set.num_points
     steps_per_epoch = per_epoch // args.batch
     total_steps = steps_per_epoch * args.epochs
@@ -278,6 +312,11 @@ def train(args, model, optimizer, start_epoch, step, history, device):
                         step, history, args)
         with open(os.path.join(args.out_dir, "history.json"), "w") as f:
             json.dump(history, f, indent=1)
+        if args.stop_after and epoch + 1 >= args.stop_after and epoch + 1 < args.epochs:
+            ckpt_path = os.path.join(args.out_dir, "checkpoint.pt")
+            log(args.out_dir, f"stopped after epoch {epoch + 1}/{args.epochs} (--stop-after); "
+                              f"continue with --resume {ckpt_path}")
+            break
     return history
 
 
@@ -413,7 +452,8 @@ def main(argv=None):
         raise SystemExit("--device cuda: CUDA is not available in this torch build")
     if args.export_only:
         # The network (with or without descriptor BN) is the checkpoint's, not the command line's.
-        saved_bn = bool(torch.load(args.resume, map_location="cpu")["args"].get("descriptor_bn"))
+        saved = load_checkpoint("--resume", args.resume, "cpu")
+        saved_bn = bool(saved["args"].get("descriptor_bn"))
         if saved_bn != bool(args.descriptor_bn):
             log(args.out_dir, f"--export-only: {args.resume} was trained with descriptor_bn="
                               f"{saved_bn}; exporting that network")
@@ -423,7 +463,7 @@ def main(argv=None):
                                 weight_decay=args.weight_decay)
     start_epoch, step, history = 0, 0, []
     if args.init:
-        init = torch.load(args.init, map_location=device)
+        init = load_checkpoint("--init", args.init, device)
         if bool(init["args"].get("descriptor_bn")) != bool(args.descriptor_bn):
             raise SystemExit(f"--init: {args.init} has descriptor_bn="
                              f"{init['args'].get('descriptor_bn')}, the command line "
@@ -432,7 +472,7 @@ def main(argv=None):
         log(args.out_dir, f"initialised from {args.init} (its epoch {init['epoch']}, step "
                           f"{init['step']}); fresh optimiser and schedule")
     if args.resume:
-        ckpt = torch.load(args.resume, map_location=device)
+        ckpt = load_checkpoint("--resume", args.resume, device)
         if not args.export_only:
             check_resume_compatible(ckpt["args"], args)
         model.load_state_dict(ckpt["model"])
@@ -444,6 +484,8 @@ def main(argv=None):
     if not args.export_only:
         history = train(args, model, optimizer, start_epoch, step, history, device)
         log(args.out_dir, f"training time this run: {(time.time() - t0) / 60:.1f} min")
+        if history and history[-1]["epoch"] < args.epochs:
+            return  # --stop-after: the model is exported when the run is complete
     export_and_check(args, model, history)
 
 

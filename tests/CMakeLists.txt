@@ -25,6 +25,17 @@ add_test(NAME install.find_package
           -DWORK_DIR=${PROJECT_BINARY_DIR}/install_test -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
 set_tests_properties(install.find_package PROPERTIES LABELS install TIMEOUT 600)
 
+# The TFeat training pipeline end to end on a tiny procedural dataset (docs/training.md, Tests).
+# Skipped (exit 77) without torch / onnx / cv2 in /usr/bin/python3 (install_deps.sh --training).
+if(TARGET dfslam_make_patches AND TARGET dfslam_check_tfeat)
+  add_test(NAME training.train_tfeat_smoke
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/training/train_tfeat_smoke.sh
+            --make-patches $<TARGET_FILE:dfslam_make_patches>
+            --check-tool $<TARGET_FILE:dfslam_check_tfeat>)
+  set_tests_properties(training.train_tfeat_smoke PROPERTIES
+    LABELS training TIMEOUT 600 SKIP_RETURN_CODE 77)
+endif()
+
 # System-level regression test on rendered sequences (tests/regression/CMakeLists.txt).
 if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/regression/CMakeLists.txt")
   add_subdirectory(regression)
