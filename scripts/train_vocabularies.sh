@@ -97,13 +97,21 @@ rendered=(--tum "${data}/train_tum_handheld_s31" --tum "${data}/train_tum_loop_s
           --euroc "${data}/train_euroc_loop_s33" --frame-step 1)
 
 mkdir -p "${out}"
-if [[ -z "${only}" || "${only}" == tfeat ]]; then
+# A vocabulary that exists is kept (and skipped) unless --overwrite was given.
+wanted() {
+  if [[ -n "${only}" && "${only}" != "$1" ]]; then return 1; fi
+  if [[ -e "${out}/$1.dfvoc" && ${#overwrite[@]} -eq 0 ]]; then
+    echo "$0: ${out}/$1.dfvoc exists: kept, not retrained (--overwrite replaces it)"
+    return 1
+  fi
+}
+if wanted tfeat; then
   "${trainer}" --descriptor tfeat --model "${root}/models/tfeat.onnx" \
     --images "${photos}" --photo-views 15 "${rendered[@]}" \
     --features 1500 --branching 10 --depth 4 --seed 1 "${overwrite[@]}" \
     --output "${out}/tfeat.dfvoc"
 fi
-if [[ -z "${only}" || "${only}" == orb ]]; then
+if wanted orb; then
   "${trainer}" --descriptor orb \
     --images "${photos}" --photo-views 15 "${rendered[@]}" \
     --features 1500 --branching 16 --depth 4 --seed 1 "${overwrite[@]}" \

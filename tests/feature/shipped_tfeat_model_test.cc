@@ -27,8 +27,9 @@ namespace dfslam {
 namespace {
 
 // Floors, set well below what the shipped model measures (models/README.md) and well above ORB.
-// Measured with the shipped model: dead leaves 272/408 correct (ORB 219/381), aero3 281/401
-// (ORB 237/402); the plain-recipe model gets 195 and 174.
+// Measured with the shipped model (sha256 def3c623..., session 4): dead leaves 280/393 correct
+// (ORB 219/381), aero3 284/390 (ORB 237/402); its predecessor (74033b41...) got 272 and 281, the
+// plain-recipe model 195 and 174.
 constexpr int kDeadLeavesMinCorrect = 245;
 constexpr double kDeadLeavesMinPrecision = 0.6;
 constexpr int kPhotoMinCorrect = 255;
