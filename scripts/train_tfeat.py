@@ -53,7 +53,10 @@ def parse_args(argv=None):
                          "every epoch, e.g. views with a larger viewpoint change; repeatable")
     io.add_argument("--out-dir", required=True,
                     help="checkpoints (checkpoint.pt), history.json and the training log")
-    io.add_argument("--onnx", help="where to export the trained model (e.g. models/tfeat.onnx)")
+    io.add_argument("--onnx", help="where to export the trained model (e.g. models/tfeat.onnx); "
+                    "an existing file is refused before training starts unless --overwrite")
+    io.add_argument("--overwrite", action="store_true",
+                    help="let --onnx replace an existing file")
     io.add_argument("--resume", help="checkpoint to continue from (e.g. OUT/checkpoint.pt)")
     io.add_argument("--init", help="start from the weights (and descriptor-BN statistics) of this "
                     "checkpoint with a fresh optimiser and schedule: a second training stage, e.g. "
@@ -103,6 +106,9 @@ def parse_args(argv=None):
         p.error("--train is required unless --export-only")
     if args.export_only and not args.resume:
         p.error("--export-only needs --resume CHECKPOINT")
+    if args.onnx and os.path.exists(args.onnx) and not args.overwrite:
+        p.error(f"--onnx {args.onnx} exists; pass --overwrite to replace it (checked now, "
+                f"before any training)")
     if args.stop_after < 0:
         p.error("--stop-after: expected an epoch number >= 0")
     if args.init and args.resume:

@@ -265,6 +265,13 @@ def run_all(np, cv2, args, work):
     check_script_checks(log)
     check_onnx(np, cv2, onnx_path(out["a"]), "hardnet")
 
+    before = read(onnx_path(out["a"]))
+    refused, _ = run([sys.executable, TRAIN_SCRIPT, "--out-dir", out["a"]] + hardnet
+                     + ["--skip-cpp-check", "--onnx", onnx_path(out["a"])])
+    expect(refused.returncode != 0 and "--overwrite" in refused.stderr
+           and "Traceback" not in refused.stderr and read(onnx_path(out["a"])) == before,
+           f"an existing --onnx was not refused cleanly (or was changed):\n{refused.stderr}")
+
     print("2. determinism", flush=True)
     train("same command again", out["a2"], hardnet + cpp + ["--onnx", onnx_path(out["a2"])])
     expect(read(onnx_path(out["a"])) == read(onnx_path(out["a2"])),
