@@ -283,6 +283,9 @@ std::string Fixed(double v, int digits) {
   return s.str();
 }
 
+// Fixed, or "-" for a value that does not exist (NaN: no correct match).
+std::string OrDash(double v, int digits) { return std::isnan(v) ? "-" : Fixed(v, digits); }
+
 void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
                  const std::vector<Method>& methods) {
   std::cout << "## Descriptors on " << pairs.size() << " image pairs (--features " << args.features
@@ -302,8 +305,9 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
   }
   if (!args.per_pair) return;
   std::cout << "\n| pair | descriptor | kp1 | kp2 | overlap | matches | correct | precision | "
-               "matching score | H ok | corner err [px] | RANSAC inliers |\n"
-            << "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|\n";
+               "matching score | H ok | corner err [px] | RANSAC inliers | correct: mean err [px] | "
+               "correct: mean kp size 1 / 2 [px] |\n"
+            << "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|\n";
   for (size_t i = 0; i < pairs.size(); ++i) {
     for (const Method& m : methods) {
       const PairMetrics& p = m.metrics[i];
@@ -311,7 +315,8 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
                 << p.keypoints2 << " | " << p.overlap << " | " << p.matches << " | " << p.correct
                 << " | " << Fixed(p.precision, 3) << " | " << Fixed(p.matching_score, 3) << " | "
                 << (p.homography_ok ? "yes" : "no") << " | " << Fixed(p.corner_error, 2) << " | "
-                << p.inliers << " |\n";
+                << p.inliers << " | " << OrDash(p.correct_error, 2) << " | "
+                << OrDash(p.correct_size1, 1) << " / " << OrDash(p.correct_size2, 1) << " |\n";
     }
   }
 }
@@ -487,7 +492,10 @@ void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
         << ", \"matching_score\": " << JsonNumber(p.matching_score)
         << ", \"homography_ok\": " << (p.homography_ok ? "true" : "false")
         << ", \"corner_error\": " << JsonNumber(p.corner_error)
-        << ", \"inliers\": " << p.inliers << "}";
+        << ", \"inliers\": " << p.inliers
+        << ", \"correct_error\": " << JsonNumber(p.correct_error)
+        << ", \"correct_size1\": " << JsonNumber(p.correct_size1)
+        << ", \"correct_size2\": " << JsonNumber(p.correct_size2) << "}";
     }
     j << "]}" << (k + 1 < methods.size() ? "," : "") << "\n";
   }

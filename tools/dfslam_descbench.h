@@ -136,6 +136,12 @@ struct PairMetrics {
   bool homography_ok = false;   // RANSAC estimate with mean corner error < kHomographyCornerErrorPx
   int inliers = 0;              // RANSAC inliers of the estimate
   double corner_error = std::numeric_limits<double>::infinity();  // px; inf if no estimate
+  // Diagnostics of the correct matches (NaN when there is none): mean |H p1 - p2| in image-2
+  // pixels, and the mean keypoint size (cv::KeyPoint::size: 31 x the pyramid scale for dfslam's
+  // FAST keypoints, the blob diameter for SIFT) in image 1 and in image 2.
+  double correct_error = std::numeric_limits<double>::quiet_NaN();
+  double correct_size1 = std::numeric_limits<double>::quiet_NaN();
+  double correct_size2 = std::numeric_limits<double>::quiet_NaN();
 };
 
 inline cv::Point2d Apply(const cv::Matx33d& h, const cv::Point2d& p) {
@@ -182,12 +188,24 @@ inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
       MutualNearestNeighbours(a.descriptors, b.descriptors, a.norm);
   m.matches = static_cast<int>(matches.size());
   std::vector<cv::Point2f> p1, p2;
+  double error_sum = 0.0, size1_sum = 0.0, size2_sum = 0.0;
   for (const cv::DMatch& match : matches) {
-    const cv::Point2f x1 = a.keypoints[match.queryIdx].pt;
-    const cv::Point2f x2 = b.keypoints[match.trainIdx].pt;
-    m.correct += cv::norm(Apply(pair.h_2_from_1, x1) - cv::Point2d(x2)) < kCorrectThresholdPx;
-    p1.push_back(x1);
-    p2.push_back(x2);
+    const cv::KeyPoint& k1 = a.keypoints[match.queryIdx];
+    const cv::KeyPoint& k2 = b.keypoints[match.trainIdx];
+    const double error = cv::norm(Apply(pair.h_2_from_1, k1.pt) - cv::Point2d(k2.pt));
+    if (error < kCorrectThresholdPx) {
+      ++m.correct;
+      error_sum += error;
+      size1_sum += k1.size;
+      size2_sum += k2.size;
+    }
+    p1.push_back(k1.pt);
+    p2.push_back(k2.pt);
+  }
+  if (m.correct > 0) {
+    m.correct_error = error_sum / m.correct;
+    m.correct_size1 = size1_sum / m.correct;
+    m.correct_size2 = size2_sum / m.correct;
   }
   m.precision = m.matches > 0 ? static_cast<double>(m.correct) / m.matches : 0.0;
   m.matching_score = m.overlap > 0 ? static_cast<double>(m.correct) / m.overlap : 0.0;

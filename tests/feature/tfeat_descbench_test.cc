@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
@@ -69,6 +70,27 @@ TEST(DescbenchTest, CountsCorrectMatchesAndEstimatesTheHomography) {
   EXPECT_DOUBLE_EQ(m.matching_score, 0.75);
   EXPECT_TRUE(m.homography_ok);
   EXPECT_LT(m.corner_error, 0.05);  // RANSAC rejects the 10 px outliers, inliers are exact
+}
+
+TEST(DescbenchTest, ReportsErrorAndKeypointSizeOfTheCorrectMatches) {
+  Synthetic s = MakeSynthetic(150, 50, 30);
+  for (int i = 0; i < 150; ++i) {
+    s.b.keypoints[i].pt.x += 1.5f;                          // still correct (< 3 px)
+    s.a.keypoints[i].size = i < 75 ? 31.0f * 1.44f : 31.0f;  // levels 2 and 0
+    s.b.keypoints[i].size = 31.0f * 1.2f;                     // level 1
+  }
+  s.a.keypoints[160].size = 500.0f;  // a wrong match: must not count
+  const PairMetrics m = Evaluate(s.pair, s.a, s.b);
+  EXPECT_EQ(m.correct, 150);
+  EXPECT_NEAR(m.correct_error, 1.5, 1e-3);
+  EXPECT_NEAR(m.correct_size1, 31.0 * 1.22, 1e-3);
+  EXPECT_NEAR(m.correct_size2, 31.0 * 1.2, 1e-3);
+
+  const PairMetrics none = Evaluate(MakeSynthetic(0, 100, 0).pair, MakeSynthetic(0, 100, 0).a,
+                                    MakeSynthetic(0, 100, 0).b);
+  EXPECT_EQ(none.correct, 0);
+  EXPECT_TRUE(std::isnan(none.correct_error));
+  EXPECT_TRUE(std::isnan(none.correct_size1));
 }
 
 TEST(DescbenchTest, MostlyWrongMatchesFailTheHomography) {
