@@ -456,10 +456,10 @@ def main(argv=None):
     device = torch.device(args.device)
     if device.type == "cuda" and not torch.cuda.is_available():
         raise SystemExit("--device cuda: CUDA is not available in this torch build")
+    ckpt = load_checkpoint("--resume", args.resume, device) if args.resume else None
     if args.export_only:
         # The network (with or without descriptor BN) is the checkpoint's, not the command line's.
-        saved = load_checkpoint("--resume", args.resume, "cpu")
-        saved_bn = bool(saved["args"].get("descriptor_bn"))
+        saved_bn = bool(ckpt["args"].get("descriptor_bn"))
         if saved_bn != bool(args.descriptor_bn):
             log(args.out_dir, f"--export-only: {args.resume} was trained with descriptor_bn="
                               f"{saved_bn}; exporting that network")
@@ -477,8 +477,7 @@ def main(argv=None):
         model.load_state_dict(init["model"])
         log(args.out_dir, f"initialised from {args.init} (its epoch {init['epoch']}, step "
                           f"{init['step']}); fresh optimiser and schedule")
-    if args.resume:
-        ckpt = load_checkpoint("--resume", args.resume, device)
+    if ckpt is not None:
         if not args.export_only:
             check_resume_compatible(ckpt["args"], args)
         model.load_state_dict(ckpt["model"])

@@ -511,9 +511,7 @@ void WriteJson(const std::string& path, const Args& args, const std::vector<Row>
 
 int Main(int argc, char** argv) {
   const Args args = ParseArgs(argc, argv);
-  if (!args.json.empty() && std::filesystem::exists(args.json) &&
-      std::filesystem::exists(args.model) &&
-      std::filesystem::equivalent(args.json, args.model)) {
+  if (!args.json.empty() && SameFile(args.json, args.model)) {
     throw FileError(DescribeProblem(args.json, "--json", "is the --model file; not replaced"));
   }
   std::vector<Row> rows;

@@ -365,6 +365,38 @@ Eigen::Matrix3d ComputeFundamental(const std::vector<Eigen::Vector2d>& pixels1,
   return f / f.norm();
 }
 
+namespace {
+
+// The rotation check of TwoViewOptions::rotation_check_support, for an accepted F: when the
+// homography fits nearly every F inlier, its translation (d1 / d3 - 1 of K^-1 H K, about
+// |t| / plane depth) must reach tan(min_parallax_deg); else `result` becomes a "no parallax"
+// failure (a rotating camera: F is degenerate, any epipole fits).
+void RejectRotationOnly(const Eigen::Matrix3d& K, const Eigen::Matrix3d& h_model, int h_inliers,
+                        int f_inliers, const TwoViewOptions& options, size_t n,
+                        TwoViewResult* result) {
+  VLOG(2) << "two-view rotation check: H inliers " << h_inliers << ", F inliers " << f_inliers;
+  if (!(h_inliers >= options.rotation_check_support * f_inliers)) return;
+  const Eigen::Vector3d sv =
+      Eigen::JacobiSVD<Eigen::Matrix3d>(K.inverse() * h_model * K).singularValues();
+  const double relative_translation = sv(2) > 0.0 ? sv(0) / sv(2) - 1.0 : 0.0;
+  const double needed = std::tan(options.min_parallax_deg * M_PI / 180.0);
+  VLOG(2) << "two-view rotation check: |t| / depth " << relative_translation << ", needed "
+          << needed;
+  if (relative_translation >= needed) return;
+  std::ostringstream why;
+  why << "no parallax: the homography fits " << h_inliers << " of F's " << f_inliers
+      << " inliers and implies |t| / depth " << relative_translation
+      << " < tan(min_parallax_deg) " << needed << " (rotating camera)";
+  result->success = false;
+  result->failure = why.str();
+  result->cam2_from_cam1 = Rigid3d();
+  result->points_in_cam1.assign(n, Eigen::Vector3d::Zero());
+  result->triangulated.assign(n, false);
+  result->num_triangulated = 0;
+}
+
+}  // namespace
+
 TwoViewResult ReconstructTwoView(const Eigen::Matrix3d& K,
                                  const std::vector<Eigen::Vector2d>& pixels1,
                                  const std::vector<Eigen::Vector2d>& pixels2,
@@ -428,29 +460,8 @@ TwoViewResult ReconstructTwoView(const Eigen::Matrix3d& K,
       hypotheses, K, pixels1, pixels2, chosen.inliers,
       result.used_homography ? options.ambiguity_ratio_h : options.ambiguity_ratio_f, options,
       &result);
-  VLOG(2) << "two-view rotation check: H inliers " << h.score.num_inliers << ", F inliers "
-          << chosen.num_inliers;
-  if (result.success && !result.used_homography &&
-      h.score.num_inliers >= options.rotation_check_support * chosen.num_inliers) {
-    // The homography fits nearly every F inlier: its translation must support the parallax.
-    const Eigen::Vector3d sv =
-        Eigen::JacobiSVD<Eigen::Matrix3d>(K.inverse() * h.model * K).singularValues();
-    const double relative_translation = sv(2) > 0.0 ? sv(0) / sv(2) - 1.0 : 0.0;
-    const double needed = std::tan(options.min_parallax_deg * M_PI / 180.0);
-    VLOG(2) << "two-view rotation check: |t| / depth " << relative_translation << ", needed "
-            << needed;
-    if (!(relative_translation >= needed)) {
-      std::ostringstream why;
-      why << "no parallax: the homography fits " << h.score.num_inliers << " of F's "
-          << chosen.num_inliers << " inliers and implies |t| / depth " << relative_translation
-          << " < tan(min_parallax_deg) " << needed << " (rotating camera)";
-      result.success = false;
-      result.failure = why.str();
-      result.cam2_from_cam1 = Rigid3d();
-      result.points_in_cam1.assign(n, Eigen::Vector3d::Zero());
-      result.triangulated.assign(n, false);
-      result.num_triangulated = 0;
-    }
+  if (result.success && !result.used_homography) {
+    RejectRotationOnly(K, h.model, h.score.num_inliers, chosen.num_inliers, options, n, &result);
   }
   VLOG(1) << "two-view: S_H " << result.score_h << " S_F " << result.score_f << " -> "
           << (result.used_homography ? "H" : "F") << (result.success ? " accepted" : " rejected: ")

@@ -118,15 +118,24 @@ std::string FormatFixed(double value, int min_decimals) {
 }  // namespace dfslam::io_internal
 
 namespace dfslam {
+namespace {
+
+// Where std::from_chars should start reading `s`: after one leading '+' (from_chars rejects it,
+// text files may have it), or nullptr when the text is empty or a sign follows that '+' ("+-5").
+const char* NumberStart(const std::string& s) {
+  if (s.empty()) return nullptr;
+  const char* begin = s.data();
+  if (*begin != '+') return begin;
+  ++begin;
+  if (begin == s.data() + s.size() || *begin == '-' || *begin == '+') return nullptr;
+  return begin;
+}
+
+}  // namespace
 
 bool ParseDouble(const std::string& s, double* value) {
-  if (s.empty()) return false;
-  const char* begin = s.data();
-  // from_chars rejects a leading '+', text files may have it; a sign after it ("+-5") is refused.
-  if (*begin == '+') {
-    ++begin;
-    if (begin == s.data() + s.size() || *begin == '-' || *begin == '+') return false;
-  }
+  const char* begin = NumberStart(s);
+  if (begin == nullptr) return false;
   double parsed = 0.0;
   const auto [end, ec] = std::from_chars(begin, s.data() + s.size(), parsed);
   if (ec != std::errc() || end != s.data() + s.size() || !std::isfinite(parsed)) return false;
@@ -135,12 +144,8 @@ bool ParseDouble(const std::string& s, double* value) {
 }
 
 bool ParseInt64(const std::string& s, int64_t* value) {
-  if (s.empty()) return false;
-  const char* begin = s.data();
-  if (*begin == '+') {
-    ++begin;
-    if (begin == s.data() + s.size() || *begin == '-' || *begin == '+') return false;
-  }
+  const char* begin = NumberStart(s);
+  if (begin == nullptr) return false;
   int64_t parsed = 0;
   const auto [end, ec] = std::from_chars(begin, s.data() + s.size(), parsed);
   if (ec != std::errc() || end != s.data() + s.size()) return false;
