@@ -66,6 +66,9 @@ output:
   (default)             a markdown table per descriptor, means over all pairs
   --per-pair            also a markdown table per pair
   --json FILE           write every number as JSON to FILE (schema in docs/features.md)
+  --matches DIR         write every match of every pair and descriptor as CSV into DIR (created;
+                        it must be empty or absent), one file DESCRIPTOR__PAIR.csv each with the
+                        columns x1,y1,x2,y2,octave1,octave2,distance,error_px,ransac_inlier
 
 speed (TFeat executors side by side on the same batch):
   --speed               time OpenCV DNN and the native executor at 1 and 2 threads; runs are
@@ -110,6 +113,7 @@ struct Args {
   bool sift = true;
   bool per_pair = false;
   std::string json;
+  std::string matches_dir;  // empty: no match export
   bool speed = false;
   int speed_patches = 1000;
   int speed_runs = 7;
@@ -161,6 +165,8 @@ Args ParseArgs(int argc, char** argv) {
       a.per_pair = true;
     } else if (flag == "--json") {
       a.json = value();
+    } else if (flag == "--matches") {
+      a.matches_dir = value();
     } else if (flag == "--speed") {
       a.speed = true;
     } else if (flag == "--speed-patches") {
@@ -234,8 +240,10 @@ class Bench {
     for (size_t i = 0; i < pairs.size(); ++i) {
       std::cerr << "[" << i + 1 << "/" << pairs.size() << "] " << pairs[i].name << "\n";
       for (Method& m : methods_) {
-        m.metrics.push_back(
-            Evaluate(pairs[i], Describe(m, pairs[i].gray1), Describe(m, pairs[i].gray2)));
+        std::vector<MatchRecord> records;
+        m.metrics.push_back(Evaluate(pairs[i], Describe(m, pairs[i].gray1),
+                                     Describe(m, pairs[i].gray2), &records));
+        if (!args_.matches_dir.empty()) WriteMatches(m.name, pairs[i].name, records);
       }
     }
   }
@@ -266,6 +274,31 @@ class Bench {
     out.descriptors = m.computer->Compute(d.pyramid, d.keypoints).data;
     out.norm = m.computer->type() == DescriptorType::kOrb ? cv::NORM_HAMMING : cv::NORM_L2;
     return out;
+  }
+
+  // DIR/DESCRIPTOR__PAIR.csv, names with every character other than [A-Za-z0-9.-] as '_'.
+  void WriteMatches(const std::string& method, const std::string& pair,
+                    const std::vector<MatchRecord>& records) const {
+    auto clean = [](std::string s) {
+      for (char& c : s) {
+        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '.' && c != '-') c = '_';
+      }
+      return s;
+    };
+    const std::filesystem::path path =
+        std::filesystem::path(args_.matches_dir) / (clean(method) + "__" + clean(pair) + ".csv");
+    if (std::filesystem::exists(path)) {
+      throw InvalidArgument(path.string() + ": exists (two pairs or descriptors with one name?)");
+    }
+    std::ofstream out(path);
+    out << "x1,y1,x2,y2,octave1,octave2,distance,error_px,ransac_inlier\n";
+    out.precision(7);
+    for (const MatchRecord& r : records) {
+      out << r.p1.x << ',' << r.p1.y << ',' << r.p2.x << ',' << r.p2.y << ',' << r.octave1 << ','
+          << r.octave2 << ',' << r.distance << ',' << r.error << ',' << (r.inlier ? 1 : 0)
+          << '\n';
+    }
+    if (!out) throw FileError(DescribeProblem(path.string(), "", "cannot write the match export"));
   }
 
   const Args& args_;
@@ -505,6 +538,24 @@ void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
   if (!out) throw FileError(DescribeProblem(args.json, "", "cannot write the JSON output"));
 }
 
+// --matches DIR: created if absent; an existing DIR must be an empty folder, so that no earlier
+// export is overwritten or mixed with this one.
+void PrepareMatchesDir(const std::string& dir) {
+  std::error_code ec;
+  if (std::filesystem::exists(dir, ec)) {
+    if (!std::filesystem::is_directory(dir, ec)) {
+      throw InvalidArgument("--matches " + dir + ": exists and is not a folder");
+    }
+    if (!std::filesystem::is_empty(dir, ec)) {
+      throw InvalidArgument("--matches " + dir + ": folder is not empty (nothing is overwritten)");
+    }
+    return;
+  }
+  if (!std::filesystem::create_directories(dir, ec)) {
+    throw FileError(DescribeProblem(dir, "", "cannot create the --matches folder: " + ec.message()));
+  }
+}
+
 int Main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::string(argv[i]) == "-h" || std::string(argv[i]) == "--help") {
@@ -513,6 +564,7 @@ int Main(int argc, char** argv) {
     }
   }
   const Args args = ParseArgs(argc, argv);
+  if (!args.matches_dir.empty()) PrepareMatchesDir(args.matches_dir);
   std::vector<ImagePair> pairs;
   for (const std::string& dir : args.hpatches) {
     for (ImagePair& p : LoadHPatches(dir)) pairs.push_back(std::move(p));

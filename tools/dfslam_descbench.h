@@ -144,6 +144,15 @@ struct PairMetrics {
   double correct_size2 = std::numeric_limits<double>::quiet_NaN();
 };
 
+// One mutual-nearest-neighbour match as Evaluate saw it (for --matches exports).
+struct MatchRecord {
+  cv::Point2f p1, p2;    // keypoint positions in image 1 and image 2
+  int octave1 = 0, octave2 = 0;
+  float distance = 0.f;  // descriptor distance (Hamming or L2)
+  double error = 0.0;    // |H p1 - p2| in image-2 pixels under the true homography
+  bool inlier = false;   // RANSAC inlier of the estimate
+};
+
 inline cv::Point2d Apply(const cv::Matx33d& h, const cv::Point2d& p) {
   const cv::Vec3d q = h * cv::Vec3d(p.x, p.y, 1.0);
   return cv::Point2d(q[0] / q[2], q[1] / q[2]);
@@ -171,9 +180,12 @@ inline double CornerError(const cv::Matx33d& estimate, const cv::Matx33d& truth,
   return sum / 4.0;
 }
 
+// `records`, if given, receives every match (in cv::BFMatcher's order) with its error and
+// whether the RANSAC estimate kept it.
 inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
-                            const DescribedImage& b) {
+                            const DescribedImage& b, std::vector<MatchRecord>* records = nullptr) {
   PairMetrics m;
+  if (records != nullptr) records->clear();
   m.keypoints1 = static_cast<int>(a.keypoints.size());
   m.keypoints2 = static_cast<int>(b.keypoints.size());
   const cv::Matx33d h_1_from_2 = pair.h_2_from_1.inv();
@@ -201,6 +213,9 @@ inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
     }
     p1.push_back(k1.pt);
     p2.push_back(k2.pt);
+    if (records != nullptr) {
+      records->push_back({k1.pt, k2.pt, k1.octave, k2.octave, match.distance, error, false});
+    }
   }
   if (m.correct > 0) {
     m.correct_error = error_sum / m.correct;
@@ -215,6 +230,11 @@ inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
         cv::findHomography(p1, p2, cv::RANSAC, kRansacThresholdPx, mask, 2000, 0.995);
     if (!h.empty()) {
       m.inliers = cv::countNonZero(mask);
+      if (records != nullptr) {
+        for (size_t i = 0; i < records->size(); ++i) {
+          (*records)[i].inlier = mask.at<uchar>(static_cast<int>(i)) != 0;
+        }
+      }
       m.corner_error =
           CornerError(cv::Matx33d(h.ptr<double>()), pair.h_2_from_1, pair.gray1.size());
       m.homography_ok = m.corner_error < kHomographyCornerErrorPx;

@@ -93,6 +93,32 @@ TEST(DescbenchTest, ReportsErrorAndKeypointSizeOfTheCorrectMatches) {
   EXPECT_TRUE(std::isnan(none.correct_size1));
 }
 
+TEST(DescbenchTest, RecordsEveryMatchWithItsErrorAndRansacVerdict) {
+  Synthetic s = MakeSynthetic(150, 50, 30);
+  s.a.keypoints[7].octave = 3;
+  s.b.keypoints[7].octave = 2;
+  std::vector<MatchRecord> records(5);  // stale content must be replaced
+  const PairMetrics m = Evaluate(s.pair, s.a, s.b, &records);
+  ASSERT_EQ(records.size(), 200u);
+  int correct = 0, inliers = 0, correct_inliers = 0;
+  for (const MatchRecord& r : records) {
+    const double error = cv::norm(Apply(s.pair.h_2_from_1, r.p1) - cv::Point2d(r.p2));
+    EXPECT_NEAR(r.error, error, 1e-9);
+    EXPECT_FLOAT_EQ(r.distance, 0.0f);  // corresponding descriptors are equal
+    correct += r.error < kCorrectThresholdPx;
+    inliers += r.inlier;
+    correct_inliers += r.inlier && r.error < kCorrectThresholdPx;
+    if (r.p1 == s.a.keypoints[7].pt) {
+      EXPECT_EQ(r.octave1, 3);
+      EXPECT_EQ(r.octave2, 2);
+    }
+  }
+  EXPECT_EQ(correct, m.correct);
+  EXPECT_EQ(inliers, m.inliers);
+  EXPECT_EQ(correct_inliers, 150);  // the 10 px outliers are not RANSAC inliers
+  EXPECT_EQ(inliers, 150);
+}
+
 TEST(DescbenchTest, MostlyWrongMatchesFailTheHomography) {
   const Synthetic s = MakeSynthetic(3, 100, 0);
   const PairMetrics m = Evaluate(s.pair, s.a, s.b);
