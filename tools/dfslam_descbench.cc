@@ -93,7 +93,9 @@ inside image 2, keypoints of image 2 inside image 1); homography ok = cv::findHo
 (RANSAC, 3 px) on the matches maps the four image-1 corners within 5 px (mean) of the truth;
 H@1px .. H@10px = the share of pairs whose estimate has a mean corner error under 1, 3, 5, 10 px
 (HPatches homography accuracy as in the SuperPoint paper; H@5px equals H ok); RANSAC inliers
-(per pair) = inliers of that estimate.
+(per pair) = inliers of that estimate; oracle corner err (per pair, and its H@t shares) = the
+same corner error for a least-squares homography fitted to the correct matches only (uses the
+truth to choose the matches: a diagnostic of how well the correct matches fix H, not a result).
 Exit status: 0 ok, 1 error (message on stderr).
 )";
 
@@ -339,8 +341,8 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
   if (!args.per_pair) return;
   std::cout << "\n| pair | descriptor | kp1 | kp2 | overlap | matches | correct | precision | "
                "matching score | H ok | corner err [px] | RANSAC inliers | correct: mean err [px] | "
-               "correct: mean kp size 1 / 2 [px] |\n"
-            << "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|\n";
+               "correct: mean kp size 1 / 2 [px] | oracle corner err [px] |\n"
+            << "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|\n";
   for (size_t i = 0; i < pairs.size(); ++i) {
     for (const Method& m : methods) {
       const PairMetrics& p = m.metrics[i];
@@ -349,8 +351,20 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
                 << " | " << Fixed(p.precision, 3) << " | " << Fixed(p.matching_score, 3) << " | "
                 << (p.homography_ok ? "yes" : "no") << " | " << Fixed(p.corner_error, 2) << " | "
                 << p.inliers << " | " << OrDash(p.correct_error, 2) << " | "
-                << OrDash(p.correct_size1, 1) << " / " << OrDash(p.correct_size2, 1) << " |\n";
+                << OrDash(p.correct_size1, 1) << " / " << OrDash(p.correct_size2, 1) << " | "
+                << OrDash(p.oracle_corner_error, 2) << " |\n";
     }
+  }
+  std::cout << "\nOracle (least squares on the correct matches only, a diagnostic): share of pairs "
+               "with a mean corner error under t px\n\n"
+            << "| descriptor | oracle H@1px | H@3px | H@5px | H@10px |\n|---|---:|---:|---:|---:|\n";
+  for (const Method& m : methods) {
+    const Summary s = Summarise(m.metrics);
+    std::cout << "| " << m.name << " |";
+    for (double rate : s.oracle_homography_accuracy) {
+      std::cout << " " << Fixed(100.0 * rate, 0) << "% |";
+    }
+    std::cout << "\n";
   }
 }
 
@@ -514,6 +528,11 @@ void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
       j << (t ? ", " : "") << "\"" << Fixed(kHomographyAccuracyThresholdsPx[t], 0)
         << "px\": " << JsonNumber(s.homography_accuracy[t]);
     }
+    j << "}, \"oracle_homography_accuracy\": {";
+    for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
+      j << (t ? ", " : "") << "\"" << Fixed(kHomographyAccuracyThresholdsPx[t], 0)
+        << "px\": " << JsonNumber(s.oracle_homography_accuracy[t]);
+    }
     j << "}},\n"
       << "     \"per_pair\": [";
     for (size_t i = 0; i < m.metrics.size(); ++i) {
@@ -528,7 +547,8 @@ void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
         << ", \"inliers\": " << p.inliers
         << ", \"correct_error\": " << JsonNumber(p.correct_error)
         << ", \"correct_size1\": " << JsonNumber(p.correct_size1)
-        << ", \"correct_size2\": " << JsonNumber(p.correct_size2) << "}";
+        << ", \"correct_size2\": " << JsonNumber(p.correct_size2)
+        << ", \"oracle_corner_error\": " << JsonNumber(p.oracle_corner_error) << "}";
     }
     j << "]}" << (k + 1 < methods.size() ? "," : "") << "\n";
   }

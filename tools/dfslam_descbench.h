@@ -142,6 +142,11 @@ struct PairMetrics {
   double correct_error = std::numeric_limits<double>::quiet_NaN();
   double correct_size1 = std::numeric_limits<double>::quiet_NaN();
   double correct_size2 = std::numeric_limits<double>::quiet_NaN();
+  // Mean corner error of the least-squares homography (cv::findHomography, method 0) fitted to
+  // the correct matches only: how well the descriptor's correct matches pin the homography down,
+  // without RANSAC's choice of inliers. NaN with fewer than 4 correct matches. An oracle (it uses
+  // the true H to pick the matches): a diagnostic, not an achievable estimate.
+  double oracle_corner_error = std::numeric_limits<double>::quiet_NaN();
 };
 
 // One mutual-nearest-neighbour match as Evaluate saw it (for --matches exports).
@@ -199,7 +204,7 @@ inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
   const std::vector<cv::DMatch> matches =
       MutualNearestNeighbours(a.descriptors, b.descriptors, a.norm);
   m.matches = static_cast<int>(matches.size());
-  std::vector<cv::Point2f> p1, p2;
+  std::vector<cv::Point2f> p1, p2, correct1, correct2;
   double error_sum = 0.0, size1_sum = 0.0, size2_sum = 0.0;
   for (const cv::DMatch& match : matches) {
     const cv::KeyPoint& k1 = a.keypoints[match.queryIdx];
@@ -210,6 +215,8 @@ inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
       error_sum += error;
       size1_sum += k1.size;
       size2_sum += k2.size;
+      correct1.push_back(k1.pt);
+      correct2.push_back(k2.pt);
     }
     p1.push_back(k1.pt);
     p2.push_back(k2.pt);
@@ -221,6 +228,13 @@ inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
     m.correct_error = error_sum / m.correct;
     m.correct_size1 = size1_sum / m.correct;
     m.correct_size2 = size2_sum / m.correct;
+  }
+  if (correct1.size() >= 4) {
+    const cv::Mat h = cv::findHomography(correct1, correct2, 0);
+    if (!h.empty()) {
+      m.oracle_corner_error =
+          CornerError(cv::Matx33d(h.ptr<double>()), pair.h_2_from_1, pair.gray1.size());
+    }
   }
   m.precision = m.matches > 0 ? static_cast<double>(m.correct) / m.matches : 0.0;
   m.matching_score = m.overlap > 0 ? static_cast<double>(m.correct) / m.overlap : 0.0;
@@ -251,6 +265,8 @@ struct Summary {
   // Share of pairs with mean corner error < kHomographyAccuracyThresholdsPx[t] (no estimate:
   // a failure at every threshold).
   double homography_accuracy[kNumHomographyAccuracyThresholds] = {};
+  // The same shares for PairMetrics::oracle_corner_error (NaN: a failure).
+  double oracle_homography_accuracy[kNumHomographyAccuracyThresholds] = {};
   double median_corner_error = std::numeric_limits<double>::infinity();
 };
 
@@ -269,6 +285,8 @@ inline Summary Summarise(const std::vector<PairMetrics>& metrics) {
     for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
       s.homography_accuracy[t] +=
           (m.corner_error < kHomographyAccuracyThresholdsPx[t] ? 1.0 : 0.0) / s.pairs;
+      s.oracle_homography_accuracy[t] +=
+          (m.oracle_corner_error < kHomographyAccuracyThresholdsPx[t] ? 1.0 : 0.0) / s.pairs;
     }
     corner.push_back(m.corner_error);
   }

@@ -70,6 +70,7 @@ TEST(DescbenchTest, CountsCorrectMatchesAndEstimatesTheHomography) {
   EXPECT_DOUBLE_EQ(m.matching_score, 0.75);
   EXPECT_TRUE(m.homography_ok);
   EXPECT_LT(m.corner_error, 0.05);  // RANSAC rejects the 10 px outliers, inliers are exact
+  EXPECT_LT(m.oracle_corner_error, 1e-3);  // the correct matches are exact (float positions)
 }
 
 TEST(DescbenchTest, ReportsErrorAndKeypointSizeOfTheCorrectMatches) {
@@ -85,12 +86,19 @@ TEST(DescbenchTest, ReportsErrorAndKeypointSizeOfTheCorrectMatches) {
   EXPECT_NEAR(m.correct_error, 1.5, 1e-3);
   EXPECT_NEAR(m.correct_size1, 31.0 * 1.22, 1e-3);
   EXPECT_NEAR(m.correct_size2, 31.0 * 1.2, 1e-3);
+  // The correct matches are the truth shifted by 1.5 px in x: so is their least-squares fit.
+  EXPECT_NEAR(m.oracle_corner_error, 1.5, 1e-3);
+  const Summary summary = Summarise({m});
+  EXPECT_DOUBLE_EQ(summary.oracle_homography_accuracy[0], 0.0);  // not under 1 px
+  EXPECT_DOUBLE_EQ(summary.oracle_homography_accuracy[1], 1.0);  // under 3 px
 
   const PairMetrics none = Evaluate(MakeSynthetic(0, 100, 0).pair, MakeSynthetic(0, 100, 0).a,
                                     MakeSynthetic(0, 100, 0).b);
   EXPECT_EQ(none.correct, 0);
   EXPECT_TRUE(std::isnan(none.correct_error));
   EXPECT_TRUE(std::isnan(none.correct_size1));
+  EXPECT_TRUE(std::isnan(none.oracle_corner_error));
+  EXPECT_DOUBLE_EQ(Summarise({none}).oracle_homography_accuracy[3], 0.0);  // NaN: a failure
 }
 
 TEST(DescbenchTest, RecordsEveryMatchWithItsErrorAndRansacVerdict) {
