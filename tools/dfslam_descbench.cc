@@ -340,9 +340,10 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
   }
   if (!args.per_pair) return;
   std::cout << "\n| pair | descriptor | kp1 | kp2 | overlap | matches | correct | precision | "
-               "matching score | H ok | corner err [px] | RANSAC inliers | correct: mean err [px] | "
+               "matching score | H ok | corner err [px] | RANSAC inliers | of them wrong | "
+               "correct: mean err [px] | "
                "correct: mean kp size 1 / 2 [px] | oracle corner err [px] |\n"
-            << "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|\n";
+            << "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|\n";
   for (size_t i = 0; i < pairs.size(); ++i) {
     for (const Method& m : methods) {
       const PairMetrics& p = m.metrics[i];
@@ -350,7 +351,8 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
                 << p.keypoints2 << " | " << p.overlap << " | " << p.matches << " | " << p.correct
                 << " | " << Fixed(p.precision, 3) << " | " << Fixed(p.matching_score, 3) << " | "
                 << (p.homography_ok ? "yes" : "no") << " | " << Fixed(p.corner_error, 2) << " | "
-                << p.inliers << " | " << OrDash(p.correct_error, 2) << " | "
+                << p.inliers << " | " << p.wrong_inliers << " | " << OrDash(p.correct_error, 2)
+                << " | "
                 << OrDash(p.correct_size1, 1) << " / " << OrDash(p.correct_size2, 1) << " | "
                 << OrDash(p.oracle_corner_error, 2) << " |\n";
     }
@@ -544,7 +546,7 @@ void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
         << ", \"matching_score\": " << JsonNumber(p.matching_score)
         << ", \"homography_ok\": " << (p.homography_ok ? "true" : "false")
         << ", \"corner_error\": " << JsonNumber(p.corner_error)
-        << ", \"inliers\": " << p.inliers
+        << ", \"inliers\": " << p.inliers << ", \"wrong_inliers\": " << p.wrong_inliers
         << ", \"correct_error\": " << JsonNumber(p.correct_error)
         << ", \"correct_size1\": " << JsonNumber(p.correct_size1)
         << ", \"correct_size2\": " << JsonNumber(p.correct_size2)

@@ -135,6 +135,7 @@ struct PairMetrics {
   double matching_score = 0.0;  // correct / overlap
   bool homography_ok = false;   // RANSAC estimate with mean corner error < kHomographyCornerErrorPx
   int inliers = 0;              // RANSAC inliers of the estimate
+  int wrong_inliers = 0;        // of them, matches that are not correct (|H p1 - p2| >= 3 px)
   double corner_error = std::numeric_limits<double>::infinity();  // px; inf if no estimate
   // Diagnostics of the correct matches (NaN when there is none): mean |H p1 - p2| in image-2
   // pixels, and the mean keypoint size (cv::KeyPoint::size: 31 x the pyramid scale for dfslam's
@@ -205,11 +206,13 @@ inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
       MutualNearestNeighbours(a.descriptors, b.descriptors, a.norm);
   m.matches = static_cast<int>(matches.size());
   std::vector<cv::Point2f> p1, p2, correct1, correct2;
+  std::vector<bool> is_correct;
   double error_sum = 0.0, size1_sum = 0.0, size2_sum = 0.0;
   for (const cv::DMatch& match : matches) {
     const cv::KeyPoint& k1 = a.keypoints[match.queryIdx];
     const cv::KeyPoint& k2 = b.keypoints[match.trainIdx];
     const double error = cv::norm(Apply(pair.h_2_from_1, k1.pt) - cv::Point2d(k2.pt));
+    is_correct.push_back(error < kCorrectThresholdPx);
     if (error < kCorrectThresholdPx) {
       ++m.correct;
       error_sum += error;
@@ -244,6 +247,9 @@ inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
         cv::findHomography(p1, p2, cv::RANSAC, kRansacThresholdPx, mask, 2000, 0.995);
     if (!h.empty()) {
       m.inliers = cv::countNonZero(mask);
+      for (size_t i = 0; i < matches.size(); ++i) {
+        m.wrong_inliers += mask.at<uchar>(static_cast<int>(i)) != 0 && !is_correct[i];
+      }
       if (records != nullptr) {
         for (size_t i = 0; i < records->size(); ++i) {
           (*records)[i].inlier = mask.at<uchar>(static_cast<int>(i)) != 0;

@@ -125,6 +125,7 @@ TEST(DescbenchTest, RecordsEveryMatchWithItsErrorAndRansacVerdict) {
   EXPECT_EQ(inliers, m.inliers);
   EXPECT_EQ(correct_inliers, 150);  // the 10 px outliers are not RANSAC inliers
   EXPECT_EQ(inliers, 150);
+  EXPECT_EQ(m.wrong_inliers, 0);
 }
 
 TEST(DescbenchTest, MostlyWrongMatchesFailTheHomography) {
@@ -135,6 +136,7 @@ TEST(DescbenchTest, MostlyWrongMatchesFailTheHomography) {
   // 100 points consistently 10 px off: RANSAC finds that (wrong) homography.
   EXPECT_FALSE(m.homography_ok);
   EXPECT_GT(m.corner_error, 5.0);
+  EXPECT_EQ(m.wrong_inliers, 100);  // the consistent 10-px set is what RANSAC keeps
   const Summary summary =
       Summarise({m, Evaluate(s.pair, MakeSynthetic(150, 50, 30).a, MakeSynthetic(150, 50, 30).b)});
   EXPECT_EQ(summary.pairs, 2);
