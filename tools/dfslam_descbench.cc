@@ -6,6 +6,7 @@
 
 #include <time.h>
 
+#include <cctype>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -93,9 +94,10 @@ inside image 2, keypoints of image 2 inside image 1); homography ok = cv::findHo
 (RANSAC, 3 px) on the matches maps the four image-1 corners within 5 px (mean) of the truth;
 H@1px .. H@10px = the share of pairs whose estimate has a mean corner error under 1, 3, 5, 10 px
 (HPatches homography accuracy as in the SuperPoint paper; H@5px equals H ok); RANSAC inliers
-(per pair) = inliers of that estimate; oracle corner err (per pair, and its H@t shares) = the
-same corner error for a least-squares homography fitted to the correct matches only (uses the
-truth to choose the matches: a diagnostic of how well the correct matches fix H, not a result).
+(per pair) = inliers of that estimate; of them wrong = those that are not correct matches;
+oracle corner err (per pair, and its H@t shares) = the same corner error for a least-squares
+homography fitted to the correct matches only (uses the truth to choose the matches: a
+diagnostic of how well the correct matches fix H, not a result).
 Exit status: 0 ok, 1 error (message on stderr).
 )";
 
@@ -142,7 +144,13 @@ Args ParseArgs(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw InvalidArgument(flag + ": missing value (see --help)");
+      // An empty value or a following option ("--matches --per-pair") is a missing value, not
+      // a file name.
+      const bool missing = i + 1 >= argc || argv[i + 1][0] == '\0' ||
+                           std::string(argv[i + 1]).rfind("--", 0) == 0;
+      if (missing) {
+        throw InvalidArgument(flag + ": missing value (see --help)");
+      }
       return argv[++i];
     };
     if (flag == "--hpatches") {
@@ -243,8 +251,9 @@ class Bench {
       std::cerr << "[" << i + 1 << "/" << pairs.size() << "] " << pairs[i].name << "\n";
       for (Method& m : methods_) {
         std::vector<MatchRecord> records;
+        const bool keep = !args_.matches_dir.empty();
         m.metrics.push_back(Evaluate(pairs[i], Describe(m, pairs[i].gray1),
-                                     Describe(m, pairs[i].gray2), &records));
+                                     Describe(m, pairs[i].gray2), keep ? &records : nullptr));
         if (!args_.matches_dir.empty()) WriteMatches(m.name, pairs[i].name, records);
       }
     }
@@ -290,7 +299,8 @@ class Bench {
     const std::filesystem::path path =
         std::filesystem::path(args_.matches_dir) / (clean(method) + "__" + clean(pair) + ".csv");
     if (std::filesystem::exists(path)) {
-      throw InvalidArgument(path.string() + ": exists (two pairs or descriptors with one name?)");
+      throw InvalidArgument(DescribeProblem(
+          path.string(), "", "--matches: file exists (two pairs or descriptors with one name?)"));
     }
     std::ofstream out(path);
     out << "x1,y1,x2,y2,octave1,octave2,distance,error_px,ransac_inlier\n";
@@ -359,7 +369,8 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
   }
   std::cout << "\nOracle (least squares on the correct matches only, a diagnostic): share of pairs "
                "with a mean corner error under t px\n\n"
-            << "| descriptor | oracle H@1px | H@3px | H@5px | H@10px |\n|---|---:|---:|---:|---:|\n";
+            << "| descriptor | oracle H@1px | H@3px | H@5px | H@10px |\n"
+            << "|---|---:|---:|---:|---:|\n";
   for (const Method& m : methods) {
     const Summary s = Summarise(m.metrics);
     std::cout << "| " << m.name << " |";
@@ -561,21 +572,32 @@ void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
 }
 
 // --matches DIR: created if absent; an existing DIR must be an empty folder, so that no earlier
-// export is overwritten or mixed with this one.
+// export is overwritten or mixed with this one. A probe file, created and removed here, shows
+// before the benchmark runs that the folder is writable.
 void PrepareMatchesDir(const std::string& dir) {
+  namespace fs = std::filesystem;
+  auto fail = [&](const std::string& what, const std::error_code& ec) {
+    throw FileError(DescribeProblem(dir, "", "--matches: " + what + ": " + ec.message()));
+  };
   std::error_code ec;
-  if (std::filesystem::exists(dir, ec)) {
-    if (!std::filesystem::is_directory(dir, ec)) {
-      throw InvalidArgument("--matches " + dir + ": exists and is not a folder");
-    }
-    if (!std::filesystem::is_empty(dir, ec)) {
+  const fs::file_status status = fs::status(dir, ec);
+  if (ec && status.type() != fs::file_type::not_found) fail("cannot inspect the path", ec);
+  if (status.type() == fs::file_type::not_found) {
+    if (!fs::create_directories(dir, ec)) fail("cannot create the folder", ec);
+  } else if (status.type() != fs::file_type::directory) {
+    throw InvalidArgument("--matches " + dir + ": exists and is not a folder");
+  } else {
+    const bool empty = fs::is_empty(dir, ec);
+    if (ec) fail("cannot list the folder", ec);
+    if (!empty) {
       throw InvalidArgument("--matches " + dir + ": folder is not empty (nothing is overwritten)");
     }
-    return;
   }
-  if (!std::filesystem::create_directories(dir, ec)) {
-    throw FileError(DescribeProblem(dir, "", "cannot create the --matches folder: " + ec.message()));
+  const fs::path probe = fs::path(dir) / ".dfslam_descbench_probe";
+  if (!std::ofstream(probe)) {
+    throw FileError(DescribeProblem(dir, "", "--matches: the folder is not writable"));
   }
+  fs::remove(probe, ec);
 }
 
 int Main(int argc, char** argv) {

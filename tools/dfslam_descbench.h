@@ -135,7 +135,7 @@ struct PairMetrics {
   double matching_score = 0.0;  // correct / overlap
   bool homography_ok = false;   // RANSAC estimate with mean corner error < kHomographyCornerErrorPx
   int inliers = 0;              // RANSAC inliers of the estimate
-  int wrong_inliers = 0;        // of them, matches that are not correct (|H p1 - p2| >= 3 px)
+  int wrong_inliers = 0;        // of them, matches that are not correct (error >= threshold)
   double corner_error = std::numeric_limits<double>::infinity();  // px; inf if no estimate
   // Diagnostics of the correct matches (NaN when there is none): mean |H p1 - p2| in image-2
   // pixels, and the mean keypoint size (cv::KeyPoint::size: 31 x the pyramid scale for dfslam's
@@ -153,8 +153,8 @@ struct PairMetrics {
 // One mutual-nearest-neighbour match as Evaluate saw it (for --matches exports).
 struct MatchRecord {
   cv::Point2f p1, p2;    // keypoint positions in image 1 and image 2
-  int octave1 = 0, octave2 = 0;
-  float distance = 0.f;  // descriptor distance (Hamming or L2)
+  int octave1 = 0, octave2 = 0;  // cv::KeyPoint::octave of the two keypoints
+  float distance = 0.f;          // descriptor distance (Hamming or L2)
   double error = 0.0;    // |H p1 - p2| in image-2 pixels under the true homography
   bool inlier = false;   // RANSAC inlier of the estimate
 };

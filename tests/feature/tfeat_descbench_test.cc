@@ -108,7 +108,7 @@ TEST(DescbenchTest, RecordsEveryMatchWithItsErrorAndRansacVerdict) {
   std::vector<MatchRecord> records(5);  // stale content must be replaced
   const PairMetrics m = Evaluate(s.pair, s.a, s.b, &records);
   ASSERT_EQ(records.size(), 200u);
-  int correct = 0, inliers = 0, correct_inliers = 0;
+  int correct = 0, inliers = 0, correct_inliers = 0, hits = 0;
   for (const MatchRecord& r : records) {
     const double error = cv::norm(Apply(s.pair.h_2_from_1, r.p1) - cv::Point2d(r.p2));
     EXPECT_NEAR(r.error, error, 1e-9);
@@ -117,10 +117,12 @@ TEST(DescbenchTest, RecordsEveryMatchWithItsErrorAndRansacVerdict) {
     inliers += r.inlier;
     correct_inliers += r.inlier && r.error < kCorrectThresholdPx;
     if (r.p1 == s.a.keypoints[7].pt) {
+      ++hits;
       EXPECT_EQ(r.octave1, 3);
       EXPECT_EQ(r.octave2, 2);
     }
   }
+  EXPECT_EQ(hits, 1);
   EXPECT_EQ(correct, m.correct);
   EXPECT_EQ(inliers, m.inliers);
   EXPECT_EQ(correct_inliers, 150);  // the 10 px outliers are not RANSAC inliers
@@ -130,13 +132,18 @@ TEST(DescbenchTest, RecordsEveryMatchWithItsErrorAndRansacVerdict) {
 
 TEST(DescbenchTest, MostlyWrongMatchesFailTheHomography) {
   const Synthetic s = MakeSynthetic(3, 100, 0);
-  const PairMetrics m = Evaluate(s.pair, s.a, s.b);
+  std::vector<MatchRecord> records;
+  const PairMetrics m = Evaluate(s.pair, s.a, s.b, &records);
   EXPECT_EQ(m.correct, 3);
   EXPECT_NEAR(m.precision, 3.0 / 103, 1e-12);
   // 100 points consistently 10 px off: RANSAC finds that (wrong) homography.
   EXPECT_FALSE(m.homography_ok);
   EXPECT_GT(m.corner_error, 5.0);
   EXPECT_EQ(m.wrong_inliers, 100);  // the consistent 10-px set is what RANSAC keeps
+  // Here the RANSAC verdict and correctness disagree on every match: the 3 correct ones are
+  // RANSAC outliers, the 100 wrong ones its inliers.
+  ASSERT_EQ(records.size(), 103u);
+  for (const MatchRecord& r : records) EXPECT_NE(r.inlier, r.error < kCorrectThresholdPx);
   const Summary summary =
       Summarise({m, Evaluate(s.pair, MakeSynthetic(150, 50, 30).a, MakeSynthetic(150, 50, 30).b)});
   EXPECT_EQ(summary.pairs, 2);
