@@ -29,6 +29,7 @@
 #include "dfslam/feature/tfeat.h"
 #include "dfslam/io/parse_number.h"
 #include "dfslam/util/error.h"
+#include "dfslam/util/file.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
 #include "dfslam/util/timer.h"
@@ -254,7 +255,7 @@ class Bench {
         const bool keep = !args_.matches_dir.empty();
         m.metrics.push_back(Evaluate(pairs[i], Describe(m, pairs[i].gray1),
                                      Describe(m, pairs[i].gray2), keep ? &records : nullptr));
-        if (!args_.matches_dir.empty()) WriteMatches(m.name, pairs[i].name, records);
+        if (keep) WriteMatches(m.name, pairs[i].name, records);
       }
     }
   }
@@ -328,6 +329,15 @@ std::string Fixed(double v, int digits) {
   return s.str();
 }
 
+using ThresholdRates = double[kNumHomographyAccuracyThresholds];
+
+// " 18% | 36% | 73% | 82% |": one table cell per homography accuracy threshold.
+std::string RateCells(const ThresholdRates& rates) {
+  std::string cells;
+  for (double rate : rates) cells += " " + Fixed(100.0 * rate, 0) + "% |";
+  return cells;
+}
+
 // Fixed, or "-" for a value that does not exist (NaN: no correct match).
 std::string OrDash(double v, int digits) { return std::isnan(v) ? "-" : Fixed(v, digits); }
 
@@ -345,8 +355,7 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
               << Fixed(s.precision, 3) << " | " << Fixed(s.matching_score, 3) << " | "
               << Fixed(100.0 * s.homography_rate, 0) << "% | " << Fixed(s.median_corner_error, 2)
               << " |";
-    for (double rate : s.homography_accuracy) std::cout << " " << Fixed(100.0 * rate, 0) << "% |";
-    std::cout << "\n";
+    std::cout << RateCells(s.homography_accuracy) << "\n";
   }
   if (!args.per_pair) return;
   std::cout << "\n| pair | descriptor | kp1 | kp2 | overlap | matches | correct | precision | "
@@ -373,15 +382,21 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
             << "|---|---:|---:|---:|---:|\n";
   for (const Method& m : methods) {
     const Summary s = Summarise(m.metrics);
-    std::cout << "| " << m.name << " |";
-    for (double rate : s.oracle_homography_accuracy) {
-      std::cout << " " << Fixed(100.0 * rate, 0) << "% |";
-    }
-    std::cout << "\n";
+    std::cout << "| " << m.name << " |" << RateCells(s.oracle_homography_accuracy) << "\n";
   }
 }
 
 std::string JsonNumber(double v) { return std::isfinite(v) ? Fixed(v, 6) : "null"; }
+
+// {"1px": r, "3px": r, "5px": r, "10px": r}
+std::string RatesJson(const ThresholdRates& rates) {
+  std::string j = "{";
+  for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
+    j += (t ? ", \"" : "\"") + Fixed(kHomographyAccuracyThresholdsPx[t], 0) + "px\": " +
+         JsonNumber(rates[t]);
+  }
+  return j + "}";
+}
 
 std::string JsonString(const std::string& s) {
   std::string out = "\"";
@@ -536,17 +551,9 @@ void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
       << ", \"matching_score\": " << JsonNumber(s.matching_score)
       << ", \"homography_rate\": " << JsonNumber(s.homography_rate)
       << ", \"median_corner_error\": " << JsonNumber(s.median_corner_error)
-      << ", \"homography_accuracy\": {";
-    for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
-      j << (t ? ", " : "") << "\"" << Fixed(kHomographyAccuracyThresholdsPx[t], 0)
-        << "px\": " << JsonNumber(s.homography_accuracy[t]);
-    }
-    j << "}, \"oracle_homography_accuracy\": {";
-    for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
-      j << (t ? ", " : "") << "\"" << Fixed(kHomographyAccuracyThresholdsPx[t], 0)
-        << "px\": " << JsonNumber(s.oracle_homography_accuracy[t]);
-    }
-    j << "}},\n"
+      << ", \"homography_accuracy\": " << RatesJson(s.homography_accuracy)
+      << ", \"oracle_homography_accuracy\": " << RatesJson(s.oracle_homography_accuracy)
+      << "},\n"
       << "     \"per_pair\": [";
     for (size_t i = 0; i < m.metrics.size(); ++i) {
       const PairMetrics& p = m.metrics[i];
@@ -571,35 +578,6 @@ void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
   if (!out) throw FileError(DescribeProblem(args.json, "", "cannot write the JSON output"));
 }
 
-// --matches DIR: created if absent; an existing DIR must be an empty folder, so that no earlier
-// export is overwritten or mixed with this one. A probe file, created and removed here, shows
-// before the benchmark runs that the folder is writable.
-void PrepareMatchesDir(const std::string& dir) {
-  namespace fs = std::filesystem;
-  auto fail = [&](const std::string& what, const std::error_code& ec) {
-    throw FileError(DescribeProblem(dir, "", "--matches: " + what + ": " + ec.message()));
-  };
-  std::error_code ec;
-  const fs::file_status status = fs::status(dir, ec);
-  if (ec && status.type() != fs::file_type::not_found) fail("cannot inspect the path", ec);
-  if (status.type() == fs::file_type::not_found) {
-    if (!fs::create_directories(dir, ec)) fail("cannot create the folder", ec);
-  } else if (status.type() != fs::file_type::directory) {
-    throw InvalidArgument("--matches " + dir + ": exists and is not a folder");
-  } else {
-    const bool empty = fs::is_empty(dir, ec);
-    if (ec) fail("cannot list the folder", ec);
-    if (!empty) {
-      throw InvalidArgument("--matches " + dir + ": folder is not empty (nothing is overwritten)");
-    }
-  }
-  const fs::path probe = fs::path(dir) / ".dfslam_descbench_probe";
-  if (!std::ofstream(probe)) {
-    throw FileError(DescribeProblem(dir, "", "--matches: the folder is not writable"));
-  }
-  fs::remove(probe, ec);
-}
-
 int Main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::string(argv[i]) == "-h" || std::string(argv[i]) == "--help") {
@@ -608,7 +586,11 @@ int Main(int argc, char** argv) {
     }
   }
   const Args args = ParseArgs(argc, argv);
-  if (!args.matches_dir.empty()) PrepareMatchesDir(args.matches_dir);
+  // An existing DIR must be empty, so that no earlier export is overwritten or mixed in.
+  if (!args.matches_dir.empty()) {
+    PrepareOutputFolder(args.matches_dir, /*allow_non_empty=*/false,
+                        "--matches needs a new or empty folder");
+  }
   std::vector<ImagePair> pairs;
   for (const std::string& dir : args.hpatches) {
     for (ImagePair& p : LoadHPatches(dir)) pairs.push_back(std::move(p));

@@ -186,6 +186,11 @@ inline double CornerError(const cv::Matx33d& estimate, const cv::Matx33d& truth,
   return sum / 4.0;
 }
 
+// CornerError of a cv::findHomography result (3x3 CV_64F) against the pair's truth.
+inline double CornerError(const cv::Mat& estimate, const ImagePair& pair) {
+  return CornerError(cv::Matx33d(estimate.ptr<double>()), pair.h_2_from_1, pair.gray1.size());
+}
+
 // `records`, if given, receives every match (in cv::BFMatcher's order) with its error and
 // whether the RANSAC estimate kept it.
 inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
@@ -235,8 +240,7 @@ inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
   if (correct1.size() >= 4) {
     const cv::Mat h = cv::findHomography(correct1, correct2, 0);
     if (!h.empty()) {
-      m.oracle_corner_error =
-          CornerError(cv::Matx33d(h.ptr<double>()), pair.h_2_from_1, pair.gray1.size());
+      m.oracle_corner_error = CornerError(h, pair);
     }
   }
   m.precision = m.matches > 0 ? static_cast<double>(m.correct) / m.matches : 0.0;
@@ -248,15 +252,11 @@ inline PairMetrics Evaluate(const ImagePair& pair, const DescribedImage& a,
     if (!h.empty()) {
       m.inliers = cv::countNonZero(mask);
       for (size_t i = 0; i < matches.size(); ++i) {
-        m.wrong_inliers += mask.at<uchar>(static_cast<int>(i)) != 0 && !is_correct[i];
+        const bool inlier = mask.at<uchar>(static_cast<int>(i)) != 0;
+        m.wrong_inliers += inlier && !is_correct[i];
+        if (records != nullptr) (*records)[i].inlier = inlier;
       }
-      if (records != nullptr) {
-        for (size_t i = 0; i < records->size(); ++i) {
-          (*records)[i].inlier = mask.at<uchar>(static_cast<int>(i)) != 0;
-        }
-      }
-      m.corner_error =
-          CornerError(cv::Matx33d(h.ptr<double>()), pair.h_2_from_1, pair.gray1.size());
+      m.corner_error = CornerError(h, pair);
       m.homography_ok = m.corner_error < kHomographyCornerErrorPx;
     }
   }

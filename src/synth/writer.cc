@@ -3,7 +3,6 @@
 #include <cinttypes>
 #include <cstdarg>
 #include <cstdio>
-#include <filesystem>
 #include <future>
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
@@ -17,8 +16,6 @@
 
 namespace dfslam::synth {
 namespace {
-
-namespace fs = std::filesystem;
 
 std::string Format(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
 std::string Format(const char* fmt, ...) {
@@ -36,22 +33,6 @@ std::string Real(double v) {
   std::string s = Format("%.10g", v);
   if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
   return s;
-}
-
-void PrepareFolder(const std::string& folder, bool overwrite) {
-  std::error_code ec;
-  if (fs::exists(folder, ec)) {
-    if (!fs::is_directory(folder, ec)) {
-      throw FileError(DescribeProblem(folder, "", "output path exists and is not a folder"));
-    }
-    if (!fs::is_empty(folder, ec) && !overwrite) {
-      throw FileError(DescribeProblem(
-          folder, "",
-          "output folder exists and is not empty; refusing to write into it "
-          "(choose a new folder, or allow it with --overwrite / WriteOptions::overwrite)"));
-    }
-  }
-  MakeDirectories(folder);
 }
 
 void WritePng(const std::string& path, const cv::Mat& image, int compression) {
@@ -281,7 +262,8 @@ void RenderSequenceToFolder(const SequenceSpec& spec, const std::string& folder,
   std::string why;
   if (!options.Check(&why)) throw InvalidArgument("WriteOptions: " + why);
   if (!spec.Check(&why)) throw InvalidArgument("synthetic sequence '" + spec.name + "': " + why);
-  PrepareFolder(folder, options.overwrite);
+  PrepareOutputFolder(folder, options.overwrite,
+                      "choose a new folder, or allow it with --overwrite / WriteOptions::overwrite");
   const SyntheticSequence sequence(spec);
   const bool tum = spec.layout == DatasetLayout::kTum;
   if (tum) {

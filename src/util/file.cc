@@ -85,6 +85,36 @@ void MakeDirectories(const std::string& path) {
   }
 }
 
+void PrepareOutputFolder(const std::string& path, bool allow_non_empty, const std::string& hint) {
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (ec && status.type() != fs::file_type::not_found) {
+    throw FileError(DescribeProblem(path, "", "cannot inspect the output path: " + ec.message()));
+  }
+  if (status.type() == fs::file_type::not_found) {
+    MakeDirectories(path);
+  } else if (status.type() != fs::file_type::directory) {
+    throw FileError(DescribeProblem(path, "", "output path exists and is not a folder"));
+  } else {
+    const bool empty = fs::is_empty(path, ec);
+    if (ec) {
+      throw FileError(DescribeProblem(path, "", "cannot list the output folder: " + ec.message()));
+    }
+    if (!empty && !allow_non_empty) {
+      throw FileError(DescribeProblem(
+          path, "",
+          "output folder exists and is not empty; refusing to write into it (" + hint + ")"));
+    }
+  }
+  // A name no user file has (pid), and never one that exists: the probe must not replace anything.
+  const std::string probe = JoinPath(path, ".dfslam_write_probe." + std::to_string(::getpid()));
+  if (fs::exists(probe, ec)) return;
+  if (!std::ofstream(probe)) {
+    throw FileError(DescribeProblem(path, "", "output folder is not writable"));
+  }
+  fs::remove(probe, ec);
+}
+
 std::string JoinPath(const std::string& a, const std::string& b) {
   return (fs::path(a) / fs::path(b)).string();
 }

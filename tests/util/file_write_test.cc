@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <iterator>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -55,6 +56,30 @@ TEST(SameFileTest, SamePathInodeOrNormalisedPath) {
   EXPECT_TRUE(SameFile(dir.File("new.txt"), dir.path() + "/./new.txt"));
   EXPECT_TRUE(SameFile(dir.File("new.txt"), dir.path() + "/sub/../new.txt"));
   EXPECT_FALSE(SameFile(dir.File("new.txt"), dir.File("other.txt")));
+}
+
+TEST(PrepareOutputFolderTest, CreatesRefusesAndLeavesNothingBehind) {
+  testing::TempDir dir;
+  const std::string fresh = dir.File("a/b");
+  PrepareOutputFolder(fresh, false, "hint");  // created with its parent
+  ASSERT_TRUE(fs::is_directory(fresh));
+  EXPECT_TRUE(fs::is_empty(fresh));  // the writability probe is removed again
+
+  testing::WriteTextFile(fresh + "/user.txt", "mine");
+  try {
+    PrepareOutputFolder(fresh, false, "use --overwrite");
+    FAIL() << "a non-empty folder was accepted";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("not empty"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("use --overwrite"), std::string::npos) << e.what();
+  }
+  PrepareOutputFolder(fresh, true, "hint");  // allowed, and the user's file is untouched
+  EXPECT_EQ(ReadFileToString(fresh + "/user.txt"), "mine");
+  EXPECT_EQ(std::distance(fs::directory_iterator(fresh), fs::directory_iterator()), 1);
+
+  EXPECT_THROW(PrepareOutputFolder(fresh + "/user.txt", true, "hint"), FileError);  // a file
+  EXPECT_THROW(PrepareOutputFolder(fresh + "/user.txt/x", true, "hint"), FileError);
+  EXPECT_EQ(ReadFileToString(fresh + "/user.txt"), "mine");
 }
 
 }  // namespace

@@ -24,6 +24,11 @@ void WriteFileAtomically(const std::string& path, const std::string& contents);
 bool SameFile(const std::string& a, const std::string& b);
 // Creates the directory and its parents if needed; throws FileError on failure.
 void MakeDirectories(const std::string& path);
+// Makes `path` a folder for a fresh set of outputs: creates it (and its parents) when absent.
+// Throws FileError when it exists and is not a folder, cannot be inspected or listed, holds
+// anything (unless `allow_non_empty`; the message ends with `hint`, e.g. which option allows
+// it), or is not writable (checked with a probe file that is removed again).
+void PrepareOutputFolder(const std::string& path, bool allow_non_empty, const std::string& hint);
 // "a/b" + "c" -> "a/b/c".
 std::string JoinPath(const std::string& a, const std::string& b);
 
