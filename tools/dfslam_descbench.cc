@@ -65,7 +65,9 @@ detector; SIFT uses OpenCV's own detector):
   --no-orb, --no-sift   leave ORB / SIFT out
 
 output:
-  (default)             a markdown table per descriptor, means over all pairs
+  (default)             a markdown table per descriptor, means over all pairs, then a paired
+                        comparison of every two descriptors: per threshold, the pairs only A /
+                        only B estimates within t px, and the two-sided sign test p of that split
   --per-pair            also a markdown table per pair
   --json FILE           write every number as JSON to FILE (schema in docs/features.md)
   --matches DIR         write every match of every pair and descriptor as CSV into DIR (created;
@@ -341,6 +343,37 @@ std::string RateCells(const ThresholdRates& rates) {
 // Fixed, or "-" for a value that does not exist (NaN: no correct match).
 std::string OrDash(double v, int digits) { return std::isnan(v) ? "-" : Fixed(v, digits); }
 
+// A p-value for a table: two decimals, or one significant digit below 0.01 ("3e-05").
+std::string PValue(double p) {
+  if (p >= 0.01) return Fixed(p, 2);
+  std::ostringstream s;
+  s.precision(0);
+  s.setf(std::ios::scientific);
+  s << p;
+  return s.str();
+}
+
+// Every pair of descriptors: per threshold, the pairs only A estimates within t px, the pairs
+// only B does, and the sign test's p-value of that split (docs/features.md).
+void PrintPairedTable(const std::vector<Method>& methods) {
+  if (methods.size() < 2) return;
+  std::cout << "\nPaired homography comparison: pairs within t px for A only / for B only (two-sided "
+               "sign test p)\n\n"
+            << "| A | B | H@1px | H@3px | H@5px | H@10px |\n"
+            << "|---|---|---|---|---|---|\n";
+  for (size_t a = 0; a < methods.size(); ++a) {
+    for (size_t b = a + 1; b < methods.size(); ++b) {
+      const PairedComparison c = ComparePaired(methods[a].metrics, methods[b].metrics);
+      std::cout << "| " << methods[a].name << " | " << methods[b].name << " |";
+      for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
+        std::cout << " " << c.only_a[t] << " / " << c.only_b[t] << " (p " << PValue(c.p_value[t])
+                  << ") |";
+      }
+      std::cout << "\n";
+    }
+  }
+}
+
 void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
                  const std::vector<Method>& methods) {
   std::cout << "## Descriptors on " << pairs.size() << " image pairs (--features " << args.features
@@ -357,6 +390,7 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
               << " |";
     std::cout << RateCells(s.homography_accuracy) << "\n";
   }
+  PrintPairedTable(methods);
   if (!args.per_pair) return;
   std::cout << "\n| pair | descriptor | kp1 | kp2 | overlap | matches | correct | precision | "
                "matching score | H ok | corner err [px] | RANSAC inliers | of them wrong | "
@@ -389,11 +423,36 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
 std::string JsonNumber(double v) { return std::isfinite(v) ? Fixed(v, 6) : "null"; }
 
 // {"1px": r, "3px": r, "5px": r, "10px": r}
+// "1px", "3px", ...: the JSON key of accuracy threshold t.
+std::string ThresholdKey(int t) {
+  return "\"" + Fixed(kHomographyAccuracyThresholdsPx[t], 0) + "px\": ";
+}
+
 std::string RatesJson(const ThresholdRates& rates) {
   std::string j = "{";
   for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
-    j += (t ? ", \"" : "\"") + Fixed(kHomographyAccuracyThresholdsPx[t], 0) + "px\": " +
-         JsonNumber(rates[t]);
+    j += (t ? ", " : "") + ThresholdKey(t) + JsonNumber(rates[t]);
+  }
+  return j + "}";
+}
+
+// {"1px": n, "3px": n, "5px": n, "10px": n}
+std::string CountsJson(const int (&counts)[kNumHomographyAccuracyThresholds]) {
+  std::string j = "{";
+  for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
+    j += (t ? ", " : "") + ThresholdKey(t) + std::to_string(counts[t]);
+  }
+  return j + "}";
+}
+
+// {"1px": p, ...} with three significant digits (p-values can be far below 1e-6)
+std::string PValuesJson(const double (&p)[kNumHomographyAccuracyThresholds]) {
+  std::string j = "{";
+  for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
+    std::ostringstream v;
+    v.precision(3);
+    v << p[t];
+    j += (t ? ", " : "") + ThresholdKey(t) + v.str();
   }
   return j + "}";
 }
@@ -572,7 +631,19 @@ void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
     }
     j << "]}" << (k + 1 < methods.size() ? "," : "") << "\n";
   }
-  j << "  ]\n}\n";
+  j << "  ],\n  \"paired\": [";
+  bool first = true;
+  for (size_t a = 0; a < methods.size(); ++a) {
+    for (size_t b = a + 1; b < methods.size(); ++b) {
+      const PairedComparison c = ComparePaired(methods[a].metrics, methods[b].metrics);
+      j << (first ? "\n" : ",\n") << "    {\"a\": " << JsonString(methods[a].name)
+        << ", \"b\": " << JsonString(methods[b].name) << ", \"only_a\": " << CountsJson(c.only_a)
+        << ", \"only_b\": " << CountsJson(c.only_b) << ", \"p_value\": " << PValuesJson(c.p_value)
+        << "}";
+      first = false;
+    }
+  }
+  j << "\n  ]\n}\n";
   std::ofstream out(args.json);
   out << j.str();
   if (!out) throw FileError(DescribeProblem(args.json, "", "cannot write the JSON output"));

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "dfslam/util/error.h"
+#include "dfslam/util/logging.h"
 #include "hpatches_homography.h"
 
 namespace dfslam::descbench {
@@ -300,6 +301,48 @@ inline Summary Summarise(const std::vector<PairMetrics>& metrics) {
   const size_t n = corner.size();
   s.median_corner_error = n % 2 ? corner[n / 2] : 0.5 * (corner[n / 2 - 1] + corner[n / 2]);
   return s;
+}
+
+// Two-sided exact sign test (McNemar's test on the discordant pairs): the probability, under
+// "A and B are equally likely to win a discordant pair", of a split at least as uneven as
+// wins_a : wins_b. 1 when there are no discordant pairs. Log-space binomial terms, so any count
+// is safe.
+inline double SignTestPValue(int wins_a, int wins_b) {
+  const int n = wins_a + wins_b;
+  const int k = std::min(wins_a, wins_b);
+  if (n == 0 || 2 * k == n) return 1.0;
+  double tail = 0.0;  // P(X <= k), X ~ Binomial(n, 1/2)
+  for (int i = 0; i <= k; ++i) {
+    tail += std::exp(std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0) -
+                     n * std::log(2.0));
+  }
+  return std::min(1.0, 2.0 * tail);
+}
+
+// Homography success of two descriptors on the same pairs, per accuracy threshold: the pairs
+// only A estimates within t px, the pairs only B does, and the sign test of that split. With
+// few pairs a difference of one or two pairs is not evidence; this says how much is.
+struct PairedComparison {
+  int only_a[kNumHomographyAccuracyThresholds] = {};
+  int only_b[kNumHomographyAccuracyThresholds] = {};
+  double p_value[kNumHomographyAccuracyThresholds] = {};
+};
+
+inline PairedComparison ComparePaired(const std::vector<PairMetrics>& a,
+                                      const std::vector<PairMetrics>& b) {
+  CHECK_EQ(a.size(), b.size()) << "paired comparison needs the same pairs";
+  PairedComparison c;
+  for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
+    const double limit = kHomographyAccuracyThresholdsPx[t];
+    for (size_t i = 0; i < a.size(); ++i) {
+      const bool ok_a = a[i].corner_error < limit;  // the rule of Summary::homography_accuracy
+      const bool ok_b = b[i].corner_error < limit;
+      c.only_a[t] += ok_a && !ok_b;
+      c.only_b[t] += ok_b && !ok_a;
+    }
+    c.p_value[t] = SignTestPValue(c.only_a[t], c.only_b[t]);
+  }
+  return c;
 }
 
 }  // namespace dfslam::descbench

@@ -171,6 +171,47 @@ TEST(DescbenchTest, HomographyAccuracyAtSeveralThresholds) {
   EXPECT_DOUBLE_EQ(s.median_corner_error, 4.0);
 }
 
+TEST(DescbenchTest, SignTestPValueIsTheExactBinomialTail) {
+  EXPECT_DOUBLE_EQ(SignTestPValue(0, 0), 1.0);  // no discordant pair: no evidence
+  EXPECT_DOUBLE_EQ(SignTestPValue(3, 3), 1.0);
+  EXPECT_DOUBLE_EQ(SignTestPValue(1, 0), 1.0);   // 2 * 1/2
+  EXPECT_NEAR(SignTestPValue(5, 0), 0.0625, 1e-12);             // 2 / 2^5
+  EXPECT_NEAR(SignTestPValue(1, 3), 0.625, 1e-12);              // 2 * 5/16
+  EXPECT_NEAR(SignTestPValue(9, 1), 22.0 / 1024.0, 1e-12);      // 2 * (1 + 10) / 2^10
+  EXPECT_NEAR(SignTestPValue(1, 9), SignTestPValue(9, 1), 1e-15);  // two-sided: symmetric
+  // Large counts stay finite and positive (log-space terms): 2 * 2^-2000 underflows to 0, but
+  // 600 : 400 must be tiny and 1010 : 990 must not be.
+  EXPECT_GT(SignTestPValue(600, 400), 0.0);
+  EXPECT_LT(SignTestPValue(600, 400), 1e-9);
+  EXPECT_GT(SignTestPValue(1010, 990), 0.5);
+  EXPECT_LE(SignTestPValue(1010, 990), 1.0);
+}
+
+TEST(DescbenchTest, PairedComparisonCountsThePairsOnlyOneDescriptorGetsRight) {
+  // Five pairs, corner errors of A and B (inf: no estimate). At 1 px A only wins pair 0; at
+  // 3 px A wins pair 1 (pair 0 is a tie), B pair 3; at 5 px A wins 1 and 4, B wins 3; at 10 px B
+  // wins 3 and pair 4 is a tie (both within 10 px).
+  const double inf = std::numeric_limits<double>::infinity();
+  const double a_err[5] = {0.5, 2.0, 0.8, 20.0, 4.0};
+  const double b_err[5] = {1.5, 6.0, 0.9, 2.5, 9.0};
+  std::vector<PairMetrics> a(5), b(5);
+  for (int i = 0; i < 5; ++i) a[i].corner_error = a_err[i], b[i].corner_error = b_err[i];
+  PairedComparison c = ComparePaired(a, b);
+  const int only_a[4] = {1, 1, 2, 0}, only_b[4] = {0, 1, 1, 1};
+  for (int t = 0; t < 4; ++t) {
+    EXPECT_EQ(c.only_a[t], only_a[t]) << "threshold " << t;
+    EXPECT_EQ(c.only_b[t], only_b[t]) << "threshold " << t;
+    EXPECT_NEAR(c.p_value[t], SignTestPValue(only_a[t], only_b[t]), 1e-15);
+  }
+  // Swapping A and B swaps the counts; a missing estimate counts as a failure.
+  a[2].corner_error = inf;
+  c = ComparePaired(b, a);
+  EXPECT_EQ(c.only_a[0], 1);  // pair 2: B 0.9 px, A none
+  EXPECT_EQ(c.only_b[0], 1);  // pair 0
+  EXPECT_EQ(c.only_a[1], 2);  // pairs 2 and 3
+  EXPECT_EQ(c.only_b[1], 1);  // pair 1
+}
+
 TEST(DescbenchTest, ReadsHPatchesLayout) {
   testing::TempDir dir;
   const std::string seq = dir.File("v_test");
