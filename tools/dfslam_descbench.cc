@@ -343,9 +343,11 @@ std::string RateCells(const ThresholdRates& rates) {
 // Fixed, or "-" for a value that does not exist (NaN: no correct match).
 std::string OrDash(double v, int digits) { return std::isnan(v) ? "-" : Fixed(v, digits); }
 
-// A p-value for a table: two decimals, or one significant digit below 0.01 ("3e-05").
+// A p-value for a table: two decimals, or one significant digit below 0.0095 ("3e-05"; one
+// that underflows to 0 as "<1e-300").
 std::string PValue(double p) {
-  if (p >= 0.01) return Fixed(p, 2);
+  if (p >= 0.0095) return Fixed(p, 2);
+  if (p <= 0.0) return "<1e-300";
   std::ostringstream s;
   s.precision(0);
   s.setf(std::ios::scientific);
@@ -422,12 +424,12 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
 
 std::string JsonNumber(double v) { return std::isfinite(v) ? Fixed(v, 6) : "null"; }
 
-// {"1px": r, "3px": r, "5px": r, "10px": r}
 // "1px", "3px", ...: the JSON key of accuracy threshold t.
 std::string ThresholdKey(int t) {
   return "\"" + Fixed(kHomographyAccuracyThresholdsPx[t], 0) + "px\": ";
 }
 
+// {"1px": r, "3px": r, "5px": r, "10px": r}
 std::string RatesJson(const ThresholdRates& rates) {
   std::string j = "{";
   for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {

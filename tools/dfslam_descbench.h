@@ -311,10 +311,10 @@ inline double SignTestPValue(int wins_a, int wins_b) {
   const int n = wins_a + wins_b;
   const int k = std::min(wins_a, wins_b);
   if (n == 0 || 2 * k == n) return 1.0;
+  const double log_norm = std::lgamma(n + 1.0) - n * std::log(2.0);  // log(n! / 2^n)
   double tail = 0.0;  // P(X <= k), X ~ Binomial(n, 1/2)
   for (int i = 0; i <= k; ++i) {
-    tail += std::exp(std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0) -
-                     n * std::log(2.0));
+    tail += std::exp(log_norm - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0));
   }
   return std::min(1.0, 2.0 * tail);
 }

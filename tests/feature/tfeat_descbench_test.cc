@@ -188,21 +188,27 @@ TEST(DescbenchTest, SignTestPValueIsTheExactBinomialTail) {
 }
 
 TEST(DescbenchTest, PairedComparisonCountsThePairsOnlyOneDescriptorGetsRight) {
-  // Five pairs, corner errors of A and B (inf: no estimate). At 1 px A only wins pair 0; at
+  // Six pairs, corner errors of A and B (inf: no estimate). At 1 px A only wins pair 0; at
   // 3 px A wins pair 1 (pair 0 is a tie), B pair 3; at 5 px A wins 1 and 4, B wins 3; at 10 px B
-  // wins 3 and pair 4 is a tie (both within 10 px).
+  // wins 3 and pairs 4 and 5 are ties. Pair 5 sits exactly on the 5-px threshold for A, which
+  // fails it as Summarise does (strict <), while B's 4.99 px passes.
   const double inf = std::numeric_limits<double>::infinity();
-  const double a_err[5] = {0.5, 2.0, 0.8, 20.0, 4.0};
-  const double b_err[5] = {1.5, 6.0, 0.9, 2.5, 9.0};
-  std::vector<PairMetrics> a(5), b(5);
-  for (int i = 0; i < 5; ++i) a[i].corner_error = a_err[i], b[i].corner_error = b_err[i];
+  const double a_err[6] = {0.5, 2.0, 0.8, 20.0, 4.0, 5.0};
+  const double b_err[6] = {1.5, 6.0, 0.9, 2.5, 9.0, 4.99};
+  std::vector<PairMetrics> a(6), b(6);
+  for (int i = 0; i < 6; ++i) {
+    a[i].corner_error = a_err[i];
+    b[i].corner_error = b_err[i];
+  }
   PairedComparison c = ComparePaired(a, b);
-  const int only_a[4] = {1, 1, 2, 0}, only_b[4] = {0, 1, 1, 1};
+  const int only_a[4] = {1, 1, 2, 0}, only_b[4] = {0, 1, 2, 1};
   for (int t = 0; t < 4; ++t) {
     EXPECT_EQ(c.only_a[t], only_a[t]) << "threshold " << t;
     EXPECT_EQ(c.only_b[t], only_b[t]) << "threshold " << t;
     EXPECT_NEAR(c.p_value[t], SignTestPValue(only_a[t], only_b[t]), 1e-15);
   }
+  // The same rule as the H@t shares: A is within 5 px on pairs 0, 1, 2, 4 (4 of 6).
+  EXPECT_NEAR(Summarise(a).homography_accuracy[2], 4.0 / 6.0, 1e-12);
   // Swapping A and B swaps the counts; a missing estimate counts as a failure.
   a[2].corner_error = inf;
   c = ComparePaired(b, a);
