@@ -355,29 +355,43 @@ std::string PValue(double p) {
   return s.str();
 }
 
+// The paired comparison of methods[a] with methods[b], a < b.
+struct MethodComparison {
+  size_t a, b;
+  PairedComparison c;
+};
+
 // Every pair of descriptors: per threshold, the pairs only A estimates within t px, the pairs
 // only B does, and the sign test's p-value of that split (docs/features.md).
-void PrintPairedTable(const std::vector<Method>& methods) {
-  if (methods.size() < 2) return;
+std::vector<MethodComparison> CompareAllMethods(const std::vector<Method>& methods) {
+  std::vector<MethodComparison> out;
+  for (size_t a = 0; a < methods.size(); ++a) {
+    for (size_t b = a + 1; b < methods.size(); ++b) {
+      out.push_back({a, b, ComparePaired(methods[a].metrics, methods[b].metrics)});
+    }
+  }
+  return out;
+}
+
+void PrintPairedTable(const std::vector<Method>& methods,
+                      const std::vector<MethodComparison>& paired) {
+  if (paired.empty()) return;
   std::cout << "\nPaired homography comparison: pairs within t px for A only / for B only (two-sided "
                "sign test p)\n\n"
             << "| A | B | H@1px | H@3px | H@5px | H@10px |\n"
             << "|---|---|---|---|---|---|\n";
-  for (size_t a = 0; a < methods.size(); ++a) {
-    for (size_t b = a + 1; b < methods.size(); ++b) {
-      const PairedComparison c = ComparePaired(methods[a].metrics, methods[b].metrics);
-      std::cout << "| " << methods[a].name << " | " << methods[b].name << " |";
-      for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
-        std::cout << " " << c.only_a[t] << " / " << c.only_b[t] << " (p " << PValue(c.p_value[t])
-                  << ") |";
-      }
-      std::cout << "\n";
+  for (const MethodComparison& m : paired) {
+    std::cout << "| " << methods[m.a].name << " | " << methods[m.b].name << " |";
+    for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
+      std::cout << " " << m.c.only_a[t] << " / " << m.c.only_b[t] << " (p "
+                << PValue(m.c.p_value[t]) << ") |";
     }
+    std::cout << "\n";
   }
 }
 
 void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
-                 const std::vector<Method>& methods) {
+                 const std::vector<Method>& methods, const std::vector<MethodComparison>& paired) {
   std::cout << "## Descriptors on " << pairs.size() << " image pairs (--features " << args.features
             << ")\n\n"
             << "| descriptor | pairs | keypoints | matches | correct | precision | matching score "
@@ -392,7 +406,7 @@ void PrintTables(const Args& args, const std::vector<ImagePair>& pairs,
               << " |";
     std::cout << RateCells(s.homography_accuracy) << "\n";
   }
-  PrintPairedTable(methods);
+  PrintPairedTable(methods, paired);
   if (!args.per_pair) return;
   std::cout << "\n| pair | descriptor | kp1 | kp2 | overlap | matches | correct | precision | "
                "matching score | H ok | corner err [px] | RANSAC inliers | of them wrong | "
@@ -429,34 +443,32 @@ std::string ThresholdKey(int t) {
   return "\"" + Fixed(kHomographyAccuracyThresholdsPx[t], 0) + "px\": ";
 }
 
-// {"1px": r, "3px": r, "5px": r, "10px": r}
+// {"1px": value_at(0), "3px": value_at(1), ...}: one JSON member per accuracy threshold.
+template <typename ValueAt>
+std::string ThresholdJson(ValueAt value_at) {
+  std::string j = "{";
+  for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
+    j += (t ? ", " : "") + ThresholdKey(t) + value_at(t);
+  }
+  return j + "}";
+}
+
 std::string RatesJson(const ThresholdRates& rates) {
-  std::string j = "{";
-  for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
-    j += (t ? ", " : "") + ThresholdKey(t) + JsonNumber(rates[t]);
-  }
-  return j + "}";
+  return ThresholdJson([&](int t) { return JsonNumber(rates[t]); });
 }
 
-// {"1px": n, "3px": n, "5px": n, "10px": n}
 std::string CountsJson(const int (&counts)[kNumHomographyAccuracyThresholds]) {
-  std::string j = "{";
-  for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
-    j += (t ? ", " : "") + ThresholdKey(t) + std::to_string(counts[t]);
-  }
-  return j + "}";
+  return ThresholdJson([&](int t) { return std::to_string(counts[t]); });
 }
 
-// {"1px": p, ...} with three significant digits (p-values can be far below 1e-6)
+// Three significant digits: p-values can be far below 1e-6.
 std::string PValuesJson(const double (&p)[kNumHomographyAccuracyThresholds]) {
-  std::string j = "{";
-  for (int t = 0; t < kNumHomographyAccuracyThresholds; ++t) {
+  return ThresholdJson([&](int t) {
     std::ostringstream v;
     v.precision(3);
     v << p[t];
-    j += (t ? ", " : "") + ThresholdKey(t) + v.str();
-  }
-  return j + "}";
+    return v.str();
+  });
 }
 
 std::string JsonString(const std::string& s) {
@@ -597,7 +609,8 @@ void RunSpeed(const Args& args, Bench& bench, const std::vector<ImagePair>& pair
 }
 
 void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
-               const std::vector<Method>& methods, const std::string& speed_json) {
+               const std::vector<Method>& methods, const std::vector<MethodComparison>& paired,
+               const std::string& speed_json) {
   std::ostringstream j;
   j << "{\n  \"features\": " << args.features << ",\n" << speed_json << "  \"pairs\": [";
   for (size_t i = 0; i < pairs.size(); ++i) j << (i ? ", " : "") << JsonString(pairs[i].name);
@@ -634,16 +647,12 @@ void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
     j << "]}" << (k + 1 < methods.size() ? "," : "") << "\n";
   }
   j << "  ],\n  \"paired\": [";
-  bool first = true;
-  for (size_t a = 0; a < methods.size(); ++a) {
-    for (size_t b = a + 1; b < methods.size(); ++b) {
-      const PairedComparison c = ComparePaired(methods[a].metrics, methods[b].metrics);
-      j << (first ? "\n" : ",\n") << "    {\"a\": " << JsonString(methods[a].name)
-        << ", \"b\": " << JsonString(methods[b].name) << ", \"only_a\": " << CountsJson(c.only_a)
-        << ", \"only_b\": " << CountsJson(c.only_b) << ", \"p_value\": " << PValuesJson(c.p_value)
-        << "}";
-      first = false;
-    }
+  for (size_t k = 0; k < paired.size(); ++k) {
+    const MethodComparison& m = paired[k];
+    j << (k ? ",\n" : "\n") << "    {\"a\": " << JsonString(methods[m.a].name)
+      << ", \"b\": " << JsonString(methods[m.b].name)
+      << ", \"only_a\": " << CountsJson(m.c.only_a) << ", \"only_b\": " << CountsJson(m.c.only_b)
+      << ", \"p_value\": " << PValuesJson(m.c.p_value) << "}";
   }
   j << "\n  ]\n}\n";
   std::ofstream out(args.json);
@@ -671,13 +680,15 @@ int Main(int argc, char** argv) {
   if (!args.graf.empty()) pairs.push_back(LoadGrafPair(args.graf));
   Bench bench(args);
   std::ostringstream speed_json;
+  std::vector<MethodComparison> paired;
   if (!pairs.empty()) {
     bench.AddMethods();
     bench.Run(pairs);
-    PrintTables(args, pairs, bench.methods());
+    paired = CompareAllMethods(bench.methods());
+    PrintTables(args, pairs, bench.methods(), paired);
   }
   if (args.speed) RunSpeed(args, bench, pairs, &speed_json);
-  if (!args.json.empty()) WriteJson(args, pairs, bench.methods(), speed_json.str());
+  if (!args.json.empty()) WriteJson(args, pairs, bench.methods(), paired, speed_json.str());
   return 0;
 }
 
