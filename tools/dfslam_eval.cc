@@ -15,6 +15,7 @@
 
 #include "dfslam/eval/evaluation.h"
 #include "dfslam/eval/plot.h"
+#include "dfslam/io/map_id_io.h"
 #include "dfslam/io/parse_number.h"
 #include "dfslam/io/trajectory_io.h"
 #include "dfslam/util/error.h"
@@ -27,7 +28,7 @@ constexpr const char* kUsage =
     R"(dfslam_eval: absolute and relative trajectory error of SLAM estimates.
 
 usage:
-  dfslam_eval --gt FILE --est FILE [--label NAME] [--est FILE [--label NAME] ...] [options]
+  dfslam_eval --gt FILE --est FILE [--label NAME] [--map-ids FILE] [--est FILE ...] [options]
 
 inputs:
   --gt FILE               ground-truth trajectory (required)
@@ -35,6 +36,11 @@ inputs:
                           e.g. --est orb.txt --label ORB --est tfeat.txt --label TFeat)
   --label NAME            name of the --est given just before it, used in the table, JSON and
                           plot legend (default: the file name without its extension)
+  --map-ids FILE          map-id side file of the --est given just before it (a multi-map run:
+                          "<timestamp> <map_id>" per pose, docs/datasets.md). Each map's poses
+                          are aligned separately (same --align); adds a per-map table, the
+                          share of frames covered and the ATE of the per-map alignments pooled.
+                          Maps with fewer than 3 matched poses are listed and left out
   --gt-format FMT         tum | euroc | kitti | auto (default auto: detected from the content)
   --est-format FMT        the same, for every --est
                           tum:   "t tx ty tz qx qy qz qw" (seconds)
@@ -43,7 +49,10 @@ inputs:
 
 evaluation:
   --align MODE            se3 | sim3 | none (default se3). se3 for stereo / RGB-D, sim3 for
-                          monocular (estimates scale), none if both share a world frame already
+                          monocular (estimates scale), none if both share a world frame already.
+                          sim3 also reports the scale drift: the Sim3 scales of the first and
+                          last third of the matches (by ground-truth path length), their ratio
+                          and (ratio - 1) in % per 100 m of path between the thirds' centres
   --max-diff S            largest timestamp difference of an associated pair, seconds (0.02)
   --offset S              added to every estimated timestamp before association (0)
   --gt-extrinsic "16 numbers"
@@ -59,7 +68,8 @@ evaluation:
 output:
   (default)               a table on stdout: ATE rmse / mean / median / std / min / max [m],
                           matched and unmatched poses, alignment scale, RPE translation [m]
-                          and rotation [deg] rmse / mean / median / max
+                          and rotation [deg] rmse / mean / median / max; sim3: scale drift;
+                          --map-ids: a per-map table below
   --json                  print JSON (schema in docs/evaluation.md) instead of the table
   --json-out FILE         also write the JSON to FILE
   --json-per-pose         include [[t, error], ...] of every associated pose in the JSON
@@ -85,6 +95,7 @@ class UsageError : public dfslam::Error {
 struct EstimateArg {
   std::string path;
   std::string label;
+  std::string map_ids_path = {};  // empty: one map
 };
 
 struct Args {
@@ -195,6 +206,11 @@ void ApplyFlag(const std::string& flag, const std::string& value, Args* args) {
     if (!args->estimates.back().label.empty())
       throw UsageError("two --label for the estimate " + args->estimates.back().path);
     args->estimates.back().label = value;
+  } else if (flag == "--map-ids") {
+    if (args->estimates.empty()) throw UsageError("--map-ids must follow the --est it describes");
+    if (!args->estimates.back().map_ids_path.empty())
+      throw UsageError("two --map-ids for the estimate " + args->estimates.back().path);
+    args->estimates.back().map_ids_path = value;
   } else if (flag == "--gt-format") {
     args->gt_format = ParseFormatFlag(flag, value);
   } else if (flag == "--est-format") {
@@ -234,7 +250,10 @@ void ApplyFlag(const std::string& flag, const std::string& value, Args* args) {
 // that a slip of the command line never replaces the user's trajectories.
 void CheckOutputsAgainstInputs(const Args& args) {
   std::vector<std::pair<std::string, std::string>> inputs = {{"--gt", args.gt_path}};
-  for (const EstimateArg& e : args.estimates) inputs.emplace_back("--est", e.path);
+  for (const EstimateArg& e : args.estimates) {
+    inputs.emplace_back("--est", e.path);
+    if (!e.map_ids_path.empty()) inputs.emplace_back("--map-ids", e.map_ids_path);
+  }
   if (!args.gt_extrinsic_file.empty())
     inputs.emplace_back("--gt-extrinsic-file", args.gt_extrinsic_file);
   const std::vector<std::pair<std::string, std::string>> outputs = {
@@ -287,12 +306,15 @@ Args ParseArgs(int argc, char** argv) {
   return args;
 }
 
+// Reads a trajectory in `format` (detected when nullopt); `used` gets the format read.
 dfslam::Trajectory Read(const std::string& path,
                         const std::optional<dfslam::TrajectoryFormat>& format,
-                        const std::string& what) {
+                        const std::string& what, dfslam::TrajectoryFormat* used = nullptr) {
   dfslam::RequireFile(path, what);
-  const dfslam::TrajectoryFormat used = format ? *format : dfslam::DetectTrajectoryFormat(path);
-  dfslam::Trajectory trajectory = dfslam::ReadTrajectory(path, used);
+  const dfslam::TrajectoryFormat detected =
+      format ? *format : dfslam::DetectTrajectoryFormat(path);
+  if (used != nullptr) *used = detected;
+  dfslam::Trajectory trajectory = dfslam::ReadTrajectory(path, detected);
   if (trajectory.empty())
     throw dfslam::DatasetError(dfslam::DescribeProblem(path, "", what + " has no poses"));
   return trajectory;
@@ -311,7 +333,14 @@ int Run(const Args& args) {
   for (const EstimateArg& e : args.estimates) {
     const std::string label =
         e.label.empty() ? std::filesystem::path(e.path).stem().string() : e.label;
-    estimates.push_back({label, e.path, Read(e.path, args.est_format, "estimated trajectory")});
+    dfslam::TrajectoryFormat format = dfslam::TrajectoryFormat::kTum;
+    dfslam::Trajectory trajectory = Read(e.path, args.est_format, "estimated trajectory", &format);
+    std::vector<int> map_ids;
+    if (!e.map_ids_path.empty()) {
+      dfslam::RequireFile(e.map_ids_path, "map-id side file");
+      map_ids = dfslam::ReadMapIds(e.map_ids_path, trajectory, format);
+    }
+    estimates.push_back({label, e.path, std::move(trajectory), std::move(map_ids), e.map_ids_path});
   }
   const dfslam::eval::EvaluationReport report =
       dfslam::eval::EvaluateTrajectories(gt, estimates, options, args.gt_path);

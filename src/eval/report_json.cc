@@ -57,6 +57,85 @@ void WriteOptions(JsonWriter& json, const EvaluationOptions& options) {
   json.EndObject();
 }
 
+// "per_pose": [[gt timestamp, error], ...].
+void WritePerPose(JsonWriter& json, const std::vector<PoseError>& errors) {
+  json.Key("per_pose").BeginArray();
+  for (const PoseError& e : errors) json.NumberArray({e.timestamp, e.error});
+  json.EndArray();
+}
+
+void WriteReason(JsonWriter& json, const std::string& reason) {
+  json.Key("reason");
+  if (reason.empty()) {
+    json.Null();
+  } else {
+    json.String(reason);
+  }
+}
+
+void WriteScaleDrift(JsonWriter& json, const ScaleDriftResult& d) {
+  json.BeginObject();
+  json.Key("valid").Bool(d.valid);
+  WriteReason(json, d.reason);
+  json.Key("first_matched").Int(d.first_matched);
+  json.Key("last_matched").Int(d.last_matched);
+  json.Key("first_scale").Number(d.first_scale);
+  json.Key("last_scale").Number(d.last_scale);
+  json.Key("ratio").Number(d.ratio);
+  json.Key("path_m").Number(d.path_m);
+  json.Key("percent_per_100m").Number(d.percent_per_100m);
+  json.EndObject();
+}
+
+void WriteSegment(JsonWriter& json, const SegmentResult& s) {
+  json.BeginObject();
+  json.Key("map_id").Int(s.map_id);
+  json.Key("poses").Int(s.num_poses);
+  json.Key("matched").Int(s.num_matched);
+  json.Key("share_of_matched").Number(s.share_of_matched);
+  json.Key("aligned").Bool(s.evaluated);
+  WriteReason(json, s.reason);
+  json.Key("ate");
+  WriteStatistics(json, s.errors);
+  json.Key("scale");
+  if (s.evaluated) {
+    json.Number(s.gt_world_from_est_world.scale);
+  } else {
+    json.Null();
+  }
+  json.Key("gt_world_from_est_world");
+  if (s.evaluated) {
+    json.NumberArray(MatrixRowMajor(s.gt_world_from_est_world.ToMatrix()));
+  } else {
+    json.Null();
+  }
+  if (s.scale_drift) {
+    json.Key("scale_drift");
+    WriteScaleDrift(json, *s.scale_drift);
+  }
+  json.EndObject();
+}
+
+void WriteSegments(JsonWriter& json, const EvaluationResult& r, const JsonOptions& options) {
+  const SegmentedAteResult& g = *r.segments;
+  json.BeginObject();
+  json.Key("map_ids_path").String(r.map_ids_path);
+  json.Key("maps").Int(static_cast<long long>(g.segments.size()));
+  json.Key("aligned_maps").Int(g.num_evaluated);
+  json.Key("pooled_poses").Int(g.num_pooled);
+  json.Key("estimated_poses").Int(g.num_estimated);
+  json.Key("ground_truth_in_span").Int(g.num_ground_truth_in_span);
+  json.Key("coverage_of_estimated").Number(g.coverage_of_estimated);
+  json.Key("coverage_of_ground_truth").Number(g.coverage_of_ground_truth);
+  json.Key("ate");
+  WriteStatistics(json, g.pooled);
+  if (options.per_pose_errors) WritePerPose(json, g.per_pose);
+  json.Key("per_map").BeginArray();
+  for (const SegmentResult& s : g.segments) WriteSegment(json, s);
+  json.EndArray();
+  json.EndObject();
+}
+
 void WriteResult(JsonWriter& json, const EvaluationResult& r, const JsonOptions& options) {
   json.BeginObject();
   json.Key("label").String(r.label);
@@ -71,11 +150,7 @@ void WriteResult(JsonWriter& json, const EvaluationResult& r, const JsonOptions&
   json.Key("max").Number(r.ate.errors.max);
   json.Key("matched").Int(r.ate.num_matched);
   json.Key("unmatched_estimates").Int(r.ate.num_unmatched_estimates);
-  if (options.per_pose_errors) {
-    json.Key("per_pose").BeginArray();
-    for (const PoseError& e : r.ate.per_pose) json.NumberArray({e.timestamp, e.error});
-    json.EndArray();
-  }
+  if (options.per_pose_errors) WritePerPose(json, r.ate.per_pose);
   json.EndObject();
 
   const Sim3d& s = r.ate.gt_world_from_est_world;
@@ -97,6 +172,14 @@ void WriteResult(JsonWriter& json, const EvaluationResult& r, const JsonOptions&
   json.Key("rotation_deg");
   WriteStatistics(json, r.rpe.rotation_deg);
   json.EndObject();
+  if (r.scale_drift) {
+    json.Key("scale_drift");
+    WriteScaleDrift(json, *r.scale_drift);
+  }
+  if (r.segments) {
+    json.Key("segments");
+    WriteSegments(json, r, options);
+  }
   json.EndObject();
 }
 

@@ -11,6 +11,8 @@
 #include "dfslam/eval/association.h"
 #include "dfslam/eval/ate.h"
 #include "dfslam/eval/rpe.h"
+#include "dfslam/eval/scale_drift.h"
+#include "dfslam/eval/segments.h"
 #include "dfslam/geometry/rigid3.h"
 #include "dfslam/geometry/trajectory.h"
 
@@ -35,6 +37,10 @@ struct LabeledTrajectory {
   std::string label;  // e.g. "ORB", "TFeat"
   std::string path;   // where it was read from (informative; may be empty)
   Trajectory trajectory;
+  // Empty: every pose belongs to one map. Otherwise the map id of every pose (one per pose, as
+  // ReadMapIds returns them), and each map's segment is also evaluated on its own.
+  std::vector<int> map_ids = {};
+  std::string map_ids_path = {};  // where map_ids were read from (informative; may be empty)
 };
 
 struct EvaluationResult {
@@ -44,6 +50,12 @@ struct EvaluationResult {
   RpeResult rpe;
   // Every estimated pose mapped into the ground-truth world by ate.gt_world_from_est_world.
   Trajectory aligned_estimate;
+  // Sim3 alignment only: the scale of the first and last third of all matches.
+  std::optional<ScaleDriftResult> scale_drift;
+  // Only for an estimate with map ids: each map aligned separately (`ate` above is still the
+  // single alignment of all poses).
+  std::optional<SegmentedAteResult> segments;
+  std::string map_ids_path;
 };
 
 struct EvaluationReport {
@@ -62,7 +74,8 @@ EvaluationReport EvaluateTrajectories(const Trajectory& ground_truth,
                                       const EvaluationOptions& options,
                                       const std::string& ground_truth_path = "");
 
-// A fixed-width table with one column per estimate (ATE statistics, match counts, scale, RPE).
+// A fixed-width table with one column per estimate (ATE statistics, match counts, scale, RPE;
+// Sim3: scale drift), then a per-map table for each estimate with map ids.
 std::string FormatReportTable(const EvaluationReport& report);
 
 struct JsonOptions {
