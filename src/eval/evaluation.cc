@@ -109,7 +109,7 @@ std::vector<std::string> ScaleDriftCells(const std::optional<ScaleDriftResult>& 
 
 void AppendScaleDriftRows(const EvaluationReport& report, std::vector<Row>* rows) {
   const size_t first = rows->size();
-  for (const char* name : {"scale first third", "scale last third", "scale ratio last/first",
+  for (const char* name : {"scale first third", "scale last third", "scale ratio",
                            "scale drift [%/100m]"}) {
     rows->push_back({name, {}});
   }
