@@ -39,6 +39,20 @@ std::string DescribeAssociationFailure(const Trajectory& ground_truth, const Tra
   return msg.str();
 }
 
+std::vector<PoseError> ComputePoseErrors(const Trajectory& ground_truth, const Trajectory& estimate,
+                                         const std::vector<PoseMatch>& matches,
+                                         const Sim3d& gt_world_from_est_world) {
+  std::vector<PoseError> per_pose;
+  per_pose.reserve(matches.size());
+  for (const PoseMatch& m : matches) {
+    const Eigen::Vector3d aligned =
+        gt_world_from_est_world * estimate[m.est_index].world_from_cam.translation;
+    const double error = (ground_truth[m.gt_index].world_from_cam.translation - aligned).norm();
+    per_pose.push_back({ground_truth[m.gt_index].timestamp, m.est_index, m.gt_index, error});
+  }
+  return per_pose;
+}
+
 AteResult ComputeAte(const Trajectory& ground_truth, const Trajectory& estimate,
                      const AteOptions& options) {
   std::string why;
@@ -59,16 +73,11 @@ AteResult ComputeAte(const Trajectory& ground_truth, const Trajectory& estimate,
   result.gt_world_from_est_world =
       AlignTrajectories(ground_truth, estimate, result.association, options.alignment);
 
+  result.per_pose = ComputePoseErrors(ground_truth, estimate, result.association.matches,
+                                      result.gt_world_from_est_world);
   std::vector<double> errors;
   errors.reserve(n);
-  result.per_pose.reserve(n);
-  for (const PoseMatch& m : result.association.matches) {
-    const Eigen::Vector3d aligned =
-        result.gt_world_from_est_world * estimate[m.est_index].world_from_cam.translation;
-    const double error = (ground_truth[m.gt_index].world_from_cam.translation - aligned).norm();
-    errors.push_back(error);
-    result.per_pose.push_back({ground_truth[m.gt_index].timestamp, m.est_index, m.gt_index, error});
-  }
+  for (const PoseError& e : result.per_pose) errors.push_back(e.error);
   result.errors = ComputeErrorStatistics(errors);
   return result;
 }

@@ -1,4 +1,5 @@
 // FormatReportJson: the JSON form of an EvaluationReport (schema in docs/evaluation.md).
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -97,12 +98,8 @@ void WriteSegment(JsonWriter& json, const SegmentResult& s) {
   WriteReason(json, s.reason);
   json.Key("ate");
   WriteStatistics(json, s.errors);
-  json.Key("scale");
-  if (s.evaluated) {
-    json.Number(s.gt_world_from_est_world.scale);
-  } else {
-    json.Null();
-  }
+  json.Key("scale").Number(s.evaluated ? s.gt_world_from_est_world.scale
+                                       : std::numeric_limits<double>::quiet_NaN());
   json.Key("gt_world_from_est_world");
   if (s.evaluated) {
     json.NumberArray(MatrixRowMajor(s.gt_world_from_est_world.ToMatrix()));

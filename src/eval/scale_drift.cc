@@ -1,6 +1,6 @@
 #include "dfslam/eval/scale_drift.h"
 
-#include <Eigen/Core>
+#include <limits>
 
 #include "dfslam/eval/alignment.h"
 #include "dfslam/eval/ate.h"
@@ -30,24 +30,18 @@ double ThirdScale(const Trajectory& ground_truth, const Trajectory& estimate,
                   const std::vector<PoseMatch>& matches, const std::vector<double>& lengths,
                   double lo, double hi, const std::string& name, int* count,
                   std::string* reason) {
-  std::vector<int> members;
+  Association third;
   for (size_t k = 0; k < matches.size(); ++k) {
-    if (lengths[k] >= lo && lengths[k] <= hi) members.push_back(static_cast<int>(k));
+    if (lengths[k] >= lo && lengths[k] <= hi) third.matches.push_back(matches[k]);
   }
-  *count = static_cast<int>(members.size());
+  *count = static_cast<int>(third.matches.size());
   if (*count < kMinAssociatedPoses) {
     *reason = "the " + name + " third has " + std::to_string(*count) + " matched pose(s), need " +
               std::to_string(kMinAssociatedPoses);
     return std::numeric_limits<double>::quiet_NaN();
   }
-  Eigen::Matrix3Xd src(3, *count), dst(3, *count);
-  for (int c = 0; c < *count; ++c) {
-    const PoseMatch& m = matches[members[c]];
-    src.col(c) = estimate[m.est_index].world_from_cam.translation;
-    dst.col(c) = ground_truth[m.gt_index].world_from_cam.translation;
-  }
   try {
-    return UmeyamaAlignment(src, dst, /*with_scale=*/true).scale;
+    return AlignTrajectories(ground_truth, estimate, third, AlignmentType::kSim3).scale;
   } catch (const InvalidArgument& e) {
     *reason = "the " + name + " third cannot be aligned: " + e.what();
     return std::numeric_limits<double>::quiet_NaN();

@@ -52,14 +52,11 @@ void EvaluateSegment(const Trajectory& ground_truth, const Trajectory& estimate,
   segment->evaluated = true;
   segment->gt_world_from_est_world =
       AlignTrajectories(ground_truth, estimate, subset, alignment);
+  const std::vector<PoseError> segment_errors =
+      ComputePoseErrors(ground_truth, estimate, matches, segment->gt_world_from_est_world);
   std::vector<double> errors;
-  for (const PoseMatch& m : matches) {
-    const Eigen::Vector3d aligned =
-        segment->gt_world_from_est_world * estimate[m.est_index].world_from_cam.translation;
-    const double error = (ground_truth[m.gt_index].world_from_cam.translation - aligned).norm();
-    errors.push_back(error);
-    per_pose->push_back({ground_truth[m.gt_index].timestamp, m.est_index, m.gt_index, error});
-  }
+  for (const PoseError& e : segment_errors) errors.push_back(e.error);
+  per_pose->insert(per_pose->end(), segment_errors.begin(), segment_errors.end());
   segment->errors = ComputeErrorStatistics(errors);
   if (alignment == AlignmentType::kSim3) {
     segment->scale_drift = ComputeScaleDrift(ground_truth, estimate, matches);

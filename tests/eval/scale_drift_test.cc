@@ -123,6 +123,11 @@ TEST(ScaleDriftTest, TooFewPosesInAThirdIsNotAvailableWithAReason) {
   Trajectory still(10, gt.front());
   const ScaleDriftResult stationary = ComputeScaleDrift(still, still, AllMatches(10));
   EXPECT_EQ(stationary.reason, "the matched ground truth does not move (path length 0)");
+  // An estimate that stands still while the ground truth moves: no scale for either third.
+  const ScaleDriftResult frozen = ComputeScaleDrift(gt, Trajectory(300, gt.front()), AllMatches(300));
+  EXPECT_FALSE(frozen.valid);
+  EXPECT_EQ(frozen.reason.rfind("the first third cannot be aligned: ", 0), 0u) << frozen.reason;
+  EXPECT_NE(frozen.reason.find("; the last third cannot be aligned: "), std::string::npos);
 }
 
 TEST(ScaleDriftTest, ReportedOnlyForSim3Runs) {

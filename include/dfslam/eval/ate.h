@@ -56,6 +56,12 @@ struct AteResult {
 AteResult ComputeAte(const Trajectory& ground_truth, const Trajectory& estimate,
                      const AteOptions& options);
 
+// The error of every match (in the order given) after mapping the estimate's positions by
+// `gt_world_from_est_world`. ComputeAte's per_pose; also used per map by ComputeSegmentedAte.
+std::vector<PoseError> ComputePoseErrors(const Trajectory& ground_truth, const Trajectory& estimate,
+                                         const std::vector<PoseMatch>& matches,
+                                         const Sim3d& gt_world_from_est_world);
+
 // The message used for the error above; exposed so that callers can reuse the wording.
 std::string DescribeAssociationFailure(const Trajectory& ground_truth, const Trajectory& estimate,
                                        const AssociationOptions& options, int num_matched);
