@@ -74,6 +74,7 @@ output:
   --json-out FILE         also write the JSON to FILE
   --json-per-pose         include [[t, error], ...] of every associated pose in the JSON
   --plot FILE.png         PNG: top view of ground truth and aligned estimates + ATE over time
+                          (with --map-ids: each map in its own alignment and shade)
   --svg FILE.svg          the same figure as SVG
   --title TEXT            text put before "ATE RMSE ..." in the plot title
   -h, --help              this text

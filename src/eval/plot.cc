@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
@@ -29,6 +30,46 @@ constexpr double kStartRadius = 6.0;
 Rgb EstimateColor(size_t i) {
   constexpr size_t kCount = sizeof(kEstimateColors) / sizeof(kEstimateColors[0]);
   return Rgb::FromHex(kEstimateColors[i % kCount]);
+}
+
+// The colour of the k-th map of an estimate drawn in `base`: even maps in the estimate's colour,
+// odd ones darker, so that neighbouring maps of one run stay apart.
+Rgb MapShade(const Rgb& base, size_t k) {
+  if (k % 2 == 0) return base;
+  auto darker = [](uint8_t c) { return static_cast<uint8_t>(c * 0.55); };
+  return {darker(base.r), darker(base.g), darker(base.b)};
+}
+
+// What the top view draws of one result: its aligned estimate as one piece; with map ids, each
+// run of consecutive poses of one aligned map as its own piece (in the map's own alignment),
+// with the index of that map among the result's aligned maps.
+struct Piece {
+  Trajectory poses;
+  size_t map_index = 0;
+};
+
+std::vector<Piece> PlottedPieces(const EvaluationResult& r) {
+  if (!r.segments) return {{r.aligned_estimate, 0}};
+  const SegmentedAteResult& g = *r.segments;
+  std::map<int, size_t> index_of_aligned_map;
+  for (const SegmentResult& s : g.segments) {
+    if (s.evaluated) index_of_aligned_map.emplace(s.map_id, index_of_aligned_map.size());
+  }
+  std::vector<Piece> pieces;
+  for (size_t i = 0; i < g.aligned_estimate.size(); ++i) {
+    const auto map = index_of_aligned_map.find(g.map_ids[i]);
+    if (map == index_of_aligned_map.end()) continue;  // not aligned: no place in the gt world
+    if (pieces.empty() || i == 0 || g.map_ids[i - 1] != g.map_ids[i]) {
+      pieces.push_back({{}, map->second});
+    }
+    pieces.back().poses.push_back(g.aligned_estimate[i]);
+  }
+  return pieces;
+}
+
+// The errors the right panel draws: the single alignment's, or with map ids the pooled ones.
+const std::vector<PoseError>& PlottedErrors(const EvaluationResult& r) {
+  return r.segments ? r.segments->per_pose : r.ate.per_pose;
 }
 
 struct Box {
@@ -125,7 +166,9 @@ void DrawTopView(Canvas& canvas, const Box& area, const EvaluationReport& report
     }
   };
   extend(report.ground_truth);
-  for (const EvaluationResult& r : report.results) extend(r.aligned_estimate);
+  for (const EvaluationResult& r : report.results) {
+    for (const Piece& piece : PlottedPieces(r)) extend(piece.poses);
+  }
   // Equal aspect: one pixel scale for both axes, at least 1 cm visible.
   const double x_range = std::max(x_max - x_min, 0.01) * 1.08;
   const double y_range = std::max(y_max - y_min, 0.01) * 1.08;
@@ -153,8 +196,12 @@ void DrawTopView(Canvas& canvas, const Box& area, const EvaluationReport& report
   // overlap, and this way both stay visible.
   std::vector<std::vector<Eigen::Vector2d>> estimates;
   for (size_t i = 0; i < report.results.size(); ++i) {
-    estimates.push_back(to_pixels(report.results[i].aligned_estimate));
-    canvas.Polyline(estimates.back(), EstimateColor(i), kEstimateWidth);
+    estimates.emplace_back();
+    for (const Piece& piece : PlottedPieces(report.results[i])) {
+      const std::vector<Eigen::Vector2d> points = to_pixels(piece.poses);
+      if (estimates.back().empty()) estimates.back() = points;
+      canvas.Polyline(points, MapShade(EstimateColor(i), piece.map_index), kEstimateWidth);
+    }
   }
   const std::vector<Eigen::Vector2d> gt = to_pixels(report.ground_truth);
   canvas.Polyline(gt, Rgb::FromHex(kGroundTruthColor), kGroundTruthWidth);
@@ -195,7 +242,7 @@ void DrawErrorOverTime(Canvas& canvas, const Box& area, const EvaluationReport& 
   for (const TimedPose& p : report.ground_truth) t0 = std::min(t0, p.timestamp);
   double t_max = 0.0, e_max = 0.0;
   for (const EvaluationResult& r : report.results) {
-    for (const PoseError& e : r.ate.per_pose) {
+    for (const PoseError& e : PlottedErrors(r)) {
       t_max = std::max(t_max, e.timestamp - t0);
       e_max = std::max(e_max, e.error);
     }
@@ -208,7 +255,7 @@ void DrawErrorOverTime(Canvas& canvas, const Box& area, const EvaluationReport& 
   canvas.Text({area.x1, area.y0 - 8}, "error over time", kLabelHeight, kBlack, TextAlign::kRight,
               false);
   for (size_t i = 0; i < report.results.size(); ++i) {
-    for (const auto& piece : SplitAtGaps(report.results[i].ate.per_pose, axes, t0)) {
+    for (const auto& piece : SplitAtGaps(PlottedErrors(report.results[i]), axes, t0)) {
       canvas.Polyline(piece, EstimateColor(i), 1.0);
     }
   }
@@ -232,7 +279,8 @@ void DrawTitleAndLegend(Canvas& canvas, double width, const EvaluationReport& re
   for (size_t i = 0; i < report.results.size(); ++i) {
     const EvaluationResult& r = report.results[i];
     title += (i == 0 ? ": " : ",  ") + (r.label.empty() ? "" : r.label + " ") +
-             FormatMeters(r.ate.errors.rmse);
+             FormatMeters(r.segments ? r.segments->pooled.rmse : r.ate.errors.rmse) +
+             (r.segments ? " per map" : "");
   }
   title += "  |  " + AlignmentTypeName(report.options.alignment) + " alignment";
   canvas.Text({width / 2, 30}, title, kTitleHeight, kBlack, TextAlign::kCenter, true);
@@ -248,10 +296,14 @@ void DrawTitleAndLegend(Canvas& canvas, double width, const EvaluationReport& re
     const EvaluationResult& r = report.results[i];
     std::string text = (r.label.empty() ? "estimate" : r.label) + " (" +
                        std::to_string(r.ate.num_matched) + " matched";
-    if (report.options.alignment == AlignmentType::kSim3) {
+    if (report.options.alignment == AlignmentType::kSim3 && !r.segments) {
       char buf[32];
       std::snprintf(buf, sizeof(buf), ", scale %.3f", r.ate.gt_world_from_est_world.scale);
       text += buf;
+    }
+    if (r.segments) {
+      text += ", " + std::to_string(r.segments->num_evaluated) + " of " +
+              std::to_string(r.segments->segments.size()) + " maps aligned";
     }
     items.push_back({text + ")", EstimateColor(i), false});
   }

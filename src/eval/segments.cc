@@ -108,6 +108,7 @@ SegmentedAteResult ComputeSegmentedAte(const Trajectory& ground_truth, const Tra
     result.segments.push_back(segment);
   }
   result.aligned_estimate = AlignEachSegment(estimate, map_ids, result.segments);
+  result.map_ids = map_ids;
   // Readers keep trajectories in time order, so estimate index order is time order.
   std::sort(result.per_pose.begin(), result.per_pose.end(),
             [](const PoseError& a, const PoseError& b) { return a.est_index < b.est_index; });

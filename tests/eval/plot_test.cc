@@ -86,6 +86,36 @@ TEST(PlotTest, SvgHasCurvesLabelsAndTitle) {
   EXPECT_GT(svg.size(), 50000u);
 }
 
+TEST(PlotTest, MapsAreDrawnInTheirOwnAlignmentAndShade) {
+  // Two maps of one run, each seen from its own world; a third map of two poses is left out.
+  const Trajectory gt = testing::LoopTrajectory(300);
+  const Trajectory map0 = testing::InOtherWorld(
+      gt, Sim3d(0.5, Eigen::Quaterniond::Identity(), Eigen::Vector3d(5, 0, 0)));
+  const Trajectory map1 = testing::InOtherWorld(
+      gt, Sim3d(1.0, Eigen::Quaterniond(Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitZ())),
+                Eigen::Vector3d(0, -4, 0)));
+  Trajectory estimate;
+  std::vector<int> map_ids;
+  for (int i = 0; i < 300; ++i) {
+    estimate.push_back(i < 150 ? map0[i] : map1[i]);
+    map_ids.push_back(i < 150 ? 0 : i < 298 ? 1 : 2);
+  }
+  EvaluationOptions options;
+  options.alignment = AlignmentType::kSim3;
+  const EvaluationReport report =
+      EvaluateTrajectories(gt, {{"mono", "", estimate, map_ids, "maps.txt"}}, options);
+  const std::string svg = RenderPlotSvg(report);
+  // Map 0 in the estimate's colour, map 1 in its darker shade (0.55 of each channel).
+  EXPECT_NE(svg.find("stroke=\"#1f77b4\" stroke-width=\"3.00\""), std::string::npos);
+  EXPECT_NE(svg.find("stroke=\"#114163\" stroke-width=\"3.00\""), std::string::npos);
+  EXPECT_NE(svg.find("2 of 3 maps aligned"), std::string::npos);
+  EXPECT_NE(svg.find(" per map"), std::string::npos);
+  // Without map ids nothing of this appears.
+  const std::string plain = RenderPlotSvg(EvaluateTrajectories(gt, {{"mono", "", estimate}}, options));
+  EXPECT_EQ(plain.find("#114163"), std::string::npos);
+  EXPECT_EQ(plain.find("maps aligned"), std::string::npos);
+}
+
 TEST(PlotTest, Errors) {
   EvaluationReport empty;
   dfslam::testing::TempDir dir;

@@ -56,8 +56,9 @@ struct SegmentedAteResult {
   // The pooled errors, one per pose of the evaluated segments, in time order.
   std::vector<PoseError> per_pose;
   // Every estimated pose mapped by its segment's alignment (poses of segments left out are
-  // mapped by the identity).
+  // mapped by the identity), and the map id of each (the map_ids given).
   Trajectory aligned_estimate;
+  std::vector<int> map_ids;
 };
 
 // Splits `association` (from AssociateByTimestamp(estimate, ground_truth, ...)) by the map id
