@@ -312,8 +312,7 @@ dfslam::Trajectory Read(const std::string& path,
                         const std::optional<dfslam::TrajectoryFormat>& format,
                         const std::string& what, dfslam::TrajectoryFormat* used = nullptr) {
   dfslam::RequireFile(path, what);
-  const dfslam::TrajectoryFormat detected =
-      format ? *format : dfslam::DetectTrajectoryFormat(path);
+  const dfslam::TrajectoryFormat detected = format ? *format : dfslam::DetectTrajectoryFormat(path);
   if (used != nullptr) *used = detected;
   dfslam::Trajectory trajectory = dfslam::ReadTrajectory(path, detected);
   if (trajectory.empty())

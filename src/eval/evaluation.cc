@@ -109,8 +109,8 @@ std::vector<std::string> ScaleDriftCells(const std::optional<ScaleDriftResult>& 
 
 void AppendScaleDriftRows(const EvaluationReport& report, std::vector<Row>* rows) {
   const size_t first = rows->size();
-  for (const char* name : {"scale first third", "scale last third", "scale ratio",
-                           "scale drift [%/100m]"}) {
+  for (const char* name :
+       {"scale first third", "scale last third", "scale ratio", "scale drift [%/100m]"}) {
     rows->push_back({name, {}});
   }
   for (const EvaluationResult& r : report.results) {
@@ -216,11 +216,11 @@ std::string Percent(double share) {
 
 // One row per map: poses, matches, share, its own ATE and scale (and Sim3 scale drift).
 Row SegmentRow(const SegmentResult& s, bool sim3) {
-  Row row{"map " + std::to_string(s.map_id),
-          {std::to_string(s.num_poses), std::to_string(s.num_matched),
-           Percent(s.share_of_matched), FormatValue(s.errors.rmse, 4),
-           FormatValue(s.errors.mean, 4), FormatValue(s.errors.max, 4),
-           s.evaluated ? FormatValue(s.gt_world_from_est_world.scale, 4) : "n/a"}};
+  Row row{
+      "map " + std::to_string(s.map_id),
+      {std::to_string(s.num_poses), std::to_string(s.num_matched), Percent(s.share_of_matched),
+       FormatValue(s.errors.rmse, 4), FormatValue(s.errors.mean, 4), FormatValue(s.errors.max, 4),
+       s.evaluated ? FormatValue(s.gt_world_from_est_world.scale, 4) : "n/a"}};
   if (sim3) {
     row.cells.push_back(s.scale_drift ? FormatValue(s.scale_drift->percent_per_100m, 3) : "n/a");
   }
@@ -239,7 +239,7 @@ void WriteSegmentTable(std::ostream& out, const EvaluationResult& r) {
   out << "  ATE per-map aligned [m]: rmse " << FormatValue(g.pooled.rmse, 4) << ", mean "
       << FormatValue(g.pooled.mean, 4) << ", max " << FormatValue(g.pooled.max, 4)
       << " (single alignment of all poses: rmse " << FormatValue(r.ate.errors.rmse, 4) << ")\n";
-  std::vector<std::string> columns = {"poses",       "matched",     "share", "ATE rmse [m]",
+  std::vector<std::string> columns = {"poses",        "matched",     "share", "ATE rmse [m]",
                                       "ATE mean [m]", "ATE max [m]", "scale"};
   if (sim3) columns.push_back("drift [%/100m]");
   std::vector<Row> rows;

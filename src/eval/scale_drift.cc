@@ -28,8 +28,7 @@ std::vector<double> PathLengths(const Trajectory& ground_truth,
 // returns NaN when that third cannot be aligned.
 double ThirdScale(const Trajectory& ground_truth, const Trajectory& estimate,
                   const std::vector<PoseMatch>& matches, const std::vector<double>& lengths,
-                  double lo, double hi, const std::string& name, int* count,
-                  std::string* reason) {
+                  double lo, double hi, const std::string& name, int* count, std::string* reason) {
   Association third;
   for (size_t k = 0; k < matches.size(); ++k) {
     if (lengths[k] >= lo && lengths[k] <= hi) third.matches.push_back(matches[k]);
@@ -67,9 +66,9 @@ ScaleDriftResult ComputeScaleDrift(const Trajectory& ground_truth, const Traject
   std::string first_reason, last_reason;
   result.first_scale = ThirdScale(ground_truth, estimate, matches, lengths, 0.0, total / 3.0,
                                   "first", &result.first_matched, &first_reason);
-  result.last_scale = ThirdScale(ground_truth, estimate, matches, lengths, 2.0 * total / 3.0,
-                                 total, "last", &result.last_matched, &last_reason);
-  result.reason = first_reason.empty() ? last_reason
+  result.last_scale = ThirdScale(ground_truth, estimate, matches, lengths, 2.0 * total / 3.0, total,
+                                 "last", &result.last_matched, &last_reason);
+  result.reason = first_reason.empty()  ? last_reason
                   : last_reason.empty() ? first_reason
                                         : first_reason + "; " + last_reason;
   if (!result.reason.empty()) return result;

@@ -50,8 +50,7 @@ void EvaluateSegment(const Trajectory& ground_truth, const Trajectory& estimate,
   Association subset;
   subset.matches = matches;
   segment->evaluated = true;
-  segment->gt_world_from_est_world =
-      AlignTrajectories(ground_truth, estimate, subset, alignment);
+  segment->gt_world_from_est_world = AlignTrajectories(ground_truth, estimate, subset, alignment);
   const std::vector<PoseError> segment_errors =
       ComputePoseErrors(ground_truth, estimate, matches, segment->gt_world_from_est_world);
   std::vector<double> errors;

@@ -76,7 +76,8 @@ TEST(EvalCliTest, MapIdsAlignEachMapAndBadSideFilesAreNamed) {
   for (int i = 0; i < 10; ++i) {
     const double t = 1.0 + 0.1 * i, x = 0.1 * i, y = 0.02 * i * i, z = 0.1 * (i % 3);
     gt_text += TumLine(t, x, y, z);
-    est_text += i < 5 ? TumLine(t, 0.5 * x + 1, 0.5 * y, 0.5 * z) : TumLine(t, 2 * x, 2 * y + 3, 2 * z);
+    est_text +=
+        i < 5 ? TumLine(t, 0.5 * x + 1, 0.5 * y, 0.5 * z) : TumLine(t, 2 * x, 2 * y + 3, 2 * z);
     ids_text += std::to_string(t) + (i < 5 ? " 0\n" : " 3\n");
   }
   const std::string gt = dir.File("gt.txt"), est = dir.File("est.txt"), ids = dir.File("ids.txt");

@@ -111,7 +111,8 @@ TEST(PlotTest, MapsAreDrawnInTheirOwnAlignmentAndShade) {
   EXPECT_NE(svg.find("2 of 3 maps aligned"), std::string::npos);
   EXPECT_NE(svg.find(" per map"), std::string::npos);
   // Without map ids nothing of this appears.
-  const std::string plain = RenderPlotSvg(EvaluateTrajectories(gt, {{"mono", "", estimate}}, options));
+  const std::string plain =
+      RenderPlotSvg(EvaluateTrajectories(gt, {{"mono", "", estimate}}, options));
   EXPECT_EQ(plain.find("#114163"), std::string::npos);
   EXPECT_EQ(plain.find("maps aligned"), std::string::npos);
 }

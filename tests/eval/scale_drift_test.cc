@@ -15,8 +15,9 @@ namespace {
 
 // The synthetic loop enlarged 20 times (a path of about 230 m).
 Trajectory LargeLoop(int n) {
-  return testing::InOtherWorld(testing::LoopTrajectory(n),
-                               Sim3d(20.0, Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero()));
+  return testing::InOtherWorld(
+      testing::LoopTrajectory(n),
+      Sim3d(20.0, Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero()));
 }
 
 // Cumulative path length along the positions of `trajectory` (0 at the first pose).
@@ -87,7 +88,8 @@ TEST(ScaleDriftTest, ContinuousLinearGrowthIsMeasuredAtTheThirdsCentres) {
       GrowingEstimate(gt, [&](double length) { return 1.0 + growth_per_m * length; });
   const ScaleDriftResult drift = ComputeScaleDrift(gt, estimate, AllMatches(900));
   ASSERT_TRUE(drift.valid) << drift.reason;
-  const double ratio = (1.0 + growth_per_m * total / 6.0) / (1.0 + growth_per_m * 5.0 * total / 6.0);
+  const double ratio =
+      (1.0 + growth_per_m * total / 6.0) / (1.0 + growth_per_m * 5.0 * total / 6.0);
   EXPECT_NEAR(drift.ratio, ratio, 0.005);
   EXPECT_NEAR(drift.path_m, 2.0 * total / 3.0, 1e-9 * total);
   EXPECT_NEAR(drift.percent_per_100m, (drift.ratio - 1.0) * 1e4 / drift.path_m, 1e-12);
@@ -124,7 +126,8 @@ TEST(ScaleDriftTest, TooFewPosesInAThirdIsNotAvailableWithAReason) {
   const ScaleDriftResult stationary = ComputeScaleDrift(still, still, AllMatches(10));
   EXPECT_EQ(stationary.reason, "the matched ground truth does not move (path length 0)");
   // An estimate that stands still while the ground truth moves: no scale for either third.
-  const ScaleDriftResult frozen = ComputeScaleDrift(gt, Trajectory(300, gt.front()), AllMatches(300));
+  const ScaleDriftResult frozen =
+      ComputeScaleDrift(gt, Trajectory(300, gt.front()), AllMatches(300));
   EXPECT_FALSE(frozen.valid);
   EXPECT_EQ(frozen.reason.rfind("the first third cannot be aligned: ", 0), 0u) << frozen.reason;
   EXPECT_NE(frozen.reason.find("; the last third cannot be aligned: "), std::string::npos);

@@ -28,8 +28,7 @@ struct TwoMapRun {
   explicit TwoMapRun(double scale0 = 0.5, double scale4 = 2.0)
       : map0_from_gt(scale0, Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ())),
                      Eigen::Vector3d(1, 2, 0)),
-        map4_from_gt(scale4,
-                     Eigen::Quaterniond(Eigen::AngleAxisd(-1.2, Eigen::Vector3d::UnitY())),
+        map4_from_gt(scale4, Eigen::Quaterniond(Eigen::AngleAxisd(-1.2, Eigen::Vector3d::UnitY())),
                      Eigen::Vector3d(-3, 0, 5)) {
     const Trajectory in_map0 = testing::InOtherWorld(gt, map0_from_gt);
     const Trajectory in_map4 = testing::InOtherWorld(gt, map4_from_gt);
@@ -124,9 +123,9 @@ TEST(SegmentsTest, MapIdsMustMatchTheEstimate) {
   const TwoMapRun run;
   const AteResult single = ComputeAte(run.gt, run.estimate, Sim3Options());
   std::vector<int> short_ids(run.map_ids.begin(), run.map_ids.end() - 1);
-  EXPECT_THROW(ComputeSegmentedAte(run.gt, run.estimate, short_ids, single.association,
-                                   Sim3Options()),
-               InvalidArgument);
+  EXPECT_THROW(
+      ComputeSegmentedAte(run.gt, run.estimate, short_ids, single.association, Sim3Options()),
+      InvalidArgument);
   std::vector<int> negative = run.map_ids;
   negative[5] = -1;
   EXPECT_THROW(

@@ -77,8 +77,9 @@ TEST(MapIdIoTest, TimestampMismatchNamesFileAndLine) {
   testing::TempDir dir;
   const std::string path = dir.File("map_ids.txt");
   // 1.5e-6 s off on line 3 (the tolerance is 1e-6 s).
-  EXPECT_THAT(ErrorOf(dir, "1403715273.1 0\n1403715273.15 0\n1403715273.2000015 0\n"
-                           "1403715273.25 0\n"),
+  EXPECT_THAT(ErrorOf(dir,
+                      "1403715273.1 0\n1403715273.15 0\n1403715273.2000015 0\n"
+                      "1403715273.25 0\n"),
               HasSubstr(path + ": line 3: timestamp 1403715273.2000015 differs from the "
                                "trajectory's pose at this line"));
   // Swapped lines are caught by the timestamp, not silently mis-assigned.
@@ -102,8 +103,7 @@ TEST(MapIdIoTest, BadLinesAndNegativeIdsNameFileAndLine) {
               HasSubstr(path + ": line 2: expected 2 columns (timestamp map_id), got 3"));
   EXPECT_THAT(ErrorOf(dir, good + "t0 0\n"),
               HasSubstr(path + ": line 2: column 1: expected a number, got 't0'"));
-  EXPECT_THROW(ReadMapIds(dir.File("missing.txt"), FourPoses(), TrajectoryFormat::kTum),
-               FileError);
+  EXPECT_THROW(ReadMapIds(dir.File("missing.txt"), FourPoses(), TrajectoryFormat::kTum), FileError);
 }
 
 }  // namespace

@@ -17,7 +17,7 @@ struct ScaleDriftResult {
   // False when a third cannot be aligned; `reason` then says why and every number that needs
   // both thirds is NaN (null in JSON, n/a in the table).
   bool valid = false;
-  std::string reason;  // empty when valid
+  std::string reason;     // empty when valid
   int first_matched = 0;  // matches whose ground-truth path length from the start is <= L/3
   int last_matched = 0;   // matches whose ground-truth path length from the start is >= 2L/3
   // Sim3 scales s of x_gt = s R x_est + t fitted to each third (same convention as the whole
