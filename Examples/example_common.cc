@@ -12,11 +12,13 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "dfslam/io/map_id_io.h"
 #include "dfslam/io/parse_number.h"
 #include "dfslam/system/system.h"
 #include "dfslam/util/error.h"
@@ -59,6 +61,17 @@ constexpr char kOptionsHelp[] = R"(options:
                            refused before the run starts unless --overwrite
   --localization           localization-only mode (with --load-map): track against the loaded
                            map without adding keyframes or points, relocalizing when lost
+  --on-bad-frame skip|stop a frame whose image cannot be read or used (missing, corrupt, wrong
+                           size or type, timestamp out of order): skip it with a warning and go
+                           on (default; counted in the summary), or stop the run. Any error that
+                           stops a run after its first frame still writes the trajectory,
+                           keyframes, map ids and summary up to that frame, marked partial, and
+                           the program exits with status 1
+  --map-ids PATH           also write the map id of every trajectory pose, one
+                           "<timestamp> <map id>" line per pose in the trajectory's order
+                           (PATH is replaced): a run that lost track for good continues in a new
+                           map, in its own frame (and monocular scale) until it is merged back;
+                           dfslam_eval --map-ids aligns each map's segment separately
   -h, --help               this text
 
 Options take their value as the next argument or after '=' (--descriptor=tfeat).
@@ -191,7 +204,8 @@ void CheckOutputs(const ExampleInfo& info, const ExampleArgs& args) {
       {"--output", &args.output},
       {"--keyframes", &args.keyframe_output},
       {"--summary", &args.summary_output},
-      {"--save-map", &args.save_map}};
+      {"--save-map", &args.save_map},
+      {"--map-ids", &args.map_ids_output}};
   std::vector<std::pair<std::string, std::string>> inputs;
   for (size_t i = 0; i < args.positional.size(); ++i) {
     inputs.emplace_back(i == 0 ? "VOCAB" : i == 1 ? "SETTINGS" : "dataset argument",
@@ -232,6 +246,15 @@ void CheckOutputs(const ExampleInfo& info, const ExampleArgs& args) {
   (void)info;
 }
 
+std::string FramesPerMapJson(const RunSummary& s) {
+  std::string out;
+  for (const auto& [id, count] : s.frames_per_map) {
+    if (!out.empty()) out += ", ";
+    out += "\"" + std::to_string(id) + "\": " + std::to_string(count);
+  }
+  return out;
+}
+
 std::string SummaryJson(const ExampleInfo& info, const ExampleArgs& args, const System& slam,
                         bool deterministic, TrajectoryFormat format, const RunSummary& s) {
   std::ostringstream o;
@@ -252,6 +275,12 @@ std::string SummaryJson(const ExampleInfo& info, const ExampleArgs& args, const 
     << "  \"loops_detected\": " << s.loops_detected << ",\n"
     << "  \"loops_closed\": " << s.loops_closed << ",\n"
     << "  \"trajectory_poses\": " << s.trajectory_poses << ",\n"
+    << "  \"frames_skipped\": " << s.frames_skipped << ",\n"
+    << "  \"partial\": " << (s.partial ? "true" : "false") << ",\n"
+    << "  \"stop_reason\": " << JsonString(s.stop_reason) << ",\n"
+    << "  \"maps\": " << s.maps << ",\n  \"map_merges\": " << s.map_merges << ",\n"
+    << "  \"frames_per_map\": {" << FramesPerMapJson(s) << "},\n"
+    << "  \"no_map_reason\": " << JsonString(s.no_map_reason) << ",\n"
     << "  \"tracking_ms\": {\"median\": " << s.tracking_ms_median
     << ", \"mean\": " << s.tracking_ms_mean << ", \"max\": " << s.tracking_ms_max << "},\n"
     << "  \"extraction_ms\": {\"median\": " << s.extraction_ms_median
@@ -270,6 +299,16 @@ void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFo
               s.frames_lost, s.init_frame, s.resets);
   std::printf("  keyframes %d, map points %d, relocalizations %d, loops closed %d (detected %d)\n",
               s.keyframes, s.map_points, s.relocalizations, s.loops_closed, s.loops_detected);
+  std::printf("  maps %d, merges %d, poses per map:", s.maps, s.map_merges);
+  for (const auto& [id, count] : s.frames_per_map) std::printf(" %d:%d", id, count);
+  std::printf("\n");
+  if (s.frames_skipped > 0) std::printf("  bad frames skipped: %d\n", s.frames_skipped);
+  if (s.partial) std::printf("  PARTIAL RUN: stopped early: %s\n", s.stop_reason.c_str());
+  if (s.init_frame < 0) {
+    std::printf("  NO MAP: the system never initialised: %s\n",
+                s.no_map_reason.empty() ? "no frame reached the initialiser"
+                                        : s.no_map_reason.c_str());
+  }
   std::printf(
       "  tracking time per frame [ms]: median %.2f, mean %.2f, max %.2f (feature extraction: "
       "median %.2f)\n",
@@ -281,6 +320,98 @@ void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFo
     std::printf(
         "  NOTE: %d frames have no pose; the KITTI file cannot say which (use --format tum)\n",
         s.frames - s.trajectory_poses);
+  }
+}
+
+// True for the errors of one frame's input (unreadable, corrupt or missing image, wrong size or
+// type, timestamp out of order), which --on-bad-frame skip passes over.
+bool IsBadFrameError(const Error& e) {
+  return dynamic_cast<const DatasetError*>(&e) != nullptr ||
+         dynamic_cast<const FileError*>(&e) != nullptr;
+}
+
+void PrintProgress(size_t i, size_t n, const System& slam, int skipped) {
+  const SystemStats st = slam.stats();
+  std::fprintf(stderr,
+               "  frame %zu / %zu: %s, tracked %d, lost %d, keyframes %d, map points %d, maps %d, "
+               "skipped %d, median %.1f ms\n",
+               i + 1, n, TrackingStateName(slam.state()), st.frames_tracked, st.frames_lost,
+               st.num_keyframes, st.num_map_points, st.maps_created, skipped,
+               st.tracking_ms.median);
+}
+
+// The frame loop. A bad frame is skipped with a warning (or rethrown with --on-bad-frame stop).
+// A sequence whose every frame is bad is an error (naming the first), not an empty run.
+void RunFrames(const ExampleInfo& info, const ExampleArgs& args, const DatasetReader& reader,
+               size_t n, System& slam, RunSummary* s) {
+  std::string first_bad;
+  for (size_t i = 0; i < n; ++i) {
+    try {
+      const DatasetFrame frame = reader.Read(i);
+      TrackFrameNamingFiles(slam, info.sensor, frame);
+    } catch (const Error& e) {
+      if (args.stop_on_bad_frame || !IsBadFrameError(e)) throw;
+      ++s->frames_skipped;
+      if (first_bad.empty()) first_bad = e.what();
+      std::fprintf(stderr, "%s: warning: frame %zu skipped: %s\n", info.program, i, e.what());
+      if (static_cast<size_t>(s->frames_skipped) == n) {
+        throw DatasetError("every frame (" + std::to_string(n) + ") was skipped as bad; the first: " +
+                           first_bad);
+      }
+    }
+    if (s->init_frame < 0 && slam.state() == TrackingState::kOk) {
+      s->init_frame = static_cast<int>(i);
+    }
+    if (args.progress_every > 0 && ((i + 1) % args.progress_every == 0 || i + 1 == n)) {
+      PrintProgress(i, n, slam, s->frames_skipped);
+    }
+  }
+}
+
+void FillSummary(const System& slam, RunSummary* s) {
+  const SystemStats st = slam.stats();
+  s->frames = st.frames;
+  s->frames_tracked = st.frames_tracked;
+  s->frames_lost = st.frames_lost;
+  s->keyframes = st.num_keyframes;
+  s->map_points = st.num_map_points;
+  s->resets = st.num_resets;
+  s->relocalizations = st.relocalizations;
+  s->loops_detected = st.loops_detected;
+  s->loops_closed = st.loops_closed;
+  s->maps = st.maps_created;
+  s->map_merges = st.map_merges;
+  s->tracking_ms_median = st.tracking_ms.median;
+  s->tracking_ms_mean = st.tracking_ms.mean;
+  s->tracking_ms_max = st.tracking_ms.max;
+  s->extraction_ms_median = st.extraction_ms.median;
+  s->extraction_ms_mean = st.extraction_ms.mean;
+  const std::vector<int> map_ids = slam.FrameTrajectoryMapIds();
+  s->trajectory_poses = static_cast<int>(map_ids.size());
+  std::map<int, int> per_map;
+  for (int id : map_ids) ++per_map[id];
+  s->frames_per_map.assign(per_map.begin(), per_map.end());
+  if (s->init_frame < 0) s->no_map_reason = slam.InitializationDiagnosis();
+}
+
+void WriteOutputs(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFormat format,
+                  const System& slam, bool deterministic, const RunSummary& s) {
+  // The default name was checked before the run; named files may be replaced.
+  slam.SaveTrajectory(args.output, format, /*overwrite=*/true);
+  if (!args.keyframe_output.empty())
+    slam.SaveKeyFrameTrajectory(args.keyframe_output, format, true);
+  if (!args.map_ids_output.empty()) {
+    WriteMapIds(args.map_ids_output, slam.FrameTrajectory(), slam.FrameTrajectoryMapIds());
+  }
+  if (!args.save_map.empty()) {
+    slam.SaveMap(args.save_map, args.overwrite);  // after Shutdown(): an exact snapshot
+    std::printf("  map saved to %s\n", args.save_map.c_str());
+  }
+  PrintSummary(info, args, format, s);
+  if (!args.summary_output.empty()) {
+    WriteFileAtomically(args.summary_output,
+                        SummaryJson(info, args, slam, deterministic, format, s));
+    std::printf("  summary written to %s\n", args.summary_output.c_str());
   }
 }
 
@@ -363,6 +494,14 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
     } else if (a == "--localization") {
       flag();
       args.localization = true;
+    } else if (a == "--on-bad-frame") {
+      const std::string v = value();
+      if (v != "skip" && v != "stop")
+        throw InvalidArgument("--on-bad-frame: expected skip or stop, got '" + v + "'");
+      args.stop_on_bad_frame = v == "stop";
+    } else if (a == "--map-ids") {
+      args.map_ids_output = value();
+      if (args.map_ids_output.empty()) throw InvalidArgument("--map-ids: empty path");
     } else if (a.size() > 1 && a[0] == '-') {
       throw InvalidArgument("unknown option '" + a + "' (try --help)");
     } else {
@@ -430,52 +569,20 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
 
   RunSummary s;
   Timer total;
-  for (size_t i = 0; i < n; ++i) {
-    const DatasetFrame frame = reader.Read(i);
-    TrackFrameNamingFiles(slam, info.sensor, frame);
-    if (s.init_frame < 0 && slam.state() == TrackingState::kOk) s.init_frame = static_cast<int>(i);
-    if (args.progress_every > 0 && ((i + 1) % args.progress_every == 0 || i + 1 == n)) {
-      const SystemStats st = slam.stats();
-      std::fprintf(stderr,
-                   "  frame %zu / %zu: %s, tracked %d, lost %d, keyframes %d, map points %d, "
-                   "median %.1f ms\n",
-                   i + 1, n, TrackingStateName(slam.state()), st.frames_tracked, st.frames_lost,
-                   st.num_keyframes, st.num_map_points, st.tracking_ms.median);
-    }
+  try {
+    RunFrames(info, args, reader, n, slam, &s);
+  } catch (const Error& e) {
+    if (slam.stats().frames == 0) throw;  // nothing processed: nothing to save
+    s.partial = true;
+    s.stop_reason = e.what();
   }
   slam.Shutdown();
   s.total_seconds = total.ElapsedSeconds();
-
-  const SystemStats st = slam.stats();
-  s.frames = st.frames;
-  s.frames_tracked = st.frames_tracked;
-  s.frames_lost = st.frames_lost;
-  s.keyframes = st.num_keyframes;
-  s.map_points = st.num_map_points;
-  s.resets = st.num_resets;
-  s.relocalizations = st.relocalizations;
-  s.loops_detected = st.loops_detected;
-  s.loops_closed = st.loops_closed;
-  s.tracking_ms_median = st.tracking_ms.median;
-  s.tracking_ms_mean = st.tracking_ms.mean;
-  s.tracking_ms_max = st.tracking_ms.max;
-  s.extraction_ms_median = st.extraction_ms.median;
-  s.extraction_ms_mean = st.extraction_ms.mean;
-  s.trajectory_poses = static_cast<int>(slam.FrameTrajectory().size());
-
-  // The default name was checked before the run; named files may be replaced.
-  slam.SaveTrajectory(args.output, format, /*overwrite=*/true);
-  if (!args.keyframe_output.empty())
-    slam.SaveKeyFrameTrajectory(args.keyframe_output, format, true);
-  if (!args.save_map.empty()) {
-    slam.SaveMap(args.save_map, args.overwrite);  // after Shutdown(): an exact snapshot
-    std::printf("  map saved to %s\n", args.save_map.c_str());
-  }
-  PrintSummary(info, args, format, s);
-  if (!args.summary_output.empty()) {
-    WriteFileAtomically(args.summary_output,
-                        SummaryJson(info, args, slam, deterministic, format, s));
-    std::printf("  summary written to %s\n", args.summary_output.c_str());
+  FillSummary(slam, &s);
+  WriteOutputs(info, args, format, slam, deterministic, s);
+  if (s.partial) {
+    throw DatasetError("stopped after " + std::to_string(s.frames) + " frames: " + s.stop_reason +
+                       "; the outputs hold the frames before it (partial run)");
   }
   return s;
 }

@@ -23,6 +23,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dfslam/io/datasets.h"
@@ -64,6 +65,11 @@ struct ExampleArgs {
   std::string load_map;                      // --load-map: start from a saved map ("" = none)
   std::string save_map;                      // --save-map: save the map at the end ("" = none)
   bool localization = false;                 // --localization: localization-only mode
+  // --on-bad-frame skip|stop: a frame whose image cannot be read or is unusable (corrupt,
+  // missing, wrong size or type, timestamp out of order) is skipped with a warning (default), or
+  // ends the run (stop; the outputs up to that frame are still written, marked partial).
+  bool stop_on_bad_frame = false;
+  std::string map_ids_output;  // --map-ids: the map id of every trajectory pose ("" = not written)
 };
 
 // The --help text of an example (every option documented).
@@ -86,6 +92,13 @@ struct RunSummary {
   int loops_detected = 0;    // verified loops (accepted Sim3)
   int loops_closed = 0;      // loop corrections carried out
   int trajectory_poses = 0;  // poses written to the trajectory file
+  int frames_skipped = 0;    // bad frames skipped (--on-bad-frame skip)
+  bool partial = false;      // the run stopped early on an error; outputs hold the frames before it
+  std::string stop_reason;   // the error that stopped a partial run
+  int maps = 0;              // maps made during the run (the first included; merged ones too)
+  int map_merges = 0;        // maps merged into another one on recognising a place
+  std::vector<std::pair<int, int>> frames_per_map;  // (map id, trajectory poses) at the end
+  std::string no_map_reason;  // why no map was made, when init_frame is -1
   // SystemStats::tracking_ms: the whole Track* call (extraction, tracking and, in deterministic
   // mode, the inline local mapping).
   double tracking_ms_median = 0.0, tracking_ms_mean = 0.0, tracking_ms_max = 0.0;
@@ -95,7 +108,10 @@ struct RunSummary {
 
 // Runs the System of `args` over the frames of `reader` (up to --max-frames), prints progress
 // every --progress frames and the summary at the end, writes the trajectory (and the keyframe
-// trajectory / summary JSON when asked). Throws dfslam::Error subclasses.
+// trajectory / summary JSON when asked). Bad frames are skipped or stop the run as
+// --on-bad-frame says. Throws dfslam::Error subclasses; an error after the first frame still
+// writes every output for the frames before it (the summary says partial) and is then rethrown
+// with a message saying so.
 RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
                       const DatasetReader& reader);
 

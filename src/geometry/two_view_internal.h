@@ -39,6 +39,7 @@ ModelScore ScoreFundamental(const Eigen::Matrix3d& f21, const std::vector<Eigen:
 struct HypothesisCheck {
   int num_good = 0;           // inliers that triangulate consistently (any parallax)
   double parallax_deg = 0.0;  // the element min(50, n-1) of the parallaxes sorted descending
+  double median_parallax_deg = 0.0;  // the (lower) median parallax of the good points
   std::vector<Eigen::Vector3d> points_in_cam1;  // one per match
   std::vector<bool> triangulated;               // good and with parallax (cos < kLowParallaxCos)
 };

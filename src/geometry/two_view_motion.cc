@@ -72,6 +72,8 @@ HypothesisCheck CheckMotion(const Eigen::Matrix3d& rotation, const Eigen::Vector
     std::sort(cos_parallaxes.begin(), cos_parallaxes.end());
     const size_t index = std::min<size_t>(50, cos_parallaxes.size() - 1);
     check.parallax_deg = std::acos(std::clamp(cos_parallaxes[index], -1.0, 1.0)) * kRadToDeg;
+    const double median = cos_parallaxes[(cos_parallaxes.size() - 1) / 2];
+    check.median_parallax_deg = std::acos(std::clamp(median, -1.0, 1.0)) * kRadToDeg;
   }
   return check;
 }
@@ -179,7 +181,9 @@ void SelectMotion(const std::vector<Motion>& hypotheses, const Eigen::Matrix3d& 
   }
   VLOG(1) << "two-view " << (result->used_homography ? "H" : "F") << ": best " << winner.num_good
           << " good, second " << second_good << ", inliers " << num_inliers << ", parallax "
-          << winner.parallax_deg << " deg";
+          << winner.parallax_deg << " deg, median " << winner.median_parallax_deg
+          << " deg, rotation "
+          << Eigen::AngleAxisd(hypotheses[best].rotation).angle() * kRadToDeg << " deg";
   if (!why.str().empty()) {
     result->failure = why.str();
     return;

@@ -79,6 +79,8 @@ const std::set<std::string>& KnownKeys() {
                                              "Matcher.tfeat.loose",
                                              "Matcher.tfeat.ratio",
                                              "System.deterministic",
+                                             "Tracking.multiMap",
+                                             "Tracking.lostSecondsBeforeNewMap",
                                              "LEFT.height",
                                              "LEFT.width",
                                              "LEFT.K",
@@ -291,6 +293,9 @@ void ReadDescriptor(const KeyReader& keys, Settings* s) {
   s->matcher_orb = ReadMatcher(keys, DescriptorType::kOrb);
   s->matcher_tfeat = ReadMatcher(keys, DescriptorType::kTFeat);
   s->deterministic = keys.Integer("System.deterministic", 0, 0, 1) == 1;
+  s->multi_map = keys.Integer("Tracking.multiMap", 1, 0, 1) == 1;
+  s->lost_seconds_before_new_map =
+      keys.Real("Tracking.lostSecondsBeforeNewMap", 1.0, Range{0.0, 3600.0, true, true});
 }
 
 RectificationSide ReadSide(const KeyReader& keys, const std::string& side) {

@@ -96,6 +96,8 @@ std::string FormatSettings(const Settings& s) {
   WriteMatcher(out, "orb", s.matcher_orb);
   WriteMatcher(out, "tfeat", s.matcher_tfeat);
   out << "System.deterministic: " << (s.deterministic ? 1 : 0) << "\n";
+  out << "Tracking.multiMap: " << (s.multi_map ? 1 : 0) << "\n";
+  out << "Tracking.lostSecondsBeforeNewMap: " << s.lost_seconds_before_new_map << "\n";
   return out.str();
 }
 

@@ -138,6 +138,8 @@ void LoopCloser::Impl::Correct(const std::shared_ptr<KeyFrame>& keyframe, const 
   // Abort (and join) a running global BA first: it may itself be stopping local mapping.
   AbortGlobalBA();
   StopMapping(LocalMapper::StopOwner::kLoopCorrection);
+  // A loop into another map of the multi-map store merges the two first (docs/loop_closing.md).
+  MergeMapOfLoop(keyframe, match, map);
   CorrectLoop(keyframe, match, options, map);
   detection.last_loop_keyframe = keyframe->id();
   {

@@ -5,6 +5,7 @@ dfslam_add_library(loop
        loop/loop_detection.cc
        loop/loop_sim3.cc
        loop/loop_correction.cc
+       loop/map_merge.cc
        loop/global_bundle_adjustment.cc
        loop/loop_closing.cc
   PUBLIC_DEPS dfslam::mapping dfslam::match dfslam::optim dfslam::map dfslam::vocabulary

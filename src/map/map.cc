@@ -13,7 +13,9 @@ std::shared_ptr<KeyFrame> Map::NewKeyFrame(const Frame& frame) {
     std::lock_guard<std::mutex> lock(mutex_);
     id = next_keyframe_id_++;
   }
-  return std::make_shared<KeyFrame>(MapIdKey(), id, frame);
+  auto keyframe = std::make_shared<KeyFrame>(MapIdKey(), id, frame);
+  keyframe->SetMapId(active_map_id_.load());
+  return keyframe;
 }
 
 std::shared_ptr<MapPoint> Map::NewMapPoint(const Eigen::Vector3d& position_in_world,
@@ -137,7 +139,55 @@ void Map::Clear() {
   reference_points.swap(reference_points_);
   origins.swap(origins_);
   max_keyframe_id_ = kInvalidKeyFrameId;
+  active_map_id_.store(0);
+  next_map_id_.store(1);
+  merges_.store(0);
 }
+
+void Map::RestoreMaps(int active_map_id, int maps_created) {
+  CHECK(maps_created >= 1 && active_map_id >= 0 && active_map_id < maps_created);
+  next_map_id_.store(maps_created);
+  active_map_id_.store(active_map_id);
+}
+
+int Map::StartNewMap() {
+  const int id = next_map_id_.fetch_add(1);
+  active_map_id_.store(id);
+  return id;
+}
+
+void Map::SetActiveMap(int map_id) {
+  CHECK(map_id >= 0 && map_id < next_map_id_.load()) << "map id " << map_id << " not issued";
+  active_map_id_.store(map_id);
+}
+
+void Map::RelabelMap(int from, int into) {
+  {
+    // The merged map's origin is an ordinary keyframe of `into` from now on (BA may move it).
+    std::lock_guard<std::mutex> lock(mutex_);
+    origins_.erase(std::remove_if(origins_.begin(), origins_.end(),
+                                  [from](const std::shared_ptr<KeyFrame>& kf) {
+                                    return kf != nullptr && kf->map_id() == from;
+                                  }),
+                   origins_.end());
+  }
+  for (const std::shared_ptr<KeyFrame>& keyframe : KeyFrames()) {
+    if (keyframe->map_id() == from) keyframe->SetMapId(into);
+  }
+  int expected = from;
+  active_map_id_.compare_exchange_strong(expected, into);
+  merges_.fetch_add(1);
+}
+
+std::vector<std::shared_ptr<KeyFrame>> Map::KeyFramesOfMap(int map_id) const {
+  std::vector<std::shared_ptr<KeyFrame>> out;
+  for (std::shared_ptr<KeyFrame>& keyframe : KeyFrames()) {
+    if (keyframe->map_id() == map_id) out.push_back(std::move(keyframe));
+  }
+  return out;
+}
+
+size_t Map::NumKeyFramesOfMap(int map_id) const { return KeyFramesOfMap(map_id).size(); }
 
 // ---- Restoring a saved map ---------------------------------------------------------------------
 

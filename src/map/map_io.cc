@@ -240,6 +240,10 @@ std::string Serialize(const Map& map, const MapFileContext& context, MapFileSumm
     observations += PutMapPoint(*live.points[i], live.point_references[i], live, &w);
   }
   PutIds(LiveIds(map.KeyFrameOrigins(), live), &w);
+  // Version 2: the multi-map store (docs/map_format.md).
+  w.Put<int32_t>(map.active_map_id());
+  w.Put<int32_t>(map.num_maps_created());
+  for (const auto& kf : live.keyframes) w.Put<int32_t>(kf->map_id());
   w.PutAt<uint64_t>(kFileSizeOffset, w.size() + kChecksumBytes);
   w.Put<uint64_t>(Fnv1a64(w.bytes().data(), w.size()));
   if (summary != nullptr) {

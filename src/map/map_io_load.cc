@@ -237,6 +237,13 @@ PointRecord GetPoint(ByteReader* r, DescriptorType descriptor) {
 
 // ---- Header checks ----------------------------------------------------------------------------
 
+// The preamble's version field (the caller has checked the preamble's length).
+uint32_t FileVersion(const std::string& bytes) {
+  uint32_t version = 0;
+  std::memcpy(&version, bytes.data() + 8, 4);
+  return version;
+}
+
 void CheckPreamble(const std::string& path, const std::string& bytes) {
   if (bytes.size() < kPreambleBytes + kChecksumBytes) {
     throw FileError(DescribeProblem(
@@ -246,12 +253,12 @@ void CheckPreamble(const std::string& path, const std::string& bytes) {
   if (std::memcmp(bytes.data(), kMapFileMagic, 8) != 0) {
     throw FileError(DescribeProblem(path, "magic", "is not a dfslam map file (no DFSLAMAP)"));
   }
-  uint32_t version = 0;
-  std::memcpy(&version, bytes.data() + 8, 4);
-  if (version != kMapFileVersion) {
-    throw FileError(DescribeProblem(
-        path, "version",
-        "is " + std::to_string(version) + ", this build reads " + std::to_string(kMapFileVersion)));
+  const uint32_t version = FileVersion(bytes);
+  if (version < kOldestMapFileVersion || version > kMapFileVersion) {
+    throw FileError(DescribeProblem(path, "version",
+                                    "is " + std::to_string(version) + ", this build reads " +
+                                        std::to_string(kOldestMapFileVersion) + " to " +
+                                        std::to_string(kMapFileVersion)));
   }
   uint64_t size = 0;
   std::memcpy(&size, bytes.data() + 16, 8);
@@ -364,7 +371,34 @@ struct ParsedMap {
   std::vector<KeyFrameRecord> keyframes;
   std::vector<PointRecord> points;
   std::vector<KeyFrameId> origins;
+  // Multi-map store (version 2; version 1 files hold one map, id 0).
+  int active_map = 0;
+  int maps_created = 1;
+  std::vector<int> map_ids;  // one per keyframe record
 };
+
+// Version 2's multi-map section: active map, maps created, one map id per keyframe record.
+void GetMaps(ByteReader* r, ParsedMap* m) {
+  m->active_map = r->Get<int32_t>("active map id");
+  m->maps_created = r->Get<int32_t>("maps created");
+  // Every map id is issued once; ids above the keyframe count + 1 cannot come from a run.
+  const int64_t max_maps = static_cast<int64_t>(m->keyframes.size()) + 1;
+  if (m->maps_created < 1 || m->maps_created > max_maps) {
+    r->Fail("maps created", std::to_string(m->maps_created) + " outside [1, " +
+                                std::to_string(max_maps) + "]");
+  }
+  if (m->active_map < 0 || m->active_map >= m->maps_created) {
+    r->Fail("active map id", std::to_string(m->active_map) + " is not a map of the file");
+  }
+  m->map_ids.reserve(m->keyframes.size());
+  for (size_t i = 0; i < m->keyframes.size(); ++i) {
+    const int32_t id = r->Get<int32_t>("keyframe map id");
+    if (id < 0 || id >= m->maps_created) {
+      r->Fail("keyframe map id", std::to_string(id) + " is not a map of the file");
+    }
+    m->map_ids.push_back(id);
+  }
+}
 
 void CheckReferences(const std::string& path, const ParsedMap& m) {
   auto fail = [&path](const std::string& what, const std::string& problem) {
@@ -425,6 +459,7 @@ ParsedMap Parse(const std::string& path, const std::string& bytes, const MapFile
     m.points.push_back(GetPoint(&r, m.header.descriptor));
   }
   m.origins = GetIds(&r, "keyframe origins");
+  if (FileVersion(bytes) >= 2) GetMaps(&r, &m);
   if (r.remaining() != 0) {
     r.Fail("end of data", std::to_string(r.remaining()) + " unexpected bytes before the checksum");
   }
@@ -462,6 +497,10 @@ void Build(const ParsedMap& m, Map* map) {
     kf->RestoreTree(k.parent == kInvalidKeyFrameId ? nullptr : keyframes[k.parent],
                     lookup(k.children), lookup(k.loop_edges), k.awaits_first_connection);
   }
+  for (size_t i = 0; i < m.keyframes.size() && i < m.map_ids.size(); ++i) {
+    keyframes[m.keyframes[i].id]->SetMapId(m.map_ids[i]);
+  }
+  map->RestoreMaps(m.active_map, m.maps_created);
   for (const auto& k : m.keyframes) map->AddKeyFrame(keyframes[k.id]);
   for (const auto& p : m.points) map->AddMapPoint(points[p.id]);
   for (const auto& kf : lookup(m.origins)) map->AddKeyFrameOrigin(kf);

@@ -347,6 +347,9 @@ SystemStats System::stats() const {
     stats.relocalizations = impl_->relocalizations;
   }
   stats.num_keyframes = static_cast<int>(impl_->map->NumKeyFrames());
+  stats.maps_created = impl_->map->NumKeyFrames() > 0 ? impl_->map->num_maps_created() : 0;
+  stats.map_merges = impl_->map->num_merges();
+  stats.active_map = impl_->map->active_map_id();
   stats.num_map_points = static_cast<int>(impl_->map->NumMapPoints());
   if (impl_->loop_closer != nullptr) {
     const LoopCloser::Stats loop = impl_->loop_closer->stats();
@@ -364,6 +367,14 @@ DescriptorType System::descriptor_type() const { return impl_->settings.descript
 
 Trajectory System::FrameTrajectory() const {
   return system_internal::TrajectoryFromRecords(impl_->tracker->frame_records());
+}
+
+std::vector<int> System::FrameTrajectoryMapIds() const {
+  return system_internal::MapIdsFromRecords(impl_->tracker->frame_records());
+}
+
+std::string System::InitializationDiagnosis() const {
+  return impl_->tracker->InitializationDiagnosis();
 }
 
 Trajectory System::KeyFrameTrajectory() const {

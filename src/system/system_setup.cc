@@ -1,6 +1,7 @@
 // Settings -> component options, and the input checks of Track*.
 #include "system/system_setup.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <opencv2/imgproc.hpp>
@@ -114,7 +115,21 @@ TrackerOptions TrackerOptionsFromSettings(const Settings& settings, SensorType s
   options.thresholds = SearchThresholdsFromSettings(settings);
   options.fps = settings.fps;
   options.close_point_depth = sensor == SensorType::kMonocular ? 0.0 : settings.ClosePointDepth();
+  options.multi_map = settings.multi_map;
+  options.lost_seconds_before_new_map = settings.lost_seconds_before_new_map;
+  ScaleInitializationToBudget(settings.extractor.num_features, &options);
   return options;
+}
+
+void ScaleInitializationToBudget(int num_features, TrackerOptions* options) {
+  // ORB-SLAM2's counts are for 1000 features (stereo / RGB-D: > 500 keypoints with depth, half
+  // the budget; monocular: 100 keypoints, matches and points, a tenth). A smaller budget keeps
+  // the same shares, so that a user asking for 300 or 500 features still gets a map.
+  options->min_stereo_init_points = std::min(options->min_stereo_init_points, num_features / 2);
+  const int mono = std::max(30, num_features / 10);
+  options->min_mono_init_keypoints = std::min(options->min_mono_init_keypoints, mono);
+  options->min_mono_init_matches = std::min(options->min_mono_init_matches, mono);
+  options->min_mono_init_points = std::min(options->min_mono_init_points, mono);
 }
 
 void CheckImage(const cv::Mat& image, const std::string& what, const cv::Size& expected,

@@ -29,6 +29,10 @@ FeatureExtractorOptions ExtractorOptionsFromSettings(const Settings& settings);
 SearchThresholds SearchThresholdsFromSettings(const Settings& settings);
 LocalMappingOptions LocalMappingOptionsFromSettings(const Settings& settings, SensorType sensor);
 TrackerOptions TrackerOptionsFromSettings(const Settings& settings, SensorType sensor);
+// Lowers the initialisation counts of `options` (ORB-SLAM2's, for 1000 features) in proportion
+// to a smaller feature budget: stereo / RGB-D need num_features / 2 keypoints with depth,
+// monocular max(30, num_features / 10) keypoints, matches and points. Never raises them.
+void ScaleInitializationToBudget(int num_features, TrackerOptions* options);
 
 // Checks a colour / grey input image: non-empty, CV_8UC1 or CV_8UC3, and `expected` size when
 // expected has a positive area. `what` names the argument in messages ("TrackRGBD: image"),

@@ -9,10 +9,14 @@
 
 namespace dfslam::system_internal {
 
-std::optional<Rigid3d> RecordCamFromWorld(const FrameRecord& record) {
-  if (record.reference == nullptr || record.state != TrackingState::kOk) return std::nullopt;
+namespace {
+
+// The live keyframe a record's pose hangs on, and the record's pose relative to it; null for a
+// record without reference or not in state kOk.
+std::shared_ptr<KeyFrame> LiveReference(const FrameRecord& record, Rigid3d* cam_from_keyframe) {
+  if (record.reference == nullptr || record.state != TrackingState::kOk) return nullptr;
   std::shared_ptr<KeyFrame> keyframe = record.reference;
-  Rigid3d cam_from_keyframe = record.cam_from_reference;
+  *cam_from_keyframe = record.cam_from_reference;
   // A culled keyframe keeps a strong reference to its parent, and parents are never culled
   // into a cycle (the root cannot be culled), so the walk ends at a live keyframe.
   while (keyframe->IsBad()) {
@@ -22,9 +26,20 @@ std::optional<Rigid3d> RecordCamFromWorld(const FrameRecord& record) {
                  << " has no parent; using its last pose for the frame at t = " << record.timestamp;
       break;
     }
-    cam_from_keyframe = cam_from_keyframe * keyframe->cam_from_parent();
+    *cam_from_keyframe = *cam_from_keyframe * keyframe->cam_from_parent();
     keyframe = std::move(parent);
   }
+  // A map merge since the record rescaled the map (monocular): rescale the relative pose too.
+  cam_from_keyframe->translation *= keyframe->map_scale() / record.reference_scale;
+  return keyframe;
+}
+
+}  // namespace
+
+std::optional<Rigid3d> RecordCamFromWorld(const FrameRecord& record) {
+  Rigid3d cam_from_keyframe;
+  const std::shared_ptr<KeyFrame> keyframe = LiveReference(record, &cam_from_keyframe);
+  if (keyframe == nullptr) return std::nullopt;
   return cam_from_keyframe * keyframe->cam_from_world();
 }
 
@@ -37,6 +52,17 @@ Trajectory TrajectoryFromRecords(const std::vector<FrameRecord>& records) {
     trajectory.push_back({record.timestamp, cam_from_world->Inverse()});
   }
   return trajectory;
+}
+
+std::vector<int> MapIdsFromRecords(const std::vector<FrameRecord>& records) {
+  std::vector<int> ids;
+  ids.reserve(records.size());
+  for (const FrameRecord& record : records) {
+    Rigid3d unused;
+    const std::shared_ptr<KeyFrame> keyframe = LiveReference(record, &unused);
+    if (keyframe != nullptr) ids.push_back(keyframe->map_id());
+  }
+  return ids;
 }
 
 Trajectory KeyFrameTrajectoryOf(const Map& map) {

@@ -22,6 +22,10 @@ std::optional<Rigid3d> RecordCamFromWorld(const FrameRecord& record);
 // world_from_cam of every tracked record, in record order (timestamps as recorded).
 Trajectory TrajectoryFromRecords(const std::vector<FrameRecord>& records);
 
+// The map id (KeyFrame::map_id of the live reference) of every pose TrajectoryFromRecords gives,
+// in the same order.
+std::vector<int> MapIdsFromRecords(const std::vector<FrameRecord>& records);
+
 // world_from_cam of every non-bad keyframe of the map, ordered by timestamp.
 Trajectory KeyFrameTrajectoryOf(const Map& map);
 

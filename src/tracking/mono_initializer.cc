@@ -1,6 +1,8 @@
 #include "tracking/mono_initializer.h"
 
 #include <algorithm>
+#include <cmath>
+#include <sstream>
 #include <utility>
 
 #include "dfslam/map/map_point.h"
@@ -40,12 +42,38 @@ MonoInitResult Result(MonoInitStatus status, std::string detail, int num_matches
   return result;
 }
 
+// A two-view reconstruction is trusted only once the same reference reconstructs on
+// options.mono_init_confirmations consecutive frames with translation directions within
+// options.mono_init_max_direction_change_deg of each other. On real hand-held footage a single
+// frame pair can pass every two-view check with a wrong motion (fast rotation, rolling shutter,
+// blur: tum_fr1_rpy_gray frames 0-1 reconstruct with 1.8 deg of parallax from a 3 mm baseline,
+// frames 0-2 .. 0-9 do not), and a map built on it is lost within half a second; real parallax
+// persists from one frame to the next. Sets *wait when not (yet) confirmed.
+bool Confirmed(const TrackerOptions& options, const TwoViewResult& two_view,
+               MonoInitializerState* state, std::string* wait) {
+  const Eigen::Vector3d direction = two_view.cam2_from_cam1.translation.normalized();
+  const double cos_limit = std::cos(options.mono_init_max_direction_change_deg * M_PI / 180.0);
+  const bool consistent = state->consecutive_reconstructions > 0 &&
+                          direction.dot(state->last_translation) >= cos_limit;
+  state->consecutive_reconstructions = consistent ? state->consecutive_reconstructions + 1 : 1;
+  state->last_translation = direction;
+  if (state->consecutive_reconstructions >= options.mono_init_confirmations) return true;
+  std::ostringstream why;
+  why << "two-view reconstruction " << state->consecutive_reconstructions << " of "
+      << options.mono_init_confirmations << " consecutive (parallax " << two_view.parallax_deg
+      << " deg): waiting for the next frame to confirm it";
+  *wait = why.str();
+  return false;
+}
+
 }  // namespace
 
 void MonoInitializerState::Clear() {
   reference.reset();
   previous_matched.clear();
   matches.clear();
+  consecutive_reconstructions = 0;
+  last_translation.setZero();
 }
 
 const char* MonoInitStatusName(MonoInitStatus status) {
@@ -192,8 +220,12 @@ MonoInitResult StepMonocularInitialization(const TrackerOptions& options,
   const TwoViewResult two_view =
       ReconstructTwoView(current->features().camera().K(), pixels1, pixels2, options.two_view);
   if (!two_view.success) {
+    state->consecutive_reconstructions = 0;
     return Result(MonoInitStatus::kNotYet, "two-view reconstruction: " + two_view.failure,
                   num_matches);
+  }
+  if (std::string wait; !Confirmed(options, two_view, state, &wait)) {
+    return Result(MonoInitStatus::kNotYet, wait, num_matches);
   }
   std::string why;
   const std::optional<TwoViewMap> refined =

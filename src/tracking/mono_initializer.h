@@ -31,6 +31,10 @@ struct MonoInitializerState {
   std::optional<Frame> reference;                 // the first frame of the pair
   std::vector<Eigen::Vector2d> previous_matched;  // last position of each reference keypoint
   std::vector<int> matches;                       // reference keypoint -> current keypoint / -1
+  // Successful two-view reconstructions against `reference` on consecutive frames so far, and
+  // the unit translation of the last one (TrackerOptions::mono_init_confirmations).
+  int consecutive_reconstructions = 0;
+  Eigen::Vector3d last_translation = Eigen::Vector3d::Zero();
   void Clear();
 };
 

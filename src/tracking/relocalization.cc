@@ -134,7 +134,7 @@ RelocalizationResult Relocalize(const RelocalizationOptions& options,
                                 const SearchThresholds& thresholds,
                                 const PoseOptimizationOptions& pose_options,
                                 const Vocabulary& vocabulary, const KeyFrameDatabase& database,
-                                const Map& map, Frame* frame) {
+                                const Map& map, Frame* frame, int only_map_id) {
   CHECK(frame != nullptr);
   RelocalizationResult result;
   frame->ComputeBow(vocabulary);
@@ -159,6 +159,7 @@ RelocalizationResult Relocalize(const RelocalizationOptions& options,
   for (const PlaceCandidate& candidate : candidates) {
     const std::shared_ptr<KeyFrame> keyframe = map.GetKeyFrame(candidate.id);
     if (keyframe == nullptr || keyframe->IsBad()) continue;
+    if (only_map_id >= 0 && keyframe->map_id() != only_map_id) continue;
     const int num_matches = SearchByBow(*keyframe, *frame, thresholds, bow_search, &matches);
     VLOG(1) << "frame " << frame->index() << ": relocalization candidate " << keyframe->id()
             << " (score " << candidate.score << ") " << num_matches << " BoW matches";

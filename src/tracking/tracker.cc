@@ -40,14 +40,26 @@ struct Tracker::Impl {
   std::atomic<int> num_relocalizations{0};
   std::vector<FrameRecord> records;
   tracking::MonoInitializerState mono;
+  // Multi-map store: timestamp of the first frame of the current loss, and whether the map was
+  // given up (the next initialisation starts a new map; meanwhile every map is relocalized).
+  std::optional<double> lost_since;
+  bool awaiting_new_map = false;
+  std::string init_diagnosis;  // InitializationDiagnosis()
   Map scratch_map;  // issues the never-added observer keyframes of temporary points
   tracking::VisualOdometryPoints temporaries;
 
   void Initialize(Frame* frame);
+  void AdoptNewMap(const std::vector<std::shared_ptr<KeyFrame>>& keyframes);
+  void TrackRecovering(Frame* frame);
   void TrackWithMap(Frame* frame);
+  void FinishTrackingStep(bool was_ok, bool ok, bool relocalized_now,
+                          const std::vector<std::shared_ptr<MapPoint>>& discarded, Frame* frame);
+  void HandleLost(const Frame& frame);
+  void GiveUpMap(const Frame& frame);
   bool TrackFirstStep(Frame* frame, std::vector<std::shared_ptr<MapPoint>>* discarded);
   void PrepareLastFrame(bool visual_odometry_points);
-  bool Relocalize(Frame* frame);
+  // only_map_id: -1 relocalizes against every map; a success makes the keyframe's map active.
+  bool Relocalize(Frame* frame, int only_map_id);
   bool TrackLocalizationOnly(Frame* frame, std::vector<std::shared_ptr<MapPoint>>* discarded,
                              bool* relocalized_now);
   bool TrackLocalMapStep(bool relocalized_now,
@@ -92,7 +104,9 @@ std::optional<Rigid3d> Tracker::Track(Frame frame) {
   if (s.state == TrackingState::kNoImagesYet) s.state = TrackingState::kNotInitialized;
   {
     std::lock_guard<std::mutex> lock(s.map->update_mutex());
-    if (s.state == TrackingState::kNotInitialized) {
+    if (s.state == TrackingState::kNotInitialized && s.awaiting_new_map) {
+      s.TrackRecovering(&frame);
+    } else if (s.state == TrackingState::kNotInitialized) {
       s.Initialize(&frame);
     } else {
       s.TrackWithMap(&frame);
@@ -106,9 +120,20 @@ std::optional<Rigid3d> Tracker::Track(Frame frame) {
 
 void Tracker::Impl::Initialize(Frame* frame) {
   if (options.sensor != SensorType::kMonocular) {
+    const int measurements = tracking::CountDepthMeasurements(*frame);
     std::shared_ptr<KeyFrame> keyframe =
         tracking::InitializeFromDepth(options.min_stereo_init_points, *vocabulary, map, frame);
-    if (keyframe == nullptr) return;
+    if (keyframe == nullptr) {
+      init_diagnosis = "the initialisation needs more than " +
+                       std::to_string(options.min_stereo_init_points) +
+                       " keypoints with depth in one frame; the last frame had " +
+                       std::to_string(measurements) + " (of " + std::to_string(frame->size()) +
+                       " keypoints): raise ORBextractor.nFeatures, or check the depth / stereo "
+                       "input and ThDepth";
+      return;
+    }
+    init_diagnosis.clear();
+    AdoptNewMap({keyframe});
     HandOver(keyframe);
     StartTracking(keyframe, frame);
     return;
@@ -117,7 +142,17 @@ void Tracker::Impl::Initialize(Frame* frame) {
       tracking::StepMonocularInitialization(options, *vocabulary, &mono, map, frame);
   VLOG(1) << "frame " << frame->index() << ": monocular initialisation "
           << tracking::MonoInitStatusName(result.status) << " (" << result.detail << ")";
-  if (result.status != tracking::MonoInitStatus::kInitialized) return;
+  if (result.status != tracking::MonoInitStatus::kInitialized) {
+    init_diagnosis = std::string("the last monocular initialisation attempt (frame ") +
+                     std::to_string(frame->index()) + ", " + std::to_string(frame->size()) +
+                     " keypoints, " + std::to_string(result.num_matches) + " matches) ended " +
+                     tracking::MonoInitStatusName(result.status) + ": " + result.detail +
+                     ". The camera must translate, not only rotate, over a textured scene; "
+                     "with few keypoints raise ORBextractor.nFeatures";
+    return;
+  }
+  init_diagnosis.clear();
+  AdoptNewMap({result.initial, result.current});
   HandOver(result.initial);
   HandOver(result.current);
   StartTracking(result.current, frame);
@@ -126,9 +161,38 @@ void Tracker::Impl::Initialize(Frame* frame) {
     if (it->frame_index != result.initial->frame_index()) continue;
     it->reference = result.initial;
     it->cam_from_reference = Rigid3d();
+    it->reference_scale = result.initial->map_scale();
     it->state = TrackingState::kOk;
     break;
   }
+}
+
+// The first keyframes of a map made after the last one was given up form a new map.
+void Tracker::Impl::AdoptNewMap(const std::vector<std::shared_ptr<KeyFrame>>& keyframes) {
+  if (!awaiting_new_map) return;
+  awaiting_new_map = false;
+  const int id = map->StartNewMap();
+  for (const std::shared_ptr<KeyFrame>& keyframe : keyframes) keyframe->SetMapId(id);
+  LOG(INFO) << "New map " << id << " (multi-map store: " << map->num_maps_created()
+            << " maps made)";
+}
+
+// Lost for good: every frame tries all maps; if none relocalizes it, it may initialise a new map.
+void Tracker::Impl::TrackRecovering(Frame* frame) {
+  if (Relocalize(frame, /*only_map_id=*/-1)) {
+    awaiting_new_map = false;
+    mono.Clear();
+    FinishTrackingStep(/*was_ok=*/false, /*ok=*/true, /*relocalized_now=*/true, {}, frame);
+    if (state == TrackingState::kOk) {
+      LOG(INFO) << "frame " << frame->index() << ": map " << map->active_map_id()
+                << " reactivated by relocalization";
+    } else {
+      state = TrackingState::kNotInitialized;  // the local map did not confirm it
+      awaiting_new_map = true;
+    }
+    return;
+  }
+  Initialize(frame);
 }
 
 void Tracker::Impl::HandOver(const std::shared_ptr<KeyFrame>& keyframe) {
@@ -177,17 +241,21 @@ void Tracker::Impl::PrepareLastFrame(bool visual_odometry_points) {
   }
 }
 
-bool Tracker::Impl::Relocalize(Frame* frame) {
+bool Tracker::Impl::Relocalize(Frame* frame, int only_map_id) {
   if (database == nullptr) return false;
   const RelocalizationResult result =
       dfslam::Relocalize(options.relocalization, options.thresholds, options.pose, *vocabulary,
-                         *database, *map, frame);
+                         *database, *map, frame, only_map_id);
   VLOG(1) << "frame " << frame->index() << ": relocalization " << (result.ok ? "ok" : "failed")
           << " (" << result.candidates << " candidates, " << result.candidates_matched
           << " matched, " << result.candidates_ransac << " with a RANSAC pose, " << result.inliers
           << " inliers)";
   if (!result.ok) return false;
   last_relocalization_index = frame->index();
+  if (only_map_id < 0) {
+    map->SetActiveMap(result.keyframe->map_id());
+    reference = result.keyframe;
+  }
   return true;
 }
 
@@ -227,7 +295,7 @@ bool Tracker::Impl::TrackLocalizationOnly(Frame* frame,
     for (int i = 0; i < frame->size(); ++i) motion_outliers.push_back(frame->IsOutlier(i));
     if (frame->HasPose()) motion_pose = frame->cam_from_world();
   }
-  if (Relocalize(frame)) {
+  if (Relocalize(frame, map->active_map_id())) {
     visual_odometry = false;
     *relocalized_now = true;
     return true;
@@ -278,13 +346,21 @@ void Tracker::Impl::TrackWithMap(Frame* frame) {
   bool relocalized_now = false;
   std::vector<std::shared_ptr<MapPoint>> discarded;
   if (!was_ok) {
-    ok = relocalized_now = Relocalize(frame);  // lost: relocalization only
+    // Lost: relocalization only, in the active map (localization mode: in any map).
+    ok = relocalized_now = Relocalize(frame, localization_mode ? -1 : map->active_map_id());
     if (relocalized_now) visual_odometry = false;
   } else if (localization_mode) {
     ok = TrackLocalizationOnly(frame, &discarded, &relocalized_now);
   } else {
     ok = TrackFirstStep(frame, &discarded);
   }
+  FinishTrackingStep(was_ok, ok, relocalized_now, discarded, frame);
+}
+
+// Local-map tracking after the first step, the state, the loss rules, velocity and keyframes.
+void Tracker::Impl::FinishTrackingStep(bool was_ok, bool ok, bool relocalized_now,
+                                       const std::vector<std::shared_ptr<MapPoint>>& discarded,
+                                       Frame* frame) {
   frame->SetReferenceKeyFrame(reference);
   int inliers = 0;
   // In localization mode with mostly visual-odometry points there is no local map to track.
@@ -295,13 +371,10 @@ void Tracker::Impl::TrackWithMap(Frame* frame) {
   DropTemporaries(frame);
   if (!ok) {
     velocity.reset();
-    if (options.sensor == SensorType::kMonocular &&
-        static_cast<int>(map->NumKeyFrames()) <= options.reset_max_keyframes) {
-      LOG(WARNING) << "Tracking lost with " << map->NumKeyFrames() << " keyframes: reset";
-      reset_requested = true;
-    }
+    HandleLost(*frame);
     return;
   }
+  lost_since.reset();
   if (relocalized_now) {
     relocalized = true;
     ++num_relocalizations;
@@ -318,6 +391,36 @@ void Tracker::Impl::TrackWithMap(Frame* frame) {
   for (int i = 0; i < frame->size(); ++i) {
     if (frame->map_point(i) != nullptr && frame->IsOutlier(i)) frame->ClearMapPoint(i);
   }
+}
+
+void Tracker::Impl::HandleLost(const Frame& frame) {
+  if (localization_mode) return;  // the loaded map is all there is: relocalize
+  if (!lost_since) lost_since = frame.timestamp();
+  const int active_keyframes = static_cast<int>(map->NumKeyFramesOfMap(map->active_map_id()));
+  const bool small_mono =
+      options.sensor == SensorType::kMonocular && active_keyframes <= options.reset_max_keyframes;
+  if (!options.multi_map) {
+    if (small_mono) {
+      LOG(WARNING) << "Tracking lost with " << active_keyframes << " keyframes: reset";
+      reset_requested = true;
+    }
+    return;
+  }
+  if (small_mono || frame.timestamp() - *lost_since > options.lost_seconds_before_new_map) {
+    GiveUpMap(frame);
+  }
+}
+
+void Tracker::Impl::GiveUpMap(const Frame& frame) {
+  LOG(WARNING) << "frame " << frame.index() << ": lost for "
+               << frame.timestamp() - lost_since.value_or(frame.timestamp()) << " s; map "
+               << map->active_map_id() << " (" << map->NumKeyFramesOfMap(map->active_map_id())
+               << " keyframes) is kept inactive, a new map will be initialised";
+  state = TrackingState::kNotInitialized;
+  awaiting_new_map = true;
+  lost_since.reset();
+  last_relocalization_index.reset();
+  mono.Clear();
 }
 
 void Tracker::Impl::DropTemporaries(Frame* frame) {
@@ -377,6 +480,7 @@ void Tracker::Impl::Record(const Frame& frame) {
   if (state == TrackingState::kOk && frame.HasPose() && reference != nullptr) {
     record.reference = reference;
     record.cam_from_reference = frame.cam_from_world() * reference->world_from_cam();
+    record.reference_scale = reference->map_scale();
   }
   records.push_back(std::move(record));
 }
@@ -399,6 +503,9 @@ void Tracker::Reset() {
   s.num_relocalizations = 0;
   s.records.clear();
   s.mono.Clear();
+  s.lost_since.reset();
+  s.awaiting_new_map = false;
+  s.init_diagnosis.clear();
   s.temporaries = tracking::VisualOdometryPoints();
   s.scratch_map.Clear();
 }
@@ -413,6 +520,8 @@ bool Tracker::localization_mode() const { return impl_->localization_mode; }
 bool Tracker::visual_odometry() const { return impl_->visual_odometry; }
 
 bool Tracker::relocalized() const { return impl_->relocalized; }
+
+std::string Tracker::InitializationDiagnosis() const { return impl_->init_diagnosis; }
 
 int Tracker::num_relocalizations() const { return impl_->num_relocalizations.load(); }
 

@@ -99,7 +99,14 @@ bool TrackerOptions::Check(std::string* why) const {
   if (min_mono_init_keypoints < 0) return Fail(why, "min_mono_init_keypoints", "must be >= 0");
   if (min_mono_init_matches < 8) return Fail(why, "min_mono_init_matches", "must be >= 8");
   if (min_mono_init_points < 1) return Fail(why, "min_mono_init_points", "must be >= 1");
+  if (mono_init_confirmations < 1) return Fail(why, "mono_init_confirmations", "must be >= 1");
+  if (!(mono_init_max_direction_change_deg >= 0.0 && mono_init_max_direction_change_deg <= 180.0)) {
+    return Fail(why, "mono_init_max_direction_change_deg", "must be in [0, 180]");
+  }
   if (reset_max_keyframes < 0) return Fail(why, "reset_max_keyframes", "must be >= 0");
+  if (!(lost_seconds_before_new_map >= 0.0) || !std::isfinite(lost_seconds_before_new_map)) {
+    return Fail(why, "lost_seconds_before_new_map", "must be a finite value >= 0");
+  }
   return CheckNested(thresholds, "thresholds:", why) && CheckNested(two_view, "two_view:", why) &&
          CheckNested(relocalization, "relocalization:", why) &&
          CheckNested(pose, "pose:", why) && CheckNested(init_search, "init_search:", why) &&

@@ -4,7 +4,10 @@
 #include <sys/stat.h>
 #include <sys/types.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -14,7 +17,10 @@
 #include <opencv2/core.hpp>
 
 #include "example_common.h"
+#include "dfslam/io/map_id_io.h"
+#include "dfslam/io/trajectory_io.h"
 #include "dfslam/util/error.h"
+#include "system/system_test_support.h"
 #include "testing/test_support.h"
 
 namespace dfslam::examples {
@@ -212,6 +218,135 @@ TEST(ExampleArgsTest, ProgressMustFitAnInt) {
       EXPECT_THAT(e.what(), HasSubstr(std::string("'") + bad + "'"));
     }
   }
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream out;
+  out << in.rdbuf();
+  return out.str();
+}
+
+const ExampleInfo kRgbdInfo = {
+    "rgbd_test", SensorType::kRgbd, "VOCAB SETTINGS SEQUENCE ASSOCIATIONS", "", "", {4},
+    TrajectoryFormat::kTum, "CameraTrajectory.txt"};
+
+// Rendered RGB-D frames of tum_handheld (the System tests' cached sequence); the frames listed in
+// `bad` fail to read as a corrupt image file does.
+class RenderedRgbdReader final : public DatasetReader {
+ public:
+  RenderedRgbdReader(int count, std::vector<size_t> bad) : count_(count), bad_(std::move(bad)) {}
+  SensorType sensor() const override { return SensorType::kRgbd; }
+  size_t size() const override { return static_cast<size_t>(count_); }
+  double timestamp(size_t i) const override { return Frames()[i].timestamp; }
+  DatasetFrame Read(size_t i) const override {
+    DatasetFrame frame;
+    frame.index = i;
+    frame.timestamp = timestamp(i);
+    frame.image_path = "/fake/rgb/" + std::to_string(i) + ".png";
+    frame.second_path = "/fake/depth/" + std::to_string(i) + ".png";
+    if (std::find(bad_.begin(), bad_.end(), i) != bad_.end()) {
+      throw DatasetError(DescribeProblem(frame.image_path, "", "cannot read or decode image"));
+    }
+    frame.image = Frames()[i].image;
+    frame.second = Frames()[i].depth_tum;
+    return frame;
+  }
+
+ private:
+  const std::vector<synth::SyntheticFrame>& Frames() const {
+    return system_testing::HandheldSequence(count_).frames;
+  }
+  int count_;
+  std::vector<size_t> bad_;
+};
+
+ExampleArgs ParseRgbd(const std::vector<std::string>& words) {
+  std::vector<std::string> storage = {"rgbd_test"};
+  storage.insert(storage.end(), words.begin(), words.end());
+  std::vector<char*> argv;
+  for (std::string& w : storage) argv.push_back(w.data());
+  return ParseExampleArgs(kRgbdInfo, static_cast<int>(argv.size()), argv.data()).value();
+}
+
+std::vector<std::string> RgbdWords(const testing::TempDir& dir) {
+  system_testing::WriteTumSettings(dir.File("settings.yaml"));
+  return {Vocabulary(), dir.File("settings.yaml"), dir.path(), dir.File("assoc.txt"),
+          "--deterministic", "--no-loop-closing", "--progress", "0",
+          "--output", dir.File("o.txt"), "--summary", dir.File("s.json"),
+          "--map-ids", dir.File("ids.txt")};
+}
+
+TEST(ExampleBadFrameTest, CorruptFrameIsSkippedAndCounted) {
+  testing::TempDir dir;
+  const RenderedRgbdReader reader(12, {5});
+  const RunSummary s = RunExample(kRgbdInfo, ParseRgbd(RgbdWords(dir)), reader);
+  EXPECT_EQ(s.frames, 11);
+  EXPECT_EQ(s.frames_skipped, 1);
+  EXPECT_FALSE(s.partial);
+  EXPECT_EQ(s.init_frame, 0);
+  EXPECT_EQ(s.frames_tracked, 11);
+  EXPECT_EQ(s.trajectory_poses, 11);
+  EXPECT_EQ(s.maps, 1);
+  ASSERT_EQ(s.frames_per_map.size(), 1u);
+  EXPECT_EQ(s.frames_per_map[0], std::make_pair(0, 11));
+  const Trajectory trajectory = ReadTrajectory(dir.File("o.txt"), TrajectoryFormat::kTum);
+  ASSERT_EQ(trajectory.size(), 11u);
+  const std::string json = ReadText(dir.File("s.json"));
+  EXPECT_THAT(json, HasSubstr("\"frames_skipped\": 1"));
+  EXPECT_THAT(json, HasSubstr("\"partial\": false"));
+  EXPECT_THAT(json, HasSubstr("\"frames_per_map\": {\"0\": 11}"));
+  // One map id per pose, read back against the trajectory (timestamps checked).
+  const std::vector<int> ids = ReadMapIds(dir.File("ids.txt"), trajectory, TrajectoryFormat::kTum);
+  EXPECT_EQ(ids, std::vector<int>(11, 0));
+}
+
+TEST(ExampleBadFrameTest, StopWritesThePartialOutputsAndSaysSo) {
+  testing::TempDir dir;
+  std::vector<std::string> words = RgbdWords(dir);
+  words.insert(words.end(), {"--on-bad-frame", "stop"});
+  const RenderedRgbdReader reader(12, {7});
+  try {
+    RunExample(kRgbdInfo, ParseRgbd(words), reader);
+    FAIL() << "no error";
+  } catch (const DatasetError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("/fake/rgb/7.png"));
+    EXPECT_THAT(e.what(), HasSubstr("partial run"));
+    EXPECT_THAT(e.what(), HasSubstr("after 7 frames"));
+  }
+  EXPECT_EQ(ReadTrajectory(dir.File("o.txt"), TrajectoryFormat::kTum).size(), 7u);
+  const std::string json = ReadText(dir.File("s.json"));
+  EXPECT_THAT(json, HasSubstr("\"partial\": true"));
+  EXPECT_THAT(json, HasSubstr("/fake/rgb/7.png"));
+}
+
+TEST(ExampleBadFrameTest, FailureOnTheFirstFrameWritesNothing) {
+  testing::TempDir dir;
+  const RenderedRgbdReader reader(3, {0});
+  std::vector<std::string> words = RgbdWords(dir);
+  words.insert(words.end(), {"--on-bad-frame", "stop"});
+  EXPECT_THROW(RunExample(kRgbdInfo, ParseRgbd(words), reader), DatasetError);
+  struct stat st {};
+  EXPECT_NE(::stat(dir.File("o.txt").c_str(), &st), 0);
+}
+
+TEST(ExampleBadFrameTest, OnBadFrameValuesAreChecked) {
+  EXPECT_FALSE(Parse({"a", "b", "c"}).stop_on_bad_frame);
+  EXPECT_TRUE(Parse({"a", "b", "c", "--on-bad-frame=stop"}).stop_on_bad_frame);
+  EXPECT_FALSE(Parse({"a", "b", "c", "--on-bad-frame", "skip"}).stop_on_bad_frame);
+  EXPECT_THROW(Parse({"a", "b", "c", "--on-bad-frame", "ignore"}), InvalidArgument);
+  EXPECT_THROW(Parse({"a", "b", "c", "--map-ids", ""}), InvalidArgument);
+}
+
+TEST(ExampleNoMapTest, ARunWithoutAMapSaysWhy) {
+  testing::TempDir dir;
+  const ExampleArgs args = Parse({Vocabulary(), Settings(), dir.path(), "--output",
+                                  dir.File("o.txt"), "--progress", "0", "--deterministic"});
+  const FakeReader reader(3, cv::Size(640, 480));  // black frames: no keypoints
+  const RunSummary s = RunExample(kMonoInfo, args, reader);
+  EXPECT_EQ(s.init_frame, -1);
+  EXPECT_THAT(s.no_map_reason, HasSubstr("keypoints"));
+  EXPECT_THAT(s.no_map_reason, HasSubstr("ORBextractor.nFeatures"));
 }
 
 }  // namespace

@@ -396,6 +396,55 @@ TEST(MapIoTFeatTest, FloatDescriptorsRoundTrip) {
   }
 }
 
+// Version 2's multi-map section (issue 15): map ids and the active map round-trip; a version 1
+// file (no section) loads as one map with id 0; bad ids are refused.
+TEST_F(MapIoTest, MultiMapStoreRoundTripsAndVersionOneStillLoads) {
+  const std::string path = dir_.File("map.dfmap");
+  SaveMapFile(*map_, ContextFor(vocabulary_), path);
+  Map two;
+  LoadMapFile(path, ContextFor(vocabulary_), &two, nullptr);
+  const auto keyframes = two.KeyFrames();
+  ASSERT_GE(keyframes.size(), 3u);
+  for (const auto& kf : keyframes) EXPECT_EQ(kf->map_id(), 0);
+  EXPECT_EQ(two.num_maps_created(), 1);
+  keyframes.back()->SetMapId(1);
+  two.RestoreMaps(/*active_map_id=*/1, /*maps_created=*/2);
+  const std::string bytes = SerializeMap(two, ContextFor(vocabulary_));
+  WriteBytes(dir_.File("two.dfmap"), bytes);
+  Map loaded;
+  LoadMapFile(dir_.File("two.dfmap"), ContextFor(vocabulary_), &loaded, nullptr);
+  EXPECT_EQ(loaded.active_map_id(), 1);
+  EXPECT_EQ(loaded.num_maps_created(), 2);
+  EXPECT_EQ(loaded.GetKeyFrame(keyframes.back()->id())->map_id(), 1);
+  EXPECT_EQ(loaded.GetKeyFrame(keyframes.front()->id())->map_id(), 0);
+  EXPECT_EQ(loaded.NumKeyFramesOfMap(0), keyframes.size() - 1);
+
+  // Version 1: the same bytes without the section (8 bytes + 4 per keyframe before the checksum).
+  const size_t section = 8 + 4 * keyframes.size();
+  std::string v1 = bytes.substr(0, bytes.size() - 8 - section);
+  const uint32_t one = 1;
+  std::memcpy(&v1[8], &one, 4);
+  WriteBytes(dir_.File("v1.dfmap"), Reseal(v1));
+  Map old;
+  LoadMapFile(dir_.File("v1.dfmap"), ContextFor(vocabulary_), &old, nullptr);
+  EXPECT_EQ(old.NumKeyFrames(), keyframes.size());
+  EXPECT_EQ(old.num_maps_created(), 1);
+  EXPECT_EQ(old.GetKeyFrame(keyframes.back()->id())->map_id(), 0);
+
+  // A map id outside the maps created, and an active map that is not one, are refused.
+  std::string bad_id = bytes.substr(0, bytes.size() - 8);
+  const int32_t seven = 7;
+  std::memcpy(&bad_id[bad_id.size() - 4], &seven, 4);
+  ExpectFileError(Reseal(bad_id), "keyframe map id 7");
+  std::string bad_active = bytes.substr(0, bytes.size() - 8);
+  std::memcpy(&bad_active[bad_active.size() - 4 * keyframes.size() - 8], &seven, 4);
+  ExpectFileError(Reseal(bad_active), "active map 7");
+  std::string bad_version = bytes.substr(0, bytes.size() - 8);
+  const uint32_t three = 3;
+  std::memcpy(&bad_version[8], &three, 4);
+  ExpectFileError(Reseal(bad_version), "version 3");
+}
+
 TEST_F(MapIoTest, TruncatedFilesAreFileErrors) {
   const std::string bytes = SerializeMap(*map_, ContextFor(vocabulary_));
   // Plain truncation (size field and checksum then disagree), at many offsets.

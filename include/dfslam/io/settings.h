@@ -86,6 +86,10 @@ struct Settings {
   MatcherThresholds matcher_orb = DefaultMatcherThresholds(DescriptorType::kOrb);
   MatcherThresholds matcher_tfeat = DefaultMatcherThresholds(DescriptorType::kTFeat);
   bool deterministic = false;  // System.deterministic: run the worker threads inline
+  // Tracking.multiMap: lost for good, start a new map (kept apart until merged) instead of
+  // relocalizing forever; Tracking.lostSecondsBeforeNewMap: how long relocalization is tried.
+  bool multi_map = true;
+  double lost_seconds_before_new_map = 1.0;
 
   std::optional<StereoRectification> rectification;  // LEFT.* / RIGHT.* when present
 

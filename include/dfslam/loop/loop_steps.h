@@ -138,6 +138,20 @@ struct LoopCorrectionSummary {
   PoseGraphResult pose_graph;
 };
 
+// ---- Map merging (multi-map store) ------------------------------------------------------------
+
+// When the loop keyframe of a verified match belongs to another map of the multi-map store
+// (Map::active_map_id), moves the current keyframe's whole map into the loop keyframe's map: the
+// Sim3 world_loop_from_world_current = corrected^-1 * current pose (scale free for monocular,
+// 1 otherwise) is applied to every keyframe pose (rescaled to an SE3) and point of the current
+// map, and its keyframes take the loop keyframe's map id (Map::RelabelMap). The loop correction
+// that follows (CorrectLoop) then finds the current keyframe already at its corrected pose, fuses
+// the duplicated points, links the two maps in the covisibility and essential graphs and
+// optimises the merged graph, as ORB-SLAM3 merges maps with its loop-closing machinery. Returns
+// the number of keyframes moved (0: both in one map, nothing done). Local mapping must be
+// stopped; takes Map::update_mutex().
+int MergeMapOfLoop(const std::shared_ptr<KeyFrame>& current, const LoopMatch& match, Map* map);
+
 // ORB-SLAM2 CorrectLoop without the thread handshake: local mapping must be stopped.
 LoopCorrectionSummary CorrectLoop(const std::shared_ptr<KeyFrame>& current, const LoopMatch& match,
                                   const LoopClosingOptions& options, Map* map);

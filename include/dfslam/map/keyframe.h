@@ -23,6 +23,7 @@
 #define DFSLAM_MAP_KEYFRAME_H_
 
 #include <Eigen/Core>
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -80,6 +81,15 @@ class KeyFrame : public std::enable_shared_from_this<KeyFrame> {
   const FrameFeatures& features() const { return *features_; }
   const Camera& camera() const { return features_->camera(); }
   int size() const { return features_->size(); }
+
+  // The map (of the Map's multi-map store) this keyframe belongs to: set by Map::NewKeyFrame to
+  // the active map, changed when its map is merged into another (Map::RelabelMap). Any thread.
+  int map_id() const { return map_id_.load(); }
+  void SetMapId(int map_id) { map_id_.store(map_id); }
+  // Product of the scales of the map merges that moved this keyframe (1 until then): poses
+  // stored relative to it before a merge (the tracker's frame records) are rescaled with it.
+  double map_scale() const { return map_scale_.load(); }
+  void SetMapScale(double scale) { map_scale_.store(scale); }
 
   // Pose.
   void SetPose(const Rigid3d& cam_from_world);
@@ -185,6 +195,8 @@ class KeyFrame : public std::enable_shared_from_this<KeyFrame> {
   const double timestamp_;
   const SensorType sensor_;
   const std::shared_ptr<const FrameFeatures> features_;
+  std::atomic<int> map_id_{0};
+  std::atomic<double> map_scale_{1.0};
 
   mutable std::mutex mutex_pose_;
   Rigid3d cam_from_world_;

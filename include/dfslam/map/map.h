@@ -73,7 +73,26 @@ class Map : public CovisibilityProvider {
   void InformBigChange() { big_changes_.fetch_add(1); }
   int BigChangeIndex() const { return big_changes_.load(); }
 
-  // Drops every keyframe, point, origin and reference point; id counters keep counting.
+  // Multi-map store (ORB-SLAM3's atlas, inside one Map): every keyframe carries the id of the map
+  // it belongs to (KeyFrame::map_id). New keyframes join the active map. StartNewMap() makes a
+  // new, empty active map (the keyframes of the others stay, inactive: tracking, relocalization
+  // and local mapping work on the active map; place recognition may merge an inactive one back)
+  // and returns its id; ids count from 0 and are never reused until Clear().
+  int active_map_id() const { return active_map_id_.load(); }
+  int StartNewMap();
+  void SetActiveMap(int map_id);  // map_id must have been issued
+  int num_maps_created() const { return next_map_id_.load(); }
+  // Merges map `from` into map `into`: every keyframe of `from` gets map id `into` (the caller
+  // has moved their poses and points into `into`'s frame), `from`'s origin stops being an origin
+  // (KeyFrameOrigins), and `into` becomes active if `from` was. Counted by num_merges().
+  void RelabelMap(int from, int into);
+  int num_merges() const { return merges_.load(); }
+  // Live keyframes of one map, ordered by id.
+  std::vector<std::shared_ptr<KeyFrame>> KeyFramesOfMap(int map_id) const;
+  size_t NumKeyFramesOfMap(int map_id) const;
+
+  // Drops every keyframe, point, origin and reference point and the multi-map store (back to
+  // map 0); id counters keep counting.
   void Clear();
 
   std::mutex& update_mutex() const { return update_mutex_; }
@@ -90,6 +109,8 @@ class Map : public CovisibilityProvider {
                                             const std::shared_ptr<KeyFrame>& reference);
   // Raises (never lowers) the id counters to the saved ones.
   void RestoreNextIds(KeyFrameId next_keyframe_id, MapPointId next_point_id);
+  // The multi-map store of a loaded map (active map id, maps made so far).
+  void RestoreMaps(int active_map_id, int maps_created);
 
   // CovisibilityProvider (for the KeyFrameDatabase).
   std::vector<KeyFrameId> BestCovisibles(KeyFrameId id, int n) const override;
@@ -106,6 +127,9 @@ class Map : public CovisibilityProvider {
   std::vector<std::shared_ptr<MapPoint>> reference_points_;
   std::vector<std::shared_ptr<KeyFrame>> origins_;
   std::atomic<int> big_changes_{0};
+  std::atomic<int> active_map_id_{0};
+  std::atomic<int> next_map_id_{1};
+  std::atomic<int> merges_{0};
 };
 
 }  // namespace dfslam

@@ -40,7 +40,9 @@ namespace dfslam {
 
 // File identification: magic "DFSLAMAP" and the format version this code writes and reads.
 constexpr char kMapFileMagic[9] = "DFSLAMAP";
-constexpr uint32_t kMapFileVersion = 1;
+constexpr uint32_t kMapFileVersion = 2;
+// Oldest version read: 1 (no multi-map section: one map, id 0).
+constexpr uint32_t kOldestMapFileVersion = 1;
 
 // What a map file must agree with: the run that saves it / the run that loads it.
 struct MapFileContext {

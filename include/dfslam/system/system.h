@@ -79,6 +79,11 @@ struct SystemStats {
   int loops_closed = 0;
   int global_ba_completed = 0;
   int global_ba_aborted = 0;
+  // Multi-map store (docs/system.md): maps made (the first included), merges carried out, and
+  // the map the tracker works in at the end.
+  int maps_created = 0;
+  int map_merges = 0;
+  int active_map = 0;
 };
 
 class System {
@@ -118,6 +123,12 @@ class System {
   // keyframe, so later map corrections apply; culled keyframes are chained through their
   // parents), as world_from_cam. Monocular trajectories have the map's arbitrary scale.
   Trajectory FrameTrajectory() const;
+  // The map id of every pose of FrameTrajectory(), in its order (poses of one map share a
+  // frame; monocular maps also their own scale until merged).
+  std::vector<int> FrameTrajectoryMapIds() const;
+  // Why there is no map yet (the last initialisation attempt and what it lacked, with the
+  // setting to change); "" once a map was made.
+  std::string InitializationDiagnosis() const;
   // Keyframe poses only (ORB-SLAM2 SaveKeyFrameTrajectoryTUM).
   Trajectory KeyFrameTrajectory() const;
   // Writes FrameTrajectory() atomically in `format`. Throws FileError (also when `path` exists

@@ -79,12 +79,13 @@ struct RelocalizationResult {
 // Relocalizes `frame` (BoW computed on it if needed) against the keyframes of `map` indexed in
 // `database`. On success the frame has the new cam_from_world and associations to the inlier map
 // points only (no outlier flags set); on failure every association is cleared and the pose is
-// unspecified. Deterministic for a given options.seed, frame index and map.
+// unspecified. Deterministic for a given options.seed, frame index and map. only_map_id >= 0
+// keeps only candidates of that map of the multi-map store (Map::active_map_id); -1: every map.
 RelocalizationResult Relocalize(const RelocalizationOptions& options,
                                 const SearchThresholds& thresholds,
                                 const PoseOptimizationOptions& pose_options,
                                 const Vocabulary& vocabulary, const KeyFrameDatabase& database,
-                                const Map& map, Frame* frame);
+                                const Map& map, Frame* frame, int only_map_id = -1);
 
 }  // namespace dfslam
 

@@ -16,9 +16,13 @@
 //     far points for stereo / RGB-D, local-mapping idle / busy, frame counters); stereo / RGB-D
 //     keyframes also create map points from the closest depth measurements.
 // When tracking is lost the map is kept and every following frame is relocalized against the
-// whole map (dfslam/tracking/relocalization.h) until one succeeds; local-map tracking then needs
+// active map (dfslam/tracking/relocalization.h); local-map tracking then needs
 // min_inliers_after_relocalization inliers for fps frames and searches with a wider window for
-// two frames (ORB-SLAM2). A monocular map with few keyframes asks for a reset instead
+// two frames (ORB-SLAM2). With multi_map (default) a tracker lost for longer than
+// lost_seconds_before_new_map (a small monocular map: at once) starts a new map in the Map's
+// multi-map store and initialises it, relocalizing meanwhile against every map (a success
+// reactivates that map); the loop closer merges maps when it recognises a place of another map.
+// Without multi_map a monocular map with few keyframes asks for a reset instead
 // (reset_requested()), which the System carries out.
 //
 // Localization-only mode (SetLocalizationMode, ORB-SLAM2 mbOnlyTracking): no keyframes and no
@@ -163,13 +167,29 @@ struct TrackerOptions {
   InitializationSearchOptions init_search = AllLevelsInitializationSearch();
   // Monocular: after the two-view BA the map needs at least this many points (ORB-SLAM2: 100).
   int min_mono_init_points = 100;
+  // Monocular: the map is made only after the same reference frame reconstructs on this many
+  // consecutive frames (1 = ORB-SLAM2), with unit translations at most
+  // mono_init_max_direction_change_deg apart from one frame to the next; the later pair (more
+  // parallax) makes the map. On real hand-held footage single pairs pass every two-view check
+  // with a wrong motion (docs/tracking.md, "Monocular initialisation on real footage").
+  int mono_init_confirmations = 2;
+  double mono_init_max_direction_change_deg = 30.0;
   BundleAdjustmentOptions init_ba = TwoViewBundleAdjustmentOptions();  // monocular two-view BA
   // Inliers needed after local-map tracking within fps frames of a relocalization (ORB-SLAM2:
   // 50).
   int min_inliers_after_relocalization = 50;
   RelocalizationOptions relocalization;  // issue 7; defaults are ORB-SLAM2's
-  // Monocular: lost with at most this many keyframes in the map requests a reset (ORB-SLAM2: 5).
+  // Monocular: lost with at most this many keyframes in the active map: that map is given up at
+  // once (multi_map: a new map starts; else a reset is requested, ORB-SLAM2: 5).
   int reset_max_keyframes = 5;
+  // Multi-map store (ORB-SLAM3's atlas; Map::StartNewMap): a tracker lost for more than
+  // lost_seconds_before_new_map (frame timestamps) without relocalizing in its map gives that map
+  // up (it stays, inactive) and initialises a new one (monocular: two-view; stereo / RGB-D: the
+  // next frame with depth). Until the new map exists every frame is also relocalized against
+  // all maps, so that coming back to a mapped place reactivates that map. false: ORB-SLAM2
+  // (relocalize forever; a small monocular map is reset, the trajectory with it).
+  bool multi_map = true;
+  double lost_seconds_before_new_map = 1.0;
   TrackingStepOptions steps;
   KeyFramePolicyOptions keyframes;
   bool Check(std::string* why) const;
@@ -181,6 +201,7 @@ struct FrameRecord {
   double timestamp = 0.0;
   std::shared_ptr<KeyFrame> reference;  // null when the frame was not tracked
   Rigid3d cam_from_reference;           // frame pose relative to its reference keyframe
+  double reference_scale = 1.0;         // reference->map_scale() when recorded (map merges)
   TrackingState state = TrackingState::kNotInitialized;
 };
 
@@ -215,6 +236,9 @@ class Tracker {
   bool visual_odometry() const;
   // True when the last Track call relocalized the frame and ended in kOk.
   bool relocalized() const;
+  // Why the tracker has no map yet (kNotInitialized): the last initialisation attempt's result
+  // with its numbers and the setting that decides it; "" once a map exists.
+  std::string InitializationDiagnosis() const;
   // Successful relocalizations since construction or Reset.
   int num_relocalizations() const;
   // Map persistence (System::LoadMap): after a saved map was loaded into the (empty) map,
