@@ -240,6 +240,7 @@ std::string SummaryJson(const ExampleInfo& info, const ExampleArgs& args, const 
     << "  \"program\": \"" << info.program << "\",\n"
     << "  \"sensor\": \"" << SensorTypeName(info.sensor) << "\",\n"
     << "  \"descriptor\": \"" << DescriptorTypeName(slam.descriptor_type()) << "\",\n"
+    << "  \"descriptor_executor\": " << JsonString(s.descriptor) << ",\n"
     << "  \"deterministic\": " << (deterministic ? "true" : "false") << ",\n"
     << "  \"frames\": " << s.frames << ",\n  \"frames_tracked\": " << s.frames_tracked << ",\n"
     << "  \"frames_lost\": " << s.frames_lost << ",\n"
@@ -275,6 +276,7 @@ void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFo
       "median %.2f)\n",
       s.tracking_ms_median, s.tracking_ms_mean, s.tracking_ms_max, s.extraction_ms_median);
   std::printf("  frame loop %.1f s (image reading included)\n", s.total_seconds);
+  std::printf("  descriptor: %s\n", s.descriptor.c_str());
   std::printf("  trajectory: %d poses, %s format, written to %s\n", s.trajectory_poses,
               TrajectoryFormatName(format), args.output.c_str());
   if (format == TrajectoryFormat::kKitti && s.trajectory_poses < s.frames) {
@@ -424,7 +426,7 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
   const bool deterministic = args.deterministic || slam.settings().deterministic;
   std::printf("%s: %zu frames (of %zu), %s, descriptor %s, vocabulary %s, deterministic %s%s\n",
               info.program, n, reader.size(), SensorTypeName(info.sensor),
-              DescriptorTypeName(slam.descriptor_type()), args.vocabulary.c_str(),
+              slam.descriptor_description().c_str(), args.vocabulary.c_str(),
               YesNo(deterministic), args.localization ? ", localization only" : "");
   std::fflush(stdout);
 
@@ -462,6 +464,7 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
   s.extraction_ms_median = st.extraction_ms.median;
   s.extraction_ms_mean = st.extraction_ms.mean;
   s.trajectory_poses = static_cast<int>(slam.FrameTrajectory().size());
+  s.descriptor = slam.descriptor_description();
 
   // The default name was checked before the run; named files may be replaced.
   slam.SaveTrajectory(args.output, format, /*overwrite=*/true);

@@ -91,6 +91,7 @@ struct RunSummary {
   double tracking_ms_median = 0.0, tracking_ms_mean = 0.0, tracking_ms_max = 0.0;
   double extraction_ms_median = 0.0, extraction_ms_mean = 0.0;  // feature extraction part
   double total_seconds = 0.0;  // whole frame loop, image reading included
+  std::string descriptor;      // System::descriptor_description() (executor, precision)
 };
 
 // Runs the System of `args` over the frames of `reader` (up to --max-frames), prints progress

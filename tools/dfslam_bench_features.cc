@@ -51,6 +51,9 @@ Usage: dfslam_bench_features [options]
   --model PATH         TFeat ONNX model (default models/tfeat.onnx); the TFeat columns are
                        skipped when the file does not exist
   --tfeat-threads LIST TFeat executor threads (default 1,2)
+  --precisions LIST    native TFeat precisions, comma separated: fp32, bf16, int8 (default all
+                       three); one this CPU cannot run (or that fails its load-time check) is
+                       left out with a note on stderr
   --match-size N       query and train descriptors for the matching table (default 1000)
   --match-threads LIST matcher threads (default 1,2)
   --skip LIST          parts to skip: detection, tfeat, matching (comma separated)
@@ -62,7 +65,8 @@ Usage: dfslam_bench_features [options]
 
 Columns: "detect" = pyramid + detection (FAST grid, quadtree, orientation); "orb" = ORB
 descriptors for those keypoints; "tfeat <executor> <t>t" = TFeat descriptors (patch cutting +
-network) with t threads; "kNN-2" = two nearest neighbours of every query (one pass), "filtered"
+network) with t threads (executor: dnn = OpenCV DNN; native = our kernels in fp32; bf16, int8 =
+our kernels in that precision); "kNN-2" = two nearest neighbours of every query (one pass), "filtered"
 = kNN-2 + ratio 0.8 + mutual check (MatchDescriptors).
 )";
 
@@ -74,6 +78,7 @@ struct Args {
   std::string images = "/usr/share/doc/opencv-doc/examples/data";
   std::string model = "models/tfeat.onnx";
   std::vector<int> tfeat_threads = {1, 2};
+  std::vector<std::string> precisions = {"fp32", "bf16", "int8"};
   int match_size = 1000;
   std::vector<int> match_threads = {1, 2};
   bool detection = true, tfeat = true, matching = true;
@@ -153,6 +158,13 @@ Args ParseArgs(int argc, char** argv) {
       args.model = value;
     } else if (flag == "--tfeat-threads") {
       args.tfeat_threads = ParseIntList(flag, value, 1);
+    } else if (flag == "--precisions") {
+      args.precisions = SplitList(flag, value, "precisions");
+      for (const std::string& p : args.precisions) {
+        if (p != "fp32" && p != "bf16" && p != "int8") {
+          throw SettingsError(DescribeProblem("", flag, "expected fp32, bf16 or int8, got '" + p + "'"));
+        }
+      }
     } else if (flag == "--match-size") {
       args.match_size = ParseInt(flag, value, 1);
     } else if (flag == "--match-threads") {
@@ -275,15 +287,29 @@ struct TFeatVariant {
 std::vector<TFeatVariant> MakeTFeatVariants(const Args& args) {
   std::vector<TFeatVariant> variants;
   if (!args.tfeat || !std::filesystem::exists(args.model)) return variants;
-  for (TFeatExecutor executor : {TFeatExecutor::kOpenCvDnn, TFeatExecutor::kNative}) {
+  for (int threads : args.tfeat_threads) {
+    TFeatOptions options;
+    options.model_path = args.model;
+    options.executor = TFeatExecutor::kOpenCvDnn;
+    options.num_threads = threads;
+    variants.push_back(
+        {"tfeat dnn " + std::to_string(threads) + "t", CreateTFeatDescriptor(options)});
+  }
+  for (const std::string& name : args.precisions) {
     for (int threads : args.tfeat_threads) {
       TFeatOptions options;
       options.model_path = args.model;
-      options.executor = executor;
       options.num_threads = threads;
-      const std::string name = executor == TFeatExecutor::kNative ? "native" : "dnn";
-      variants.push_back(
-          {"tfeat " + name + " " + std::to_string(threads) + "t", CreateTFeatDescriptor(options)});
+      options.precision = *ParseTFeatPrecision(name);
+      TFeatSelfCheck check;
+      auto network = CreateTFeatNetwork(options, TFeatIsa::kAuto, &check);
+      if (check.used != options.precision) {
+        std::fprintf(stderr, "tfeat %s left out: %s\n", name.c_str(), check.warning.c_str());
+        break;
+      }
+      variants.push_back({"tfeat " + std::string(name == "fp32" ? "native" : name) + " " +
+                              std::to_string(threads) + "t",
+                          CreateTFeatDescriptor(std::move(network))});
     }
   }
   return variants;

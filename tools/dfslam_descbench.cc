@@ -62,6 +62,11 @@ detector; SIFT uses OpenCV's own detector):
   --features N          keypoints per image for the detector and for SIFT (default 1000)
   --executor E          native | opencv: TFeat executor (default native, self-checked at load)
   --threads N           TFeat threads, 0 = all cores (default 0)
+  --precision LIST      TFeat precisions to evaluate, comma separated: fp32, bf16, int8, auto
+                        (default fp32); each model runs once per precision, named "TFeat LABEL"
+                        for fp32 and "TFeat LABEL PRECISION" otherwise. A precision this CPU
+                        cannot run, or that fails its load-time check, falls back to fp32 with a
+                        warning (the method's detail says what ran)
   --no-orb, --no-sift   leave ORB / SIFT out
 
 output:
@@ -75,7 +80,8 @@ output:
                         columns x1,y1,x2,y2,octave1,octave2,distance,error_px,ransac_inlier
 
 speed (TFeat executors side by side on the same batch):
-  --speed               time OpenCV DNN and the native executor at 1 and 2 threads; runs are
+  --speed               time OpenCV DNN and the native executor (fp32, and bf16 / int8 where the
+                        CPU runs them) at 1 and 2 threads; runs are
                         interleaved, medians reported (wall clock and process CPU time). Uses the
                         first --model, else models/tfeat_random.onnx (speed does not depend on
                         the weights); patches come from the first image pair if data is given,
@@ -84,7 +90,8 @@ speed (TFeat executors side by side on the same batch):
                         process CPU time per patch (all threads summed), CPU / threads (the wall
                         time an idle machine would show with perfect scaling: on a shared,
                         loaded machine the wall clock measures the scheduler, not the code),
-                        and the speed-ups over OpenCV DNN at the same thread count.
+                        and the speed-ups over OpenCV DNN and over native fp32 at the same
+                        thread count.
   --speed-patches N     batch size (default 1000)
   --speed-runs R        timed runs per configuration (default 7)
   --speed-isa all       also time the AVX2 and scalar kernels (default: the best ISA only)
@@ -115,6 +122,7 @@ struct Args {
   std::vector<ModelArg> models;
   int features = 1000;
   TFeatExecutor executor = TFeatExecutor::kNative;
+  std::vector<TFeatPrecision> precisions = {TFeatPrecision::kFp32};
   int threads = 0;
   bool orb = true;
   bool sift = true;
@@ -134,6 +142,22 @@ int ParsePositive(const std::string& flag, const std::string& value, int min_val
                           ", got '" + value + "'");
   }
   return v;
+}
+
+// "fp32,int8" -> {kFp32, kInt8}.
+std::vector<TFeatPrecision> ParsePrecisions(const std::string& value) {
+  std::vector<TFeatPrecision> precisions;
+  std::stringstream items(value);
+  for (std::string item; std::getline(items, item, ',');) {
+    const std::optional<TFeatPrecision> p = ParseTFeatPrecision(item);
+    if (!p) {
+      throw InvalidArgument("--precision: expected a comma-separated list of fp32, bf16, int8, "
+                            "auto; got '" + value + "'");
+    }
+    precisions.push_back(*p);
+  }
+  if (precisions.empty()) throw InvalidArgument("--precision: empty list");
+  return precisions;
 }
 
 ModelArg ParseModel(const std::string& value) {
@@ -170,6 +194,8 @@ Args ParseArgs(int argc, char** argv) {
       a.executor = e == "native" ? TFeatExecutor::kNative : TFeatExecutor::kOpenCvDnn;
     } else if (flag == "--threads") {
       a.threads = ParsePositive(flag, value(), 0);
+    } else if (flag == "--precision") {
+      a.precisions = ParsePrecisions(value());
     } else if (flag == "--no-orb") {
       a.orb = false;
     } else if (flag == "--no-sift") {
@@ -230,23 +256,36 @@ class Bench {
   void AddMethods() {
     if (args_.orb) methods_.push_back({"ORB", "dfslam ORB, 256 bits", CreateOrbDescriptor(), {}});
     for (const ModelArg& m : args_.models) {
-      TFeatOptions options;
-      options.model_path = m.path;
-      options.executor = args_.executor;
-      options.num_threads = args_.threads;
-      TFeatSelfCheck check;
-      std::unique_ptr<TFeatNetwork> network = CreateTFeatNetwork(options, TFeatIsa::kAuto, &check);
-      std::ostringstream detail;
-      detail << m.path << ", " << network->Describe();
-      if (check.ran) {
-        detail << ", self-check " << (check.passed ? "passed" : "FAILED") << " (max abs diff "
-               << check.max_abs_diff << ")";
-      }
-      std::cerr << "TFeat " << m.label << ": " << detail.str() << "\n";
-      methods_.push_back(
-          {"TFeat " + m.label, detail.str(), CreateTFeatDescriptor(std::move(network)), {}});
+      for (TFeatPrecision precision : args_.precisions) AddTFeat(m, precision);
     }
     if (args_.sift) methods_.push_back({"SIFT", "OpenCV SIFT, own detector", nullptr, {}});
+  }
+
+  void AddTFeat(const ModelArg& m, TFeatPrecision precision) {
+    TFeatOptions options;
+    options.model_path = m.path;
+    options.executor = args_.executor;
+    options.num_threads = args_.threads;
+    options.precision = precision;
+    TFeatSelfCheck check;
+    std::unique_ptr<TFeatNetwork> network = CreateTFeatNetwork(options, TFeatIsa::kAuto, &check);
+    std::ostringstream detail;
+    detail << m.path << ", " << network->Describe();
+    if (check.ran) {
+      detail << ", self-check " << (check.passed ? "passed" : "FAILED") << " (max abs diff "
+             << check.max_abs_diff << ")";
+    }
+    for (const TFeatPrecisionCheck& c : check.precision_checks) {
+      detail << ", " << TFeatPrecisionName(c.precision) << " check "
+             << (c.passed ? "passed" : "FAILED") << " (NN agreement " << c.nn_agreement
+             << ", max distance difference " << c.max_distance_difference << ")";
+    }
+    const std::string name = "TFeat " + m.label +
+                             (precision == TFeatPrecision::kFp32
+                                  ? ""
+                                  : std::string(" ") + TFeatPrecisionName(precision));
+    std::cerr << name << ": " << detail.str() << "\n";
+    methods_.push_back({name, detail.str(), CreateTFeatDescriptor(std::move(network)), {}});
   }
 
   void Run(const std::vector<ImagePair>& pairs) {
@@ -558,6 +597,17 @@ void RunSpeed(const Args& args, Bench& bench, const std::vector<ImagePair>& pair
                          {},
                          {}});
     }
+    for (TFeatPrecision precision : {TFeatPrecision::kBf16, TFeatPrecision::kInt8}) {
+      NativeTFeatOptions options;
+      options.precision = precision;
+      options.num_threads = threads;
+      if (!options.Check(nullptr)) continue;  // this CPU cannot run it
+      configs.push_back({std::string("native ") + TFeatPrecisionName(precision),
+                         threads,
+                         CreateNativeTFeatNetwork(weights, options),
+                         {},
+                         {}});
+    }
   }
   const cv::Mat check_input = TFeatSelfCheckInput();
   const double diff = MaxAbsDifference(*configs[1].network, *configs[0].network, check_input);
@@ -582,24 +632,27 @@ void RunSpeed(const Args& args, Bench& bench, const std::vector<ImagePair>& pair
             << "; load average before " << load_before << ", after " << LoadAverage()
             << "; cv::getNumThreads after the runs: " << cv::getNumThreads() << "\n\n"
             << "| executor | threads | wall us/patch | wall ms/batch | min wall us/patch | CPU "
-               "us/patch | CPU / threads | speed-up vs OpenCV (wall) | speed-up (CPU) |\n"
-            << "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+               "us/patch | CPU / threads | speed-up vs OpenCV (wall) | speed-up (CPU) | "
+               "speed-up vs native fp32 (wall) |\n"
+            << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   *json << "  \"speed\": {\"model\": " << JsonString(model) << ", \"patches\": " << n
         << ", \"runs\": " << args.speed_runs
         << ", \"self_check_max_abs_diff\": " << JsonNumber(diff)
         << ", \"load_average\": " << JsonString(load_before) << ", \"configs\": [";
-  double reference_us = 0.0, reference_cpu_us = 0.0;
+  double reference_us = 0.0, reference_cpu_us = 0.0, fp32_us = 0.0;
   for (size_t k = 0; k < configs.size(); ++k) {
     const SpeedConfig& c = configs[k];
     const double wall_us = 1e3 * Median(c.wall_ms) / n;
     const double min_us = 1e3 * *std::min_element(c.wall_ms.begin(), c.wall_ms.end()) / n;
     const double cpu_us = 1e3 * Median(c.cpu_ms) / n;
     if (c.name == "opencv-dnn") reference_us = wall_us, reference_cpu_us = cpu_us;
+    if (c.name == std::string("native ") + TFeatIsaName(isas[0])) fp32_us = wall_us;
     std::cout << "| " << c.name << " | " << c.threads << " | " << Fixed(wall_us, 1) << " | "
               << Fixed(wall_us * n / 1e3, 1) << " | " << Fixed(min_us, 1) << " | "
               << Fixed(cpu_us, 1) << " | " << Fixed(cpu_us / c.threads, 1) << " | "
               << Fixed(reference_us / wall_us, 2) << "x | " << Fixed(reference_cpu_us / cpu_us, 2)
-              << "x |\n";
+              << "x | " << (c.name == "opencv-dnn" ? "" : Fixed(fp32_us / wall_us, 2) + "x")
+              << " |\n";
     *json << (k ? ", " : "") << "{\"executor\": " << JsonString(c.name)
           << ", \"threads\": " << c.threads << ", \"wall_us_per_patch\": " << JsonNumber(wall_us)
           << ", \"min_wall_us_per_patch\": " << JsonNumber(min_us)

@@ -54,6 +54,8 @@ class DetectAndDescribe : public FeatureExtractor {
   }
 
   DescriptorType descriptor_type() const override { return computer_->type(); }
+  std::string DescribeDescriptor() const override { return computer_->Describe(); }
+  std::string DescriptorWarning() const override { return computer_->Warning(); }
   const std::vector<double>& level_scales() const override { return level_scales_; }
 
  private:

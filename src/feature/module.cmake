@@ -27,6 +27,9 @@ set(DFSLAM_FEATURE_TFEAT_SRCS
   feature/tfeat_kernels_scalar.cc
   feature/tfeat_kernels_avx2.cc
   feature/tfeat_kernels_avx512.cc
+  feature/tfeat_kernels_lowp.cc
+  feature/tfeat_quantize.cc
+  feature/tfeat_precision.cc
   feature/tfeat_native.cc
   feature/tfeat_opencv.cc
   feature/tfeat.cc

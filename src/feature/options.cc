@@ -64,6 +64,13 @@ bool TFeatOptions::Check(std::string* why) const {
   if (executor != TFeatExecutor::kOpenCvDnn && executor != TFeatExecutor::kNative) {
     return Fail(why, "executor", "unknown executor" + Got(static_cast<int>(executor)));
   }
+  if (precision < TFeatPrecision::kAuto || precision > TFeatPrecision::kInt8) {
+    return Fail(why, "precision", "unknown precision" + Got(static_cast<int>(precision)));
+  }
+  if (executor == TFeatExecutor::kOpenCvDnn && precision != TFeatPrecision::kFp32 &&
+      precision != TFeatPrecision::kAuto) {
+    return Fail(why, "precision", "the OpenCV DNN executor runs fp32 only");
+  }
   if (num_threads < 0 || num_threads > 256) {
     return Fail(why, "num_threads", "must be in [0, 256] (0: all cores)" + Got(num_threads));
   }

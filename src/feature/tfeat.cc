@@ -10,6 +10,7 @@
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
+#include "feature/tfeat_precision.h"
 
 namespace dfslam {
 namespace {
@@ -23,10 +24,12 @@ void ValidateOptions(const TFeatOptions& options) {
 
 class TFeatDescriptorComputer final : public DescriptorComputer {
  public:
-  explicit TFeatDescriptorComputer(std::unique_ptr<TFeatNetwork> network)
-      : network_(std::move(network)) {}
+  TFeatDescriptorComputer(std::unique_ptr<TFeatNetwork> network, std::string warning)
+      : network_(std::move(network)), warning_(std::move(warning)) {}
 
   DescriptorType type() const override { return DescriptorType::kTFeat; }
+  std::string Describe() const override { return "tfeat, " + network_->Describe(); }
+  std::string Warning() const override { return warning_; }
 
   Descriptors Compute(const ImagePyramid& pyramid,
                       const std::vector<cv::KeyPoint>& keypoints) override {
@@ -38,6 +41,7 @@ class TFeatDescriptorComputer final : public DescriptorComputer {
 
  private:
   std::unique_ptr<TFeatNetwork> network_;
+  std::string warning_;  // why the precision asked for is not used ("" when it is)
 };
 
 }  // namespace
@@ -89,7 +93,9 @@ double MaxAbsDifference(TFeatNetwork& a, TFeatNetwork& b, const cv::Mat& input) 
 std::unique_ptr<TFeatNetwork> CreateTFeatNetwork(const TFeatOptions& options, TFeatIsa isa,
                                                  TFeatSelfCheck* check) {
   ValidateOptions(options);
-  if (check) *check = TFeatSelfCheck();
+  TFeatSelfCheck local_check;
+  if (check == nullptr) check = &local_check;
+  *check = TFeatSelfCheck();
   std::unique_ptr<TFeatNetwork> reference =
       CreateOpenCvTFeatNetwork(options.model_path, options.num_threads);
   if (options.executor == TFeatExecutor::kOpenCvDnn) return reference;
@@ -101,11 +107,12 @@ std::unique_ptr<TFeatNetwork> CreateTFeatNetwork(const TFeatOptions& options, TF
   if (!native_options.Check(&why)) {
     throw SettingsError(DescribeProblem("", "TFeat native executor", why));
   }
-  std::unique_ptr<TFeatNetwork> native =
-      CreateNativeTFeatNetwork(LoadTFeatOnnx(options.model_path), native_options);
-
-  return SelectCheckedTFeatNetwork(std::move(native), std::move(reference), options.model_path,
-                                   check);
+  const TFeatWeights weights = LoadTFeatOnnx(options.model_path);
+  std::unique_ptr<TFeatNetwork> fp32 = SelectCheckedTFeatNetwork(
+      CreateNativeTFeatNetwork(weights, native_options), std::move(reference), options.model_path,
+      check);
+  return tfeat_internal::ChooseTFeatPrecision(std::move(fp32), weights, native_options,
+                                              options.precision, options.model_path, check);
 }
 
 std::unique_ptr<TFeatNetwork> SelectCheckedTFeatNetwork(std::unique_ptr<TFeatNetwork> candidate,
@@ -133,12 +140,14 @@ std::unique_ptr<TFeatNetwork> SelectCheckedTFeatNetwork(std::unique_ptr<TFeatNet
 }
 
 std::unique_ptr<DescriptorComputer> CreateTFeatDescriptor(const TFeatOptions& options) {
-  return CreateTFeatDescriptor(CreateTFeatNetwork(options));
+  TFeatSelfCheck check;
+  std::unique_ptr<TFeatNetwork> network = CreateTFeatNetwork(options, TFeatIsa::kAuto, &check);
+  return std::make_unique<TFeatDescriptorComputer>(std::move(network), check.warning);
 }
 
 std::unique_ptr<DescriptorComputer> CreateTFeatDescriptor(std::unique_ptr<TFeatNetwork> network) {
   CHECK(network != nullptr);
-  return std::make_unique<TFeatDescriptorComputer>(std::move(network));
+  return std::make_unique<TFeatDescriptorComputer>(std::move(network), "");
 }
 
 }  // namespace dfslam

@@ -7,12 +7,25 @@
 //   fc_w    [128/B][4096][B] blocks of B = fc_block outputs; input index q = (y*8+x)*64 + c
 //                           (the HWC order the conv2 kernel writes, not ONNX's NCHW order)
 // Activations: pool1 [13*13][32] (HWC), act2 [n][4096] (HWC), out [n][128].
+//
+// The reduced-precision kernels (tfeat_kernels_lowp.cc: bf16, int8) keep conv1 in fp32 and run
+// conv2 and fc on groups of kGroup consecutive k (bf16: 2 x uint16 bf16, int8: 4 x int8), one
+// 32-bit lane per output, so that one vdpbf16ps / vpdpbusd lane takes one group:
+//   conv2_q [1152/G][64][G]        same k order as conv2_w
+//   fc_q    [128/B][4096/G][B][G]  same q order and output blocks as fc_w
+// Activations are tanh outputs in [-1, 1]: bf16, or uint8 = round(127 x) + 128 (the fixed scale
+// 1/127 and zero point 128 need no calibration). int8 weights are round(w / s) with one scale
+// s = max |w| / 127 per output (re-derived from the model at load: the same model gives the
+// same network everywhere); the zero point is folded into the accumulator's start value.
 #ifndef DFSLAM_SRC_FEATURE_TFEAT_KERNELS_H_
 #define DFSLAM_SRC_FEATURE_TFEAT_KERNELS_H_
 
 #include <cstddef>
+#include <cstdint>
 #include <cstdlib>
 #include <memory>
+
+#include "dfslam/feature/extractor.h"
 
 namespace dfslam::tfeat_internal {
 
@@ -29,7 +42,7 @@ constexpr int kFcIn = 4096;
 constexpr int kOut = 128;
 
 struct AlignedFree {
-  void operator()(float* p) const { std::free(p); }
+  void operator()(void* p) const { std::free(p); }
 };
 using AlignedFloats = std::unique_ptr<float[], AlignedFree>;
 // `count` floats, 64-byte aligned, zero-initialised.
@@ -38,11 +51,26 @@ AlignedFloats AllocateAligned(size_t count);
 struct PackedWeights {
   int fc_block = 0;
   AlignedFloats conv1_w, conv1_b, conv2_w, conv2_b, fc_w, fc_b;
+  // Reduced precision only (layouts above; 32-bit words holding G values). acc0: each output's
+  // accumulator start (bf16: its float bias; int8: -128 x the sum of its quantised weights, as
+  // int32). scale: int8 dequantisation (activation scale x weight scale) per output.
+  TFeatPrecision precision = TFeatPrecision::kFp32;
+  std::unique_ptr<uint32_t[], AlignedFree> conv2_q, fc_q, conv2_acc0, fc_acc0;
+  AlignedFloats conv2_scale, fc_scale;
 };
+
+// `count` 32-bit words, 64-byte aligned, zero-initialised.
+std::unique_ptr<uint32_t[], AlignedFree> AllocateAlignedWords(size_t count);
+// The float's nearest bf16 (round to nearest even), as its 16 bits (finite inputs).
+uint16_t FloatToBf16(float f);
+// Fills the reduced-precision members of `p` (precision != kFp32) from its fp32 conv2_w /
+// conv2_b / fc_w / fc_b (tfeat_quantize.cc).
+void PackReducedPrecision(TFeatPrecision precision, PackedWeights* p);
 
 // One ISA's kernels.
 struct KernelTable {
   const char* name;
+  TFeatPrecision precision;  // of conv2 and fc
   int fc_block;   // B of the fc_w layout these kernels expect
   int max_chunk;  // most patches per RunChunk call
   // Floats of scratch RunChunk needs for `chunk` patches.
@@ -57,6 +85,12 @@ struct KernelTable {
 const KernelTable* ScalarKernels();
 const KernelTable* Avx2Kernels();
 const KernelTable* Avx512Kernels();
+const KernelTable* Avx512Bf16Kernels();  // needs AVX512F + AVX512_BF16
+const KernelTable* Avx512Int8Kernels();  // needs AVX512F + AVX512_VNNI
+
+// The AVX-512 fp32 conv1 + pool + tanh of one patch (1024 floats -> pool1 [169][32]), shared by
+// the reduced-precision kernels; call only when the CPU supports AVX-512F.
+void Conv1PoolTanhAvx512(const float* input, const PackedWeights& w, float* pool1);
 
 // Scales each of n rows of `dims` floats to unit L2 norm (an all-zero row stays zero).
 void NormalizeRows(float* rows, int n, int dims);

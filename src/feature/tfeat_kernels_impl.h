@@ -24,16 +24,7 @@
 //     while all 64 output pixels use them; partial sums wait in a 64 x 64 buffer.
 //   fc: a GEMM over the chunk, [n x 4096] x [4096 x 128], in blocks of fc_block outputs.
 
-template <int N, class F>
-inline void ForStaticCount(int n, F&& f) {
-  if constexpr (N > 0) {
-    if (n == N) {
-      f(std::integral_constant<int, N>());
-    } else {
-      ForStaticCount<N - 1>(n, f);
-    }
-  }
-}
+#include "feature/tfeat_kernels_static_count.h"
 
 constexpr int kPool1Offsets[4] = {0, 1, kInputSide, kInputSide + 1};
 

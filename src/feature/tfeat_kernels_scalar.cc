@@ -36,7 +36,7 @@ constexpr int kChunk = 32;
 }  // namespace
 
 const KernelTable* ScalarKernels() {
-  static constexpr KernelTable kTable = {"scalar", kFcNcv * V::kWidth, kChunk, &ScratchFloats,
+  static constexpr KernelTable kTable = {"scalar", TFeatPrecision::kFp32, kFcNcv * V::kWidth, kChunk, &ScratchFloats,
                                          &RunChunk};
   return &kTable;
 }

@@ -2,6 +2,7 @@
 // arithmetic lives in the per-ISA kernels (tfeat_kernels_*.cc).
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <thread>
@@ -65,7 +66,22 @@ bool CpuSupports(TFeatIsa isa) {
   return isa == TFeatIsa::kScalar || isa == TFeatIsa::kAuto;
 }
 
-PackedWeights Pack(const TFeatWeights& w, int fc_block) {
+// The reduced-precision kernels exist for AVX-512 only and need one more CPU feature each.
+const KernelTable* ReducedPrecisionKernels(TFeatPrecision precision) {
+  return precision == TFeatPrecision::kBf16 ? Avx512Bf16Kernels() : Avx512Int8Kernels();
+}
+
+bool CpuSupports(TFeatPrecision precision) {
+  if (precision == TFeatPrecision::kFp32) return true;
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (!CpuSupports(TFeatIsa::kAvx512)) return false;
+  if (precision == TFeatPrecision::kBf16) return __builtin_cpu_supports("avx512bf16");
+  if (precision == TFeatPrecision::kInt8) return __builtin_cpu_supports("avx512vnni");
+#endif
+  return false;
+}
+
+PackedWeights Pack(const TFeatWeights& w, int fc_block, TFeatPrecision precision) {
   PackedWeights p;
   p.fc_block = fc_block;
   p.conv1_w = AllocateAligned(static_cast<size_t>(kConv1Taps) * kC1);
@@ -100,6 +116,7 @@ PackedWeights Pack(const TFeatWeights& w, int fc_block) {
   }
   p.fc_b = AllocateAligned(kOut);
   std::copy(w.fc_bias.begin(), w.fc_bias.end(), p.fc_b.get());
+  if (precision != TFeatPrecision::kFp32) PackReducedPrecision(precision, &p);
   return p;
 }
 
@@ -123,7 +140,7 @@ class NativeTFeatNetwork final : public TFeatNetwork {
  public:
   NativeTFeatNetwork(const TFeatWeights& weights, const KernelTable* kernels, int num_threads)
       : kernels_(kernels),
-        weights_(Pack(weights, kernels->fc_block)),
+        weights_(Pack(weights, kernels->fc_block, kernels->precision)),
         num_threads_(num_threads),
         scratch_floats_(kernels->scratch_floats(kernels->max_chunk)) {
     for (int t = 0; t < num_threads_; ++t) scratch_.push_back(AllocateAligned(scratch_floats_));
@@ -153,8 +170,10 @@ class NativeTFeatNetwork final : public TFeatNetwork {
   }
 
   TFeatExecutor executor() const override { return TFeatExecutor::kNative; }
+  TFeatPrecision precision() const override { return kernels_->precision; }
   std::string Describe() const override {
-    return std::string("native ") + kernels_->name + ", " + std::to_string(num_threads_) +
+    return std::string("native ") + kernels_->name + " " + TFeatPrecisionName(kernels_->precision) +
+           ", " + std::to_string(num_threads_) +
            (num_threads_ == 1 ? " thread" : " threads");
   }
 
@@ -194,6 +213,47 @@ TFeatIsa BestTFeatIsa() {
   return TFeatIsa::kScalar;
 }
 
+const char* TFeatPrecisionName(TFeatPrecision precision) {
+  switch (precision) {
+    case TFeatPrecision::kAuto:
+      return "auto";
+    case TFeatPrecision::kFp32:
+      return "fp32";
+    case TFeatPrecision::kBf16:
+      return "bf16";
+    case TFeatPrecision::kInt8:
+      return "int8";
+  }
+  return "?";
+}
+
+std::optional<TFeatPrecision> ParseTFeatPrecision(const std::string& name) {
+  std::string lower = name;
+  std::transform(lower.begin(), lower.end(), lower.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  for (TFeatPrecision p : {TFeatPrecision::kAuto, TFeatPrecision::kFp32, TFeatPrecision::kBf16,
+                           TFeatPrecision::kInt8}) {
+    if (lower == TFeatPrecisionName(p)) return p;
+  }
+  return std::nullopt;
+}
+
+bool TFeatPrecisionSupported(TFeatPrecision precision) {
+  if (precision == TFeatPrecision::kAuto || precision == TFeatPrecision::kFp32) return true;
+  return ReducedPrecisionKernels(precision) != nullptr && CpuSupports(precision);
+}
+
+std::string TFeatPrecisionRequirement(TFeatPrecision precision) {
+  switch (precision) {
+    case TFeatPrecision::kBf16:
+      return "AVX-512F and AVX512_BF16 (vdpbf16ps)";
+    case TFeatPrecision::kInt8:
+      return "AVX-512F and AVX512_VNNI (vpdpbusd)";
+    default:
+      return "nothing";
+  }
+}
+
 bool NativeTFeatOptions::Check(std::string* why) const {
   if (num_threads < 0) {
     if (why) *why = "num_threads must be >= 0 (0: all cores), got " + std::to_string(num_threads);
@@ -204,6 +264,23 @@ bool NativeTFeatOptions::Check(std::string* why) const {
       *why = std::string("this CPU or build cannot run the ") + TFeatIsaName(isa) + " kernels";
     return false;
   }
+  if (precision == TFeatPrecision::kAuto) {
+    if (why) *why = "precision must be fp32, bf16 or int8 (CreateTFeatNetwork resolves auto)";
+    return false;
+  }
+  if (precision != TFeatPrecision::kFp32) {
+    if (isa != TFeatIsa::kAuto && isa != TFeatIsa::kAvx512) {
+      if (why) *why = std::string(TFeatPrecisionName(precision)) + " kernels exist for avx512 only";
+      return false;
+    }
+    if (!TFeatPrecisionSupported(precision)) {
+      if (why) {
+        *why = std::string("this CPU or build cannot run the ") + TFeatPrecisionName(precision) +
+               " kernels (they need " + TFeatPrecisionRequirement(precision) + ")";
+      }
+      return false;
+    }
+  }
   return true;
 }
 
@@ -213,7 +290,10 @@ std::unique_ptr<TFeatNetwork> CreateNativeTFeatNetwork(const TFeatWeights& weigh
   if (!options.Check(&why)) throw InvalidArgument("NativeTFeatOptions: " + why);
   CheckWeightSizes(weights);
   const TFeatIsa isa = options.isa == TFeatIsa::kAuto ? BestTFeatIsa() : options.isa;
-  return std::make_unique<NativeTFeatNetwork>(weights, KernelsFor(isa),
+  const KernelTable* kernels = options.precision == TFeatPrecision::kFp32
+                                   ? KernelsFor(isa)
+                                   : ReducedPrecisionKernels(options.precision);
+  return std::make_unique<NativeTFeatNetwork>(weights, kernels,
                                               ResolveThreads(options.num_threads));
 }
 

@@ -71,6 +71,7 @@ const std::set<std::string>& KnownKeys() {
                                              "Descriptor.type",
                                              "Descriptor.model",
                                              "Descriptor.executor",
+                                             "Descriptor.precision",
                                              "Vocabulary.path",
                                              "Matcher.orb.strict",
                                              "Matcher.orb.loose",
@@ -286,6 +287,17 @@ void ReadDescriptor(const KeyReader& keys, Settings* s) {
   if (!exec)
     keys.Fail("Descriptor.executor", "expected \"native\" or \"opencv\", got '" + executor + "'");
   s->descriptor_executor = *exec;
+  const std::string precision = keys.Text("Descriptor.precision", "fp32");
+  const std::optional<DescriptorPrecision> prec = ParseDescriptorPrecision(precision);
+  if (!prec) {
+    keys.Fail("Descriptor.precision",
+              "expected \"fp32\", \"bf16\", \"int8\" or \"auto\", got '" + precision + "'");
+  }
+  if (*prec != DescriptorPrecision::kFp32 && *exec == DescriptorExecutor::kOpenCv) {
+    keys.Fail("Descriptor.precision", "must be \"fp32\" with Descriptor.executor \"opencv\", got '" +
+                                          precision + "'");
+  }
+  s->descriptor_precision = *prec;
   const std::string vocabulary = keys.Text("Vocabulary.path", "");
   if (!vocabulary.empty()) s->vocabulary_path = ResolvePath(keys.path(), vocabulary);
   s->matcher_orb = ReadMatcher(keys, DescriptorType::kOrb);
@@ -403,6 +415,29 @@ std::optional<DescriptorExecutor> ParseDescriptorExecutor(const std::string& nam
   const std::string lower = Lower(name);
   if (lower == "native") return DescriptorExecutor::kNative;
   if (lower == "opencv") return DescriptorExecutor::kOpenCv;
+  return std::nullopt;
+}
+
+const char* DescriptorPrecisionName(DescriptorPrecision precision) {
+  switch (precision) {
+    case DescriptorPrecision::kFp32:
+      return "fp32";
+    case DescriptorPrecision::kBf16:
+      return "bf16";
+    case DescriptorPrecision::kInt8:
+      return "int8";
+    case DescriptorPrecision::kAuto:
+      return "auto";
+  }
+  return "?";
+}
+
+std::optional<DescriptorPrecision> ParseDescriptorPrecision(const std::string& name) {
+  const std::string lower = Lower(name);
+  for (DescriptorPrecision p : {DescriptorPrecision::kFp32, DescriptorPrecision::kBf16,
+                                DescriptorPrecision::kInt8, DescriptorPrecision::kAuto}) {
+    if (lower == DescriptorPrecisionName(p)) return p;
+  }
   return std::nullopt;
 }
 

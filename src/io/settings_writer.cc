@@ -90,7 +90,9 @@ std::string FormatSettings(const Settings& s) {
       << "# dfslam: descriptor, vocabulary, matcher thresholds, determinism\n"
       << "Descriptor.type: " << Quoted(DescriptorTypeName(s.descriptor)) << "\n"
       << "Descriptor.model: " << Quoted(AbsolutePath(s.descriptor_model)) << "\n"
-      << "Descriptor.executor: " << Quoted(DescriptorExecutorName(s.descriptor_executor)) << "\n";
+      << "Descriptor.executor: " << Quoted(DescriptorExecutorName(s.descriptor_executor)) << "\n"
+      << "Descriptor.precision: " << Quoted(DescriptorPrecisionName(s.descriptor_precision))
+      << "\n";
   if (!s.vocabulary_path.empty())
     out << "Vocabulary.path: " << Quoted(AbsolutePath(s.vocabulary_path)) << "\n";
   WriteMatcher(out, "orb", s.matcher_orb);

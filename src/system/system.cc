@@ -134,8 +134,13 @@ System::Impl::Impl(const SystemOptions& opts)
   StartLoopClosing();  // before the mapping thread: its callback feeds the loop closer
   if (!deterministic) mapping_thread = std::thread([this] { mapper->Run(); });
 
+  const std::string descriptor_warning = extractor->DescriptorWarning();
+  if (!descriptor_warning.empty()) {
+    LOG(WARNING) << DescribeProblem(settings.source_path, "Descriptor.precision",
+                                    descriptor_warning);
+  }
   LOG(INFO) << "System: " << SensorTypeName(sensor) << ", descriptor "
-            << DescriptorTypeName(settings.descriptor) << ", vocabulary " << vocabulary_path << " ("
+            << extractor->DescribeDescriptor() << ", vocabulary " << vocabulary_path << " ("
             << vocabulary->size() << " words), "
             << (deterministic ? "deterministic (local mapping inline)"
                               : "local mapping in its own thread");
@@ -361,6 +366,10 @@ SystemStats System::stats() const {
 const Settings& System::settings() const { return impl_->settings; }
 
 DescriptorType System::descriptor_type() const { return impl_->settings.descriptor; }
+
+std::string System::descriptor_description() const {
+  return impl_->extractor->DescribeDescriptor();
+}
 
 Trajectory System::FrameTrajectory() const {
   return system_internal::TrajectoryFromRecords(impl_->tracker->frame_records());

@@ -89,6 +89,20 @@ FeatureExtractorOptions ExtractorOptionsFromSettings(const Settings& settings) {
   options.tfeat.executor = settings.descriptor_executor == DescriptorExecutor::kOpenCv
                                ? TFeatExecutor::kOpenCvDnn
                                : TFeatExecutor::kNative;
+  switch (settings.descriptor_precision) {
+    case DescriptorPrecision::kFp32:
+      options.tfeat.precision = TFeatPrecision::kFp32;
+      break;
+    case DescriptorPrecision::kBf16:
+      options.tfeat.precision = TFeatPrecision::kBf16;
+      break;
+    case DescriptorPrecision::kInt8:
+      options.tfeat.precision = TFeatPrecision::kInt8;
+      break;
+    case DescriptorPrecision::kAuto:
+      options.tfeat.precision = TFeatPrecision::kAuto;
+      break;
+  }
   return options;
 }
 

@@ -126,6 +126,12 @@ TEST_F(SettingsTest, OurKeysAndRelativePaths) {
   EXPECT_EQ(s.vocabulary_path,
             fs::absolute(dir_.File("cfg/voc/tfeat.voc")).lexically_normal().string());
   EXPECT_EQ(s.descriptor_executor, DescriptorExecutor::kOpenCv);
+  EXPECT_EQ(s.descriptor_precision, DescriptorPrecision::kFp32);  // the default
+  for (const char* name : {"fp32", "BF16", "int8", "Auto"}) {
+    const Settings p = LoadSettings(Write(kMinimal + std::string("Descriptor.precision: ") + name +
+                                          "\n", "cfg/p.yaml"));
+    EXPECT_STRCASEEQ(DescriptorPrecisionName(p.descriptor_precision), name);
+  }
   EXPECT_DOUBLE_EQ(s.Matcher().strict, 0.5);
   EXPECT_DOUBLE_EQ(s.Matcher().loose, 0.9);
   EXPECT_DOUBLE_EQ(s.Matcher().ratio, 0.7);
@@ -189,6 +195,9 @@ TEST_F(SettingsTest, OutOfRangeValues) {
       {"Camera.height", "Camera.width: 640", "together"},
       {"Descriptor.type", "Descriptor.type: sift", "\"orb\" or \"tfeat\""},
       {"Descriptor.executor", "Descriptor.executor: gpu", "\"native\" or \"opencv\""},
+      {"Descriptor.precision", "Descriptor.precision: fp16", "\"fp32\", \"bf16\", \"int8\" or \"auto\""},
+      {"Descriptor.precision", "Descriptor.executor: opencv\nDescriptor.precision: int8",
+       "must be \"fp32\" with Descriptor.executor \"opencv\""},
       {"Matcher.orb.strict", "Matcher.orb.strict: 300", "[0, 256]"},
       {"Matcher.orb.loose", "Matcher.orb.loose: 40", ">= Matcher.orb.strict"},
       {"Matcher.tfeat.loose", "Matcher.tfeat.loose: 2.5", "[0, 2]"},
@@ -396,6 +405,7 @@ void ExpectSameSettings(const Settings& a, const Settings& b) {
   EXPECT_EQ(a.descriptor, b.descriptor);
   EXPECT_EQ(a.descriptor_model, b.descriptor_model);
   EXPECT_EQ(a.descriptor_executor, b.descriptor_executor);
+  EXPECT_EQ(a.descriptor_precision, b.descriptor_precision);
   EXPECT_EQ(a.vocabulary_path, b.vocabulary_path);
   for (const auto& [ma, mb] :
        {std::pair{a.matcher_orb, b.matcher_orb}, {a.matcher_tfeat, b.matcher_tfeat}}) {
@@ -438,8 +448,8 @@ TEST_F(SettingsTest, WriteThenLoadRoundTrips) {
   ExpectSameSettings(LoadSettings(out, SensorType::kStereo), s);
 
   // A monocular file without size and rectification round-trips too.
-  const Settings mono =
-      LoadSettings(Write(kMinimal + std::string("Descriptor.model: \"a b/c.onnx\"\n")));
+  const Settings mono = LoadSettings(Write(
+      kMinimal + std::string("Descriptor.model: \"a b/c.onnx\"\nDescriptor.precision: int8\n")));
   WriteSettings(out, mono);
   const Settings again = LoadSettings(out);
   ExpectSameSettings(again, mono);

@@ -39,9 +39,18 @@ enum class TFeatExecutor {
   kNative,     // hand-optimised batched kernels with runtime CPU dispatch (checked at load)
 };
 
+// Arithmetic of the native TFeat executor (tfeat.h says how each is checked and chosen).
+enum class TFeatPrecision {
+  kAuto,  // the fastest precision this CPU supports that passes its load-time check
+  kFp32,  // float everywhere: the reference
+  kBf16,  // conv2 and fc with bf16 inputs and weights, fp32 accumulation (AVX512_BF16)
+  kInt8,  // conv2 and fc with uint8 activations x int8 weights, int32 accumulation (AVX512_VNNI)
+};
+
 struct TFeatOptions {
   std::string model_path = "models/tfeat.onnx";  // ONNX, input Nx1x32x32 -> output Nx128
   TFeatExecutor executor = TFeatExecutor::kNative;
+  TFeatPrecision precision = TFeatPrecision::kFp32;  // native executor only
   int num_threads = 0;  // 0: all cores
   bool Check(std::string* why) const;
 };
@@ -72,6 +81,9 @@ class FeatureExtractor {
   // matching, which refines on the level images), so callers need not build it again.
   virtual Features ExtractWithPyramid(const cv::Mat& gray, ImagePyramid* pyramid) = 0;
   virtual DescriptorType descriptor_type() const = 0;
+  // DescriptorComputer::Describe() / Warning() of the descriptor half.
+  virtual std::string DescribeDescriptor() const { return DescriptorTypeName(descriptor_type()); }
+  virtual std::string DescriptorWarning() const { return ""; }
   // Scale of each pyramid level (for the SLAM's sigma^2 and scale-invariance ranges).
   virtual const std::vector<double>& level_scales() const = 0;
 };

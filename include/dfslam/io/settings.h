@@ -31,6 +31,16 @@ enum class DescriptorExecutor {
 const char* DescriptorExecutorName(DescriptorExecutor executor);
 std::optional<DescriptorExecutor> ParseDescriptorExecutor(const std::string& name);
 
+// Arithmetic of the native TFeat executor (mirrors feature's TFeatPrecision).
+enum class DescriptorPrecision {
+  kFp32,  // "fp32": the reference
+  kBf16,  // "bf16": AVX512_BF16
+  kInt8,  // "int8": AVX512_VNNI
+  kAuto,  // "auto": the fastest that this CPU runs and that passes its load-time check
+};
+const char* DescriptorPrecisionName(DescriptorPrecision precision);
+std::optional<DescriptorPrecision> ParseDescriptorPrecision(const std::string& name);
+
 // ORBextractor.* : the FAST detector and pyramid shared by every descriptor.
 struct ExtractorSettings {
   int num_features = 1000;          // ORBextractor.nFeatures: total over all levels
@@ -82,6 +92,7 @@ struct Settings {
   DescriptorType descriptor = DescriptorType::kOrb;                      // Descriptor.type
   std::string descriptor_model = "models/tfeat.onnx";                    // Descriptor.model
   DescriptorExecutor descriptor_executor = DescriptorExecutor::kNative;  // Descriptor.executor
+  DescriptorPrecision descriptor_precision = DescriptorPrecision::kFp32;  // Descriptor.precision
   std::string vocabulary_path;  // Vocabulary.path ("" = not given; the caller supplies one)
   MatcherThresholds matcher_orb = DefaultMatcherThresholds(DescriptorType::kOrb);
   MatcherThresholds matcher_tfeat = DefaultMatcherThresholds(DescriptorType::kTFeat);

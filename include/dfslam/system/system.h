@@ -113,6 +113,9 @@ class System {
   SystemStats stats() const;
   const Settings& settings() const;
   DescriptorType descriptor_type() const;
+  // What computes the descriptors, e.g. "orb" or "tfeat, native avx512 int8, 2 threads" (the
+  // precision actually used, after the load-time check).
+  std::string descriptor_description() const;
 
   // Every frame since the last reset that had a pose (each stored relative to its reference
   // keyframe, so later map corrections apply; culled keyframes are chained through their
