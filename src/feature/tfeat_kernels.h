@@ -8,8 +8,8 @@
 //                           (the HWC order the conv2 kernel writes, not ONNX's NCHW order)
 // Activations: pool1 [13*13][32] (HWC), act2 [n][4096] (HWC), out [n][128].
 //
-// The reduced-precision kernels (tfeat_kernels_lowp.cc: bf16, int8) keep conv1 in fp32 and run
-// conv2 and fc on groups of kGroup consecutive k (bf16: 2 x uint16 bf16, int8: 4 x int8), one
+// The reduced-precision kernels (tfeat_kernels_lowp.cc: bf16, int8) run conv2 and fc (and for
+// int8 conv1, on the input patch quantised with a per-patch scale max |x| / 127) on groups of kGroup consecutive k (bf16: 2 x uint16 bf16, int8: 4 x int8), one
 // 32-bit lane per output, so that one vdpbf16ps / vpdpbusd lane takes one group:
 //   conv2_q [1152/G][64][G]        same k order as conv2_w
 //   fc_q    [128/B][4096/G][B][G]  same q order and output blocks as fc_w
@@ -57,6 +57,10 @@ struct PackedWeights {
   TFeatPrecision precision = TFeatPrecision::kFp32;
   std::unique_ptr<uint32_t[], AlignedFree> conv2_q, fc_q, conv2_acc0, fc_acc0;
   AlignedFloats conv2_scale, fc_scale;
+  // int8 only: conv1 [7 x 2][32] quads of taps (kx 0-3, 4-7 of a kernel row, tap 7 zero) on
+  // the uint8 input patch; its scale is the weight scale alone (the input scale is per patch).
+  std::unique_ptr<uint32_t[], AlignedFree> conv1_q, conv1_acc0;
+  AlignedFloats conv1_scale;
 };
 
 // `count` 32-bit words, 64-byte aligned, zero-initialised.

@@ -49,8 +49,11 @@ struct Bf16 {
   static constexpr size_t kBytes = 2;  // per activation
   static Acc Start(const uint32_t* p) { return _mm512_loadu_ps(p); }
   static void Save(uint32_t* p, Acc a) { _mm512_storeu_ps(p, a); }
+  // acc += x . w (pairs). Inline asm, not _mm512_dpbf16_ps: with the intrinsic GCC 12 copies
+  // every accumulator twice around each instruction (3x the instructions, measured).
   static Acc Dot(Acc acc, __m512i x, __m512i w) {
-    return _mm512_dpbf16_ps(acc, (__m512bh)x, (__m512bh)w);
+    asm("vdpbf16ps %2, %1, %0" : "+v"(acc) : "v"(x), "vm"(w));
+    return acc;
   }
   static __m512 Value(Acc a, const float*, const float*) { return a; }
   // 16 floats -> 16 bf16 (round to nearest even).
@@ -67,7 +70,11 @@ struct Int8 {
   static constexpr size_t kBytes = 1;
   static Acc Start(const uint32_t* p) { return _mm512_loadu_si512(p); }
   static void Save(uint32_t* p, Acc a) { _mm512_storeu_si512(p, a); }
-  static Acc Dot(Acc acc, __m512i x, __m512i w) { return _mm512_dpbusd_epi32(acc, x, w); }
+  // acc += x (uint8) . w (int8), quads; inline asm for the reason given at Bf16::Dot.
+  static Acc Dot(Acc acc, __m512i x, __m512i w) {
+    asm("vpdpbusd %2, %1, %0" : "+v"(acc) : "v"(x), "vm"(w));
+    return acc;
+  }
   static __m512 Value(Acc a, const float* scale, const float* bias) {
     return _mm512_fmadd_ps(_mm512_cvtepi32_ps(a), _mm512_loadu_ps(scale), _mm512_loadu_ps(bias));
   }
@@ -78,10 +85,90 @@ struct Int8 {
   }
 };
 
+
 inline __m512i Broadcast(const uint8_t* p) {
   uint32_t word;
   std::memcpy(&word, p, sizeof(word));
   return _mm512_set1_epi32(static_cast<int>(word));
+}
+
+// ---- int8 conv1: the input patch as uint8 with a per-patch scale, int8 weights in quads of
+// taps (kx 0-3, 4-7 of a kernel row; tap 7 is zero), pooling on the int32 sums.
+
+constexpr int kConv1Quads = 3;          // pooled outputs per micro-kernel: 24 accumulators
+constexpr int kInputBytes = 1024 + 64;  // the last quad of the last row reads past the patch
+
+// input (1024 floats) -> out: uint8 round(x / scale) + 128; returns scale = max |x| / 127.
+inline float QuantizeInput(const float* input, uint8_t* out) {
+  __m512 max_abs = _mm512_setzero_ps();
+  for (int i = 0; i < 1024; i += 16) max_abs = _mm512_max_ps(max_abs, _mm512_abs_ps(V::Load(input + i)));
+  const float m = _mm512_reduce_max_ps(max_abs);
+  const float scale = m > 0.0f ? m / 127.0f : 1.0f;
+  const __m512 inv = _mm512_set1_ps(1.0f / scale);
+  for (int i = 0; i < 1024; i += 16) {
+    const __m512i q = _mm512_add_epi32(_mm512_cvtps_epi32(_mm512_mul_ps(V::Load(input + i), inv)),
+                                       _mm512_set1_epi32(128));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + i), _mm512_cvtusepi32_epi8(q));
+  }
+  return scale;
+}
+
+template <int Q>
+inline void Conv1QuadsInt8(const uint8_t* in, float in_scale, const PackedWeights& w, int q0,
+                           uint8_t* pool1) {
+  __m512i acc[Q][4][2];
+  int base[Q];
+#pragma GCC unroll 16
+  for (int q = 0; q < Q; ++q) {
+    const int idx = q0 + q;
+    base[q] = 2 * (idx / kPool1Side) * kInputSide + 2 * (idx % kPool1Side);
+#pragma GCC unroll 16
+    for (int p = 0; p < 4; ++p) {
+      acc[q][p][0] = _mm512_loadu_si512(w.conv1_acc0.get());
+      acc[q][p][1] = _mm512_loadu_si512(w.conv1_acc0.get() + 16);
+    }
+  }
+  constexpr int kOffsets[4] = {0, 1, kInputSide, kInputSide + 1};
+  const uint32_t* wp = w.conv1_q.get();
+  for (int t = 0; t < 14; ++t, wp += kC1) {  // 7 kernel rows x 2 quads
+    const __m512i w0 = _mm512_loadu_si512(wp);
+    const __m512i w1 = _mm512_loadu_si512(wp + 16);
+    const int off = (t / 2) * kInputSide + (t % 2) * 4;
+#pragma GCC unroll 16
+    for (int q = 0; q < Q; ++q) {
+#pragma GCC unroll 16
+      for (int p = 0; p < 4; ++p) {
+        const __m512i x = Broadcast(in + base[q] + off + kOffsets[p]);
+        acc[q][p][0] = Int8::Dot(acc[q][p][0], x, w0);
+        acc[q][p][1] = Int8::Dot(acc[q][p][1], x, w1);
+      }
+    }
+  }
+  const __m512 s0 = _mm512_mul_ps(_mm512_set1_ps(in_scale), _mm512_loadu_ps(w.conv1_scale.get()));
+  const __m512 s1 =
+      _mm512_mul_ps(_mm512_set1_ps(in_scale), _mm512_loadu_ps(w.conv1_scale.get() + 16));
+#pragma GCC unroll 16
+  for (int q = 0; q < Q; ++q) {
+#pragma GCC unroll 2
+    for (int v = 0; v < 2; ++v) {
+      const __m512i m = _mm512_max_epi32(_mm512_max_epi32(acc[q][0][v], acc[q][1][v]),
+                                         _mm512_max_epi32(acc[q][2][v], acc[q][3][v]));
+      const __m512 y = _mm512_fmadd_ps(_mm512_cvtepi32_ps(m), v == 0 ? s0 : s1,
+                                       V::Load(w.conv1_b.get() + v * 16));
+      Int8::Put(pool1 + (q0 + q) * kC1 + v * 16, V::Tanh(y));
+    }
+  }
+}
+
+inline void Conv1PoolTanhInt8(const float* input, const PackedWeights& w, uint8_t* in_q,
+                              uint8_t* pool1) {
+  const float in_scale = QuantizeInput(input, in_q);
+  constexpr int Q = kConv1Quads;
+  int q = 0;
+  for (; q + Q <= kPool1Pixels; q += Q) Conv1QuadsInt8<Q>(in_q, in_scale, w, q, pool1);
+  ForStaticCount<Q - 1>(kPool1Pixels - q, [&](auto count) {
+    Conv1QuadsInt8<decltype(count)::value>(in_q, in_scale, w, q, pool1);
+  });
 }
 
 // Converts `count` floats (a multiple of 16) to T's activations.
@@ -204,7 +291,7 @@ constexpr size_t kPartialFloats = static_cast<size_t>(kConv2Pixels) * kC2;
 
 size_t ScratchFloats(int chunk) {
   // Sized for the wider (bf16) activations; int8 uses half of the T parts.
-  return 2 * kPool1Floats + kPartialFloats + static_cast<size_t>(chunk) * kFcIn / 2;
+  return 2 * kPool1Floats + kPartialFloats + kInputBytes / 4 + static_cast<size_t>(chunk) * kFcIn / 2;
 }
 
 template <class T>
@@ -212,10 +299,16 @@ void RunChunk(const PackedWeights& w, const float* input, int n, float* output, 
   float* pool1 = scratch;
   uint8_t* pool1_t = reinterpret_cast<uint8_t*>(pool1 + kPool1Floats);
   uint32_t* partial = reinterpret_cast<uint32_t*>(pool1 + 2 * kPool1Floats);
-  uint8_t* act = reinterpret_cast<uint8_t*>(partial + kPartialFloats);
+  uint8_t* in_q = reinterpret_cast<uint8_t*>(partial + kPartialFloats);
+  uint8_t* act = in_q + kInputBytes;
   for (int i = 0; i < n; ++i) {
-    Conv1PoolTanhAvx512(input + static_cast<size_t>(i) * kInputSide * kInputSide, w, pool1);
-    PutAll<T>(pool1, kPool1Pixels * kC1, pool1_t);
+    const float* patch = input + static_cast<size_t>(i) * kInputSide * kInputSide;
+    if constexpr (std::is_same_v<T, Int8>) {
+      Conv1PoolTanhInt8(patch, w, in_q, pool1_t);
+    } else {
+      Conv1PoolTanhAvx512(patch, w, pool1);
+      PutAll<T>(pool1, kPool1Pixels * kC1, pool1_t);
+    }
     Conv2Tanh<T>(pool1_t, w, partial, act + static_cast<size_t>(i) * kFcIn * T::kBytes);
   }
   FullyConnected<T>(act, n, w, output);

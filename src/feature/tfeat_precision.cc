@@ -89,7 +89,7 @@ std::string DescribeFailure(const TFeatPrecisionCheck& c) {
 }  // namespace
 
 double TFeatMaxDistanceDifference(TFeatPrecision precision) {
-  return precision == TFeatPrecision::kInt8 ? 0.08 : 0.04;
+  return precision == TFeatPrecision::kInt8 ? 0.05 : 0.02;
 }
 
 void TFeatPrecisionCheckInput(cv::Mat* database, cv::Mat* queries) {

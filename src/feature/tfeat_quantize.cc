@@ -26,6 +26,7 @@ struct LayerView {
   int k_count;
   int outputs;
   const float* bias;
+  float activation_scale;  // folded into scale (1 for conv1, whose input scale is per patch)
 };
 
 template <class Weight, class Index>
@@ -58,7 +59,7 @@ void PackLayer(TFeatPrecision precision, const LayerView& layer, Weight weight, 
     }
     const int32_t start = -kZeroPoint * sum;
     std::memcpy(&acc0[o], &start, sizeof(start));
-    scale[o] = kActivationScale * weight_scale;
+    scale[o] = layer.activation_scale * weight_scale;
   }
 }
 
@@ -87,7 +88,7 @@ void PackReducedPrecision(TFeatPrecision precision, PackedWeights* p) {
   p->conv2_scale = AllocateAligned(kC2);
   const float* conv2 = p->conv2_w.get();  // [k][64]
   PackLayer(
-      precision, LayerView{kConv2K, kC2, p->conv2_b.get()},
+      precision, LayerView{kConv2K, kC2, p->conv2_b.get(), kActivationScale},
       [conv2](int k, int o) { return conv2[static_cast<size_t>(k) * kC2 + o]; },
       [](int kg, int o) { return static_cast<size_t>(kg) * kC2 + o; }, p->conv2_q.get(),
       p->conv2_acc0.get(), p->conv2_scale.get());
@@ -98,7 +99,7 @@ void PackReducedPrecision(TFeatPrecision precision, PackedWeights* p) {
   const float* fc = p->fc_w.get();  // [o / B][q][o % B]
   const size_t groups = static_cast<size_t>(kFcIn) / group;
   PackLayer(
-      precision, LayerView{kFcIn, kOut, p->fc_b.get()},
+      precision, LayerView{kFcIn, kOut, p->fc_b.get(), kActivationScale},
       [fc, block](int k, int o) {
         return fc[(static_cast<size_t>(o / block) * kFcIn + k) * block + o % block];
       },
@@ -106,6 +107,20 @@ void PackReducedPrecision(TFeatPrecision precision, PackedWeights* p) {
         return (static_cast<size_t>(o / block) * groups + kg) * block + o % block;
       },
       p->fc_q.get(), p->fc_acc0.get(), p->fc_scale.get());
+
+  if (precision != TFeatPrecision::kInt8) return;
+  // conv1 (int8 only): k = ky * 8 + kx over kernel rows padded to 8 taps (tap 7 is zero).
+  p->conv1_q = AllocateAlignedWords(static_cast<size_t>(7 * 2) * kC1);
+  p->conv1_acc0 = AllocateAlignedWords(kC1);
+  p->conv1_scale = AllocateAligned(kC1);
+  const float* conv1 = p->conv1_w.get();  // [ky * 7 + kx][32]
+  PackLayer(
+      precision, LayerView{7 * 8, kC1, p->conv1_b.get(), 1.0f},
+      [conv1](int k, int o) {
+        return k % 8 == 7 ? 0.0f : conv1[static_cast<size_t>(k / 8 * 7 + k % 8) * kC1 + o];
+      },
+      [](int kg, int o) { return static_cast<size_t>(kg) * kC1 + o; }, p->conv1_q.get(),
+      p->conv1_acc0.get(), p->conv1_scale.get());
 }
 
 }  // namespace dfslam::tfeat_internal

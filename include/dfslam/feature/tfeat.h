@@ -101,7 +101,7 @@ constexpr int kTFeatSelfCheckPatches = 16;
 // Result of comparing a reduced-precision network with the fp32 one.
 constexpr double kTFeatMinNnAgreement = 0.99;
 constexpr int kTFeatPrecisionCheckPatches = 256;  // queries, and as many database patches
-// The bound on |d - d_fp32| over all query-database L2 distances (bf16: 0.04, int8: 0.08;
+// The bound on |d - d_fp32| over all query-database L2 distances (bf16: 0.02, int8: 0.05;
 // measured on the shipped model: docs/features.md).
 double TFeatMaxDistanceDifference(TFeatPrecision precision);
 struct TFeatPrecisionCheck {
