@@ -177,6 +177,24 @@ inline void PutAll(const float* in, int count, uint8_t* out) {
   for (int i = 0; i < count; i += 16) T::Put(out + i * T::kBytes, V::Load(in + i));
 }
 
+// The micro-kernel of conv2 and fc: acc[r][v] += sum over `groups` 32-bit groups g of
+// src[r][g] . weights[g][v], where weights advance NCV vectors (NCV x 16 words) per group.
+template <class T, int Rows, int NCV>
+inline void Accumulate(const uint8_t* const (&src)[Rows], const uint32_t* wp, int groups,
+                       typename T::Acc (&acc)[Rows][NCV]) {
+  for (int g = 0; g < groups; ++g, wp += NCV * 16) {
+    __m512i wv[NCV];
+#pragma GCC unroll 16
+    for (int v = 0; v < NCV; ++v) wv[v] = _mm512_loadu_si512(wp + v * 16);
+#pragma GCC unroll 16
+    for (int r = 0; r < Rows; ++r) {
+      const __m512i x = Broadcast(src[r] + g * 4);
+#pragma GCC unroll 16
+      for (int v = 0; v < NCV; ++v) acc[r][v] = T::Dot(acc[r][v], x, wv[v]);
+    }
+  }
+}
+
 // conv2, output pixels [p0, p0 + Rows) x all 64 channels, over kernel row `ky` (one k-block of
 // 192: its weights, 24 KB in bf16 or 12 KB in int8, stay in L1 for all 64 pixels).
 template <class T, int Rows>
@@ -196,18 +214,7 @@ inline void Conv2RowBlock(const uint8_t* pool1, const PackedWeights& w, int ky, 
 #pragma GCC unroll 16
     for (int v = 0; v < NCV; ++v) acc[r][v] = T::Start(init + v * 16);
   }
-  const uint32_t* wp = w.conv2_q.get() + static_cast<size_t>(ky) * kGroups * kC2;
-  for (int j = 0; j < kGroups; ++j, wp += kC2) {
-    __m512i wv[NCV];
-#pragma GCC unroll 16
-    for (int v = 0; v < NCV; ++v) wv[v] = _mm512_loadu_si512(wp + v * 16);
-#pragma GCC unroll 16
-    for (int r = 0; r < Rows; ++r) {
-      const __m512i x = Broadcast(src[r] + j * 4);
-#pragma GCC unroll 16
-      for (int v = 0; v < NCV; ++v) acc[r][v] = T::Dot(acc[r][v], x, wv[v]);
-    }
-  }
+  Accumulate<T>(src, w.conv2_q.get() + static_cast<size_t>(ky) * kGroups * kC2, kGroups, acc);
 #pragma GCC unroll 16
   for (int r = 0; r < Rows; ++r) {
 #pragma GCC unroll 16
@@ -249,18 +256,7 @@ inline void FcBlock(const uint8_t* act, const PackedWeights& w, int r0, int ob, 
 #pragma GCC unroll 16
     for (int v = 0; v < NCV; ++v) acc[r][v] = T::Start(w.fc_acc0.get() + ob * kFcBlock + v * 16);
   }
-  const uint32_t* wp = w.fc_q.get() + static_cast<size_t>(ob) * kGroups * kFcBlock;
-  for (int k = 0; k < kGroups; ++k, wp += kFcBlock) {
-    __m512i wv[NCV];
-#pragma GCC unroll 16
-    for (int v = 0; v < NCV; ++v) wv[v] = _mm512_loadu_si512(wp + v * 16);
-#pragma GCC unroll 16
-    for (int r = 0; r < Rows; ++r) {
-      const __m512i x = Broadcast(src[r] + k * 4);
-#pragma GCC unroll 16
-      for (int v = 0; v < NCV; ++v) acc[r][v] = T::Dot(acc[r][v], x, wv[v]);
-    }
-  }
+  Accumulate<T>(src, w.fc_q.get() + static_cast<size_t>(ob) * kGroups * kFcBlock, kGroups, acc);
 #pragma GCC unroll 16
   for (int r = 0; r < Rows; ++r) {
 #pragma GCC unroll 16
