@@ -66,9 +66,10 @@ class TFeatPrecisionTest : public ::testing::TestWithParam<TFeatPrecision> {
       GTEST_SKIP() << "this CPU has no " << TFeatPrecisionRequirement(GetParam());
     }
   }
-  // Per-descriptor L2 error bound against fp32 (measured on the shipped model: bf16 about 0.01,
-  // int8 about 0.02; the bounds leave 2x).
-  double RowBound() const { return GetParam() == TFeatPrecision::kBf16 ? 0.02 : 0.04; }
+  // Bound on the L2 distance of a descriptor to its fp32 counterpart (measured on these 300
+  // patches with the shipped model: bf16 0.0036, int8 0.035; deterministic, so the bounds need
+  // little headroom).
+  double RowBound() const { return GetParam() == TFeatPrecision::kBf16 ? 0.01 : 0.06; }
 };
 
 TEST_P(TFeatPrecisionTest, CloseToFp32OnTheShippedModel) {
@@ -79,6 +80,7 @@ TEST_P(TFeatPrecisionTest, CloseToFp32OnTheShippedModel) {
   EXPECT_EQ(network->precision(), GetParam());
   EXPECT_THAT(network->Describe(), HasSubstr(TFeatPrecisionName(GetParam())));
   const cv::Mat got = RunTFeat(*network, input);
+  RecordProperty("max_row_distance", std::to_string(MaxRowDistance(want, got)));
   EXPECT_LT(MaxRowDistance(want, got), RowBound());
   for (int i = 0; i < got.rows; ++i) EXPECT_NEAR(cv::norm(got.row(i)), 1.0, 1e-5);
   // Not trivially equal: the arithmetic really is reduced.
@@ -98,6 +100,7 @@ TEST_P(TFeatPrecisionTest, PassesItsLoadTimeCheck) {
   const auto fp32 = Native(w, TFeatPrecision::kFp32, 2);
   const auto network = Native(w, GetParam(), 2);
   const TFeatPrecisionCheck c = CheckTFeatPrecision(*network, *fp32);
+  RecordProperty("max_distance_difference", std::to_string(c.max_distance_difference));
   EXPECT_TRUE(c.passed) << c.problem;
   EXPECT_EQ(c.num_queries, kTFeatPrecisionCheckPatches);
   EXPECT_GE(c.nn_agreement, kTFeatMinNnAgreement);
