@@ -78,6 +78,13 @@ std::string VocabularyPath(DescriptorType type) {
 
 bool FileExists(const std::string& path) { return std::ifstream(path).good(); }
 
+// $DFSLAM_REGRESSION_PRECISION (fp32, bf16, int8, auto) as a Descriptor.precision line, to run
+// the suite with a reduced-precision TFeat; "" (the default, fp32) otherwise.
+std::string PrecisionLine() {
+  const char* env = std::getenv("DFSLAM_REGRESSION_PRECISION");
+  return env != nullptr && *env != '\0' ? std::string("Descriptor.precision: ") + env + "\n" : "";
+}
+
 // A rendered prefix of a suite sequence, held in memory, with its settings file.
 class RenderedSequence {
  public:
@@ -88,7 +95,7 @@ class RenderedSequence {
     for (int i = 0; i < frames; ++i) frames_.push_back(sequence.RenderFrame(i));
     ground_truth_ = sequence.GroundTruth();
     settings_path_ = dir_.File("settings.yaml");
-    testing::WriteTextFile(settings_path_, synth::MakeOrbSlamSettings(spec));
+    testing::WriteTextFile(settings_path_, synth::MakeOrbSlamSettings(spec) + PrecisionLine());
   }
   const std::string& name() const { return name_; }
   const std::vector<synth::SyntheticFrame>& frames() const { return frames_; }

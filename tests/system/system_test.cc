@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "dfslam/feature/tfeat.h"
 #include "dfslam/util/error.h"
 #include "system/system_setup.h"
 #include "system_test_support.h"
@@ -89,6 +90,29 @@ TEST_F(SystemTest, ShippedTFeatVocabularyMatchesTheTFeatDescriptor) {
   EXPECT_EQ(slam.descriptor_type(), DescriptorType::kTFeat);
   options.descriptor = DescriptorType::kOrb;  // and the other way round
   EXPECT_THROW(System other(options), ModelError);
+}
+
+// Descriptor.precision reaches the extractor, and the System reports what runs.
+TEST_F(SystemTest, DescriptorDescriptionNamesThePrecisionUsed) {
+  const std::string path = dfslam::testing::SourceDir() + "/Vocabulary/tfeat.dfvoc";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
+  SystemOptions options = RgbdOptions();
+  options.vocabulary_path = path;
+  options.descriptor = DescriptorType::kTFeat;
+  options.descriptor_model = dfslam::testing::SourceDir() + "/models/tfeat.onnx";
+  {
+    System slam(options);  // the default: fp32
+    EXPECT_NE(slam.descriptor_description().find("tfeat, native"), std::string::npos);
+    EXPECT_NE(slam.descriptor_description().find(" fp32, "), std::string::npos)
+        << slam.descriptor_description();
+  }
+  WriteTumSettings(settings_path(), "Descriptor.precision: auto\n");
+  System slam(options);
+  const bool int8 = TFeatPrecisionSupported(TFeatPrecision::kInt8);
+  const bool bf16 = TFeatPrecisionSupported(TFeatPrecision::kBf16);
+  const std::string want = int8 ? " int8, " : bf16 ? " bf16, " : " fp32, ";
+  EXPECT_NE(slam.descriptor_description().find(want), std::string::npos)
+      << slam.descriptor_description();
 }
 
 TEST_F(SystemTest, MissingVocabularyPathIsSettingsErrorNamingFileAndKey) {
