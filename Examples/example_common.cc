@@ -426,8 +426,8 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
   const bool deterministic = args.deterministic || slam.settings().deterministic;
   std::printf("%s: %zu frames (of %zu), %s, descriptor %s, vocabulary %s, deterministic %s%s\n",
               info.program, n, reader.size(), SensorTypeName(info.sensor),
-              slam.descriptor_description().c_str(), args.vocabulary.c_str(),
-              YesNo(deterministic), args.localization ? ", localization only" : "");
+              slam.descriptor_description().c_str(), args.vocabulary.c_str(), YesNo(deterministic),
+              args.localization ? ", localization only" : "");
   std::fflush(stdout);
 
   RunSummary s;

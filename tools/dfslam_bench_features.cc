@@ -162,7 +162,8 @@ Args ParseArgs(int argc, char** argv) {
       args.precisions = SplitList(flag, value, "precisions");
       for (const std::string& p : args.precisions) {
         if (p != "fp32" && p != "bf16" && p != "int8") {
-          throw SettingsError(DescribeProblem("", flag, "expected fp32, bf16 or int8, got '" + p + "'"));
+          throw SettingsError(
+              DescribeProblem("", flag, "expected fp32, bf16 or int8, got '" + p + "'"));
         }
       }
     } else if (flag == "--match-size") {

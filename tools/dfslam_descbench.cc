@@ -151,8 +151,10 @@ std::vector<TFeatPrecision> ParsePrecisions(const std::string& value) {
   for (std::string item; std::getline(items, item, ',');) {
     const std::optional<TFeatPrecision> p = ParseTFeatPrecision(item);
     if (!p) {
-      throw InvalidArgument("--precision: expected a comma-separated list of fp32, bf16, int8, "
-                            "auto; got '" + value + "'");
+      throw InvalidArgument(
+          "--precision: expected a comma-separated list of fp32, bf16, int8, "
+          "auto; got '" +
+          value + "'");
     }
     precisions.push_back(*p);
   }
@@ -280,10 +282,10 @@ class Bench {
              << (c.passed ? "passed" : "FAILED") << " (NN agreement " << c.nn_agreement
              << ", max distance difference " << c.max_distance_difference << ")";
     }
-    const std::string name = "TFeat " + m.label +
-                             (precision == TFeatPrecision::kFp32
-                                  ? ""
-                                  : std::string(" ") + TFeatPrecisionName(precision));
+    const std::string name =
+        "TFeat " + m.label +
+        (precision == TFeatPrecision::kFp32 ? ""
+                                            : std::string(" ") + TFeatPrecisionName(precision));
     std::cerr << name << ": " << detail.str() << "\n";
     methods_.push_back({name, detail.str(), CreateTFeatDescriptor(std::move(network)), {}});
   }

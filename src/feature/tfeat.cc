@@ -108,9 +108,9 @@ std::unique_ptr<TFeatNetwork> CreateTFeatNetwork(const TFeatOptions& options, TF
     throw SettingsError(DescribeProblem("", "TFeat native executor", why));
   }
   const TFeatWeights weights = LoadTFeatOnnx(options.model_path);
-  std::unique_ptr<TFeatNetwork> fp32 = SelectCheckedTFeatNetwork(
-      CreateNativeTFeatNetwork(weights, native_options), std::move(reference), options.model_path,
-      check);
+  std::unique_ptr<TFeatNetwork> fp32 =
+      SelectCheckedTFeatNetwork(CreateNativeTFeatNetwork(weights, native_options),
+                                std::move(reference), options.model_path, check);
   return tfeat_internal::ChooseTFeatPrecision(std::move(fp32), weights, native_options,
                                               options.precision, options.model_path, check);
 }

@@ -9,8 +9,9 @@
 // Activations: pool1 [13*13][32] (HWC), act2 [n][4096] (HWC), out [n][128].
 //
 // The reduced-precision kernels (tfeat_kernels_lowp.cc: bf16, int8) run conv2 and fc (and for
-// int8 conv1, on the input patch quantised with a per-patch scale max |x| / 127) on groups of kGroup consecutive k (bf16: 2 x uint16 bf16, int8: 4 x int8), one
-// 32-bit lane per output, so that one vdpbf16ps / vpdpbusd lane takes one group:
+// int8 conv1, on the input patch quantised with a per-patch scale max |x| / 127) on groups of
+// kGroup consecutive k (bf16: 2 x uint16 bf16, int8: 4 x int8), one 32-bit lane per output, so that
+// one vdpbf16ps / vpdpbusd lane takes one group:
 //   conv2_q [1152/G][64][G]        same k order as conv2_w
 //   fc_q    [128/B][4096/G][B][G]  same q order and output blocks as fc_w
 // Activations are tanh outputs in [-1, 1]: bf16, or uint8 = round(127 x) + 128 (the fixed scale

@@ -81,8 +81,8 @@ void TanhAvx2(const float* in, int n, float* out) {
 
 namespace dfslam::tfeat_internal {
 const KernelTable* Avx2Kernels() {
-  static constexpr KernelTable kTable = {"avx2", TFeatPrecision::kFp32, kFcNcv * V::kWidth, kChunk, &ScratchFloats,
-                                         &RunChunk};
+  static constexpr KernelTable kTable = {"avx2", TFeatPrecision::kFp32, kFcNcv * V::kWidth,
+                                         kChunk, &ScratchFloats,        &RunChunk};
   return &kTable;
 }
 }  // namespace dfslam::tfeat_internal

@@ -60,8 +60,8 @@ void TanhAvx512(const float* in, int n, float* out) {
 
 namespace dfslam::tfeat_internal {
 const KernelTable* Avx512Kernels() {
-  static constexpr KernelTable kTable = {"avx512", TFeatPrecision::kFp32, kFcNcv * V::kWidth, kChunk, &ScratchFloats,
-                                         &RunChunk};
+  static constexpr KernelTable kTable = {"avx512", TFeatPrecision::kFp32, kFcNcv * V::kWidth,
+                                         kChunk,   &ScratchFloats,        &RunChunk};
   return &kTable;
 }
 }  // namespace dfslam::tfeat_internal

@@ -38,4 +38,3 @@ struct V {
     return _mm512_castsi512_ps(_mm512_or_si512(_mm512_castps_si512(r), s));
   }
 };
-

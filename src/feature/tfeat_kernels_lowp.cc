@@ -19,7 +19,9 @@
 #include <immintrin.h>
 
 #if defined(__clang__)
-#pragma clang attribute push(__attribute__((target("avx512f,avx512bw,avx512bf16,avx512vnni,avx2,fma"))), apply_to = function)
+#pragma clang attribute push(                                                   \
+    __attribute__((target("avx512f,avx512bw,avx512bf16,avx512vnni,avx2,fma"))), \
+    apply_to = function)
 #else
 #pragma GCC push_options
 #pragma GCC target("avx512f,avx512bw,avx512bf16,avx512vnni,avx2,fma")
@@ -85,7 +87,6 @@ struct Int8 {
   }
 };
 
-
 inline __m512i Broadcast(const uint8_t* p) {
   uint32_t word;
   std::memcpy(&word, p, sizeof(word));
@@ -101,7 +102,8 @@ constexpr int kInputBytes = 1024 + 64;  // the last quad of the last row reads p
 // input (1024 floats) -> out: uint8 round(x / scale) + 128; returns scale = max |x| / 127.
 inline float QuantizeInput(const float* input, uint8_t* out) {
   __m512 max_abs = _mm512_setzero_ps();
-  for (int i = 0; i < 1024; i += 16) max_abs = _mm512_max_ps(max_abs, _mm512_abs_ps(V::Load(input + i)));
+  for (int i = 0; i < 1024; i += 16)
+    max_abs = _mm512_max_ps(max_abs, _mm512_abs_ps(V::Load(input + i)));
   const float m = _mm512_reduce_max_ps(max_abs);
   const float scale = m > 0.0f ? m / 127.0f : 1.0f;
   const __m512 inv = _mm512_set1_ps(1.0f / scale);
@@ -236,7 +238,8 @@ inline void Conv2Tanh(const uint8_t* pool1, const PackedWeights& w, uint32_t* pa
   constexpr int Rows = kConv2Rows;
   for (int ky = 0; ky < 6; ++ky) {
     int p = 0;
-    for (; p + Rows <= kConv2Pixels; p += Rows) Conv2RowBlock<T, Rows>(pool1, w, ky, p, partial, act);
+    for (; p + Rows <= kConv2Pixels; p += Rows)
+      Conv2RowBlock<T, Rows>(pool1, w, ky, p, partial, act);
     ForStaticCount<Rows - 1>(kConv2Pixels - p, [&](auto count) {
       Conv2RowBlock<T, decltype(count)::value>(pool1, w, ky, p, partial, act);
     });
@@ -287,7 +290,8 @@ constexpr size_t kPartialFloats = static_cast<size_t>(kConv2Pixels) * kC2;
 
 size_t ScratchFloats(int chunk) {
   // Sized for the wider (bf16) activations; int8 uses half of the T parts.
-  return 2 * kPool1Floats + kPartialFloats + kInputBytes / 4 + static_cast<size_t>(chunk) * kFcIn / 2;
+  return 2 * kPool1Floats + kPartialFloats + kInputBytes / 4 +
+         static_cast<size_t>(chunk) * kFcIn / 2;
 }
 
 template <class T>
@@ -326,13 +330,13 @@ static_assert(kOut % kFcBlock == 0, "fc output blocking");
 
 namespace dfslam::tfeat_internal {
 const KernelTable* Avx512Bf16Kernels() {
-  static constexpr KernelTable kTable = {"avx512", TFeatPrecision::kBf16, kFcBlock, kChunk,
-                                         &ScratchFloats, &RunChunk<Bf16>};
+  static constexpr KernelTable kTable = {"avx512", TFeatPrecision::kBf16, kFcBlock,
+                                         kChunk,   &ScratchFloats,        &RunChunk<Bf16>};
   return &kTable;
 }
 const KernelTable* Avx512Int8Kernels() {
-  static constexpr KernelTable kTable = {"avx512", TFeatPrecision::kInt8, kFcBlock, kChunk,
-                                         &ScratchFloats, &RunChunk<Int8>};
+  static constexpr KernelTable kTable = {"avx512", TFeatPrecision::kInt8, kFcBlock,
+                                         kChunk,   &ScratchFloats,        &RunChunk<Int8>};
   return &kTable;
 }
 }  // namespace dfslam::tfeat_internal

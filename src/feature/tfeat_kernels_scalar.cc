@@ -36,8 +36,8 @@ constexpr int kChunk = 32;
 }  // namespace
 
 const KernelTable* ScalarKernels() {
-  static constexpr KernelTable kTable = {"scalar", TFeatPrecision::kFp32, kFcNcv * V::kWidth, kChunk, &ScratchFloats,
-                                         &RunChunk};
+  static constexpr KernelTable kTable = {"scalar", TFeatPrecision::kFp32, kFcNcv * V::kWidth,
+                                         kChunk,   &ScratchFloats,        &RunChunk};
   return &kTable;
 }
 

@@ -12,4 +12,3 @@ inline void ForStaticCount(int n, F&& f) {
     }
   }
 }
-

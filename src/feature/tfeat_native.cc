@@ -173,8 +173,7 @@ class NativeTFeatNetwork final : public TFeatNetwork {
   TFeatPrecision precision() const override { return kernels_->precision; }
   std::string Describe() const override {
     return std::string("native ") + kernels_->name + " " + TFeatPrecisionName(kernels_->precision) +
-           ", " + std::to_string(num_threads_) +
-           (num_threads_ == 1 ? " thread" : " threads");
+           ", " + std::to_string(num_threads_) + (num_threads_ == 1 ? " thread" : " threads");
   }
 
  private:

@@ -1,5 +1,7 @@
 // The load-time check of a reduced-precision TFeat network against fp32, and the choice of
 // precision with its fallback (CreateTFeatNetwork's second half; tfeat.h describes both).
+#include "feature/tfeat_precision.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -11,7 +13,6 @@
 #include "dfslam/feature/tfeat.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
-#include "feature/tfeat_precision.h"
 
 namespace dfslam {
 namespace {
@@ -22,8 +23,8 @@ constexpr int kTextureSide = 256;
 // Blurred noise at two scales with a few solid shapes: corners, edges and blobs, like the
 // neighbourhoods of detected keypoints.
 cv::Mat CheckTexture(Random* random) {
-  cv::Mat fine(kTextureSide, kTextureSide, CV_32FC1), coarse(kTextureSide / 8, kTextureSide / 8,
-                                                             CV_32FC1);
+  cv::Mat fine(kTextureSide, kTextureSide, CV_32FC1),
+      coarse(kTextureSide / 8, kTextureSide / 8, CV_32FC1);
   for (int y = 0; y < fine.rows; ++y) {
     for (int x = 0; x < fine.cols; ++x) fine.at<float>(y, x) = random->Uniform(0, 255);
   }
@@ -40,9 +41,9 @@ cv::Mat CheckTexture(Random* random) {
     const cv::Scalar shade(random->UniformInt(0, 1) == 0 ? random->UniformInt(0, 50)
                                                          : random->UniformInt(200, 255));
     if (i % 2 == 0) {
-      cv::rectangle(image, cv::Rect(corner, cv::Size(random->UniformInt(12, 40),
-                                                     random->UniformInt(12, 40))),
-                    shade, cv::FILLED);
+      cv::rectangle(
+          image, cv::Rect(corner, cv::Size(random->UniformInt(12, 40), random->UniformInt(12, 40))),
+          shade, cv::FILLED);
     } else {
       cv::circle(image, corner + cv::Point(20, 20), random->UniformInt(6, 18), shade, cv::FILLED);
     }
@@ -139,12 +140,9 @@ TFeatPrecisionCheck CheckTFeatPrecision(TFeatNetwork& candidate, TFeatNetwork& r
 
 namespace tfeat_internal {
 
-std::unique_ptr<TFeatNetwork> ChooseTFeatPrecision(std::unique_ptr<TFeatNetwork> fp32,
-                                                   const TFeatWeights& weights,
-                                                   const NativeTFeatOptions& base,
-                                                   TFeatPrecision requested,
-                                                   const std::string& model_path,
-                                                   TFeatSelfCheck* check) {
+std::unique_ptr<TFeatNetwork> ChooseTFeatPrecision(
+    std::unique_ptr<TFeatNetwork> fp32, const TFeatWeights& weights, const NativeTFeatOptions& base,
+    TFeatPrecision requested, const std::string& model_path, TFeatSelfCheck* check) {
   check->requested = requested;
   check->used = TFeatPrecision::kFp32;
   if (requested == TFeatPrecision::kFp32) return fp32;

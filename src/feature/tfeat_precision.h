@@ -14,12 +14,9 @@ namespace dfslam::tfeat_internal {
 // by name, or for kAuto the first of int8, bf16 that passes. Fills check->requested / used /
 // precision_checks / warning; logs a warning naming `model_path` when a precision asked for by
 // name is not used.
-std::unique_ptr<TFeatNetwork> ChooseTFeatPrecision(std::unique_ptr<TFeatNetwork> fp32,
-                                                   const TFeatWeights& weights,
-                                                   const NativeTFeatOptions& base,
-                                                   TFeatPrecision requested,
-                                                   const std::string& model_path,
-                                                   TFeatSelfCheck* check);
+std::unique_ptr<TFeatNetwork> ChooseTFeatPrecision(
+    std::unique_ptr<TFeatNetwork> fp32, const TFeatWeights& weights, const NativeTFeatOptions& base,
+    TFeatPrecision requested, const std::string& model_path, TFeatSelfCheck* check);
 
 }  // namespace dfslam::tfeat_internal
 

@@ -294,8 +294,8 @@ void ReadDescriptor(const KeyReader& keys, Settings* s) {
               "expected \"fp32\", \"bf16\", \"int8\" or \"auto\", got '" + precision + "'");
   }
   if (*prec != DescriptorPrecision::kFp32 && *exec == DescriptorExecutor::kOpenCv) {
-    keys.Fail("Descriptor.precision", "must be \"fp32\" with Descriptor.executor \"opencv\", got '" +
-                                          precision + "'");
+    keys.Fail("Descriptor.precision",
+              "must be \"fp32\" with Descriptor.executor \"opencv\", got '" + precision + "'");
   }
   s->descriptor_precision = *prec;
   const std::string vocabulary = keys.Text("Vocabulary.path", "");

@@ -24,8 +24,7 @@ using tfeat_internal::FloatToBf16;
 std::string ShippedModelPath() { return testing::SourceDir() + "/models/tfeat.onnx"; }
 std::string RandomModelPath() { return testing::SourceDir() + "/models/tfeat_random.onnx"; }
 
-std::unique_ptr<TFeatNetwork> Native(const TFeatWeights& w, TFeatPrecision precision,
-                                     int threads) {
+std::unique_ptr<TFeatNetwork> Native(const TFeatWeights& w, TFeatPrecision precision, int threads) {
   NativeTFeatOptions options;
   options.precision = precision;
   options.num_threads = threads;
@@ -120,8 +119,8 @@ INSTANTIATE_TEST_SUITE_P(Precisions, TFeatPrecisionTest,
 TEST(TFeatQuantizeTest, Bf16RoundsToNearestEven) {
   EXPECT_EQ(FloatToBf16(1.0f), 0x3F80);
   EXPECT_EQ(FloatToBf16(-2.0f), 0xC000);
-  EXPECT_EQ(FloatToBf16(1.0f + 1.0f / 256), 0x3F80);      // tie: to the even 1.0
-  EXPECT_EQ(FloatToBf16(1.0f + 3.0f / 256), 0x3F82);      // tie: to the even 1 + 2/128
+  EXPECT_EQ(FloatToBf16(1.0f + 1.0f / 256), 0x3F80);          // tie: to the even 1.0
+  EXPECT_EQ(FloatToBf16(1.0f + 3.0f / 256), 0x3F82);          // tie: to the even 1 + 2/128
   EXPECT_EQ(FloatToBf16(1.0f + 1.0f / 256 + 1e-6f), 0x3F81);  // above the tie: up
 }
 
@@ -174,8 +173,8 @@ TEST(TFeatPrecisionChoiceTest, ForcedUnsupportedPrecisionFallsBackToFp32WithWarn
     ASSERT_EQ(check.precision_checks.size(), 1u);
     EXPECT_FALSE(check.precision_checks[0].passed);
     EXPECT_EQ(check.precision_checks[0].num_queries, 0);
-    EXPECT_THAT(check.warning, HasSubstr(std::string("precision ") +
-                                         TFeatPrecisionName(precision) + " not used"));
+    EXPECT_THAT(check.warning,
+                HasSubstr(std::string("precision ") + TFeatPrecisionName(precision) + " not used"));
     EXPECT_THAT(check.warning, HasSubstr("avx512 only"));
   }
 }
@@ -188,9 +187,10 @@ TEST(TFeatPrecisionChoiceTest, AutoTakesTheFastestPassingPrecision) {
   TFeatSelfCheck check;
   const auto network = CreateTFeatNetwork(options, TFeatIsa::kAuto, &check);
   EXPECT_TRUE(check.warning.empty()) << check.warning;
-  const TFeatPrecision want = TFeatPrecisionSupported(TFeatPrecision::kInt8)   ? TFeatPrecision::kInt8
-                              : TFeatPrecisionSupported(TFeatPrecision::kBf16) ? TFeatPrecision::kBf16
-                                                                                : TFeatPrecision::kFp32;
+  const TFeatPrecision want = TFeatPrecisionSupported(TFeatPrecision::kInt8) ? TFeatPrecision::kInt8
+                              : TFeatPrecisionSupported(TFeatPrecision::kBf16)
+                                  ? TFeatPrecision::kBf16
+                                  : TFeatPrecision::kFp32;
   EXPECT_EQ(network->precision(), want);
   EXPECT_EQ(check.used, want);
   // On a CPU without AVX2 the forced ISA below is unsupported anyway; skip then.

@@ -128,8 +128,8 @@ TEST_F(SettingsTest, OurKeysAndRelativePaths) {
   EXPECT_EQ(s.descriptor_executor, DescriptorExecutor::kOpenCv);
   EXPECT_EQ(s.descriptor_precision, DescriptorPrecision::kFp32);  // the default
   for (const char* name : {"fp32", "BF16", "int8", "Auto"}) {
-    const Settings p = LoadSettings(Write(kMinimal + std::string("Descriptor.precision: ") + name +
-                                          "\n", "cfg/p.yaml"));
+    const Settings p = LoadSettings(
+        Write(kMinimal + std::string("Descriptor.precision: ") + name + "\n", "cfg/p.yaml"));
     EXPECT_STRCASEEQ(DescriptorPrecisionName(p.descriptor_precision), name);
   }
   EXPECT_DOUBLE_EQ(s.Matcher().strict, 0.5);
@@ -195,7 +195,8 @@ TEST_F(SettingsTest, OutOfRangeValues) {
       {"Camera.height", "Camera.width: 640", "together"},
       {"Descriptor.type", "Descriptor.type: sift", "\"orb\" or \"tfeat\""},
       {"Descriptor.executor", "Descriptor.executor: gpu", "\"native\" or \"opencv\""},
-      {"Descriptor.precision", "Descriptor.precision: fp16", "\"fp32\", \"bf16\", \"int8\" or \"auto\""},
+      {"Descriptor.precision", "Descriptor.precision: fp16",
+       "\"fp32\", \"bf16\", \"int8\" or \"auto\""},
       {"Descriptor.precision", "Descriptor.executor: opencv\nDescriptor.precision: int8",
        "must be \"fp32\" with Descriptor.executor \"opencv\""},
       {"Matcher.orb.strict", "Matcher.orb.strict: 300", "[0, 256]"},

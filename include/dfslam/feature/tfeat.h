@@ -24,8 +24,8 @@
 #define DFSLAM_FEATURE_TFEAT_H_
 
 #include <memory>
-#include <optional>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -107,9 +107,9 @@ double TFeatMaxDistanceDifference(TFeatPrecision precision);
 struct TFeatPrecisionCheck {
   TFeatPrecision precision = TFeatPrecision::kFp32;
   bool passed = false;
-  std::string problem;            // why it did not pass (unsupported, or the numbers)
-  int num_queries = 0;            // 0 when it did not run (unsupported)
-  double nn_agreement = 0.0;      // fraction of queries with the same nearest database patch
+  std::string problem;                   // why it did not pass (unsupported, or the numbers)
+  int num_queries = 0;                   // 0 when it did not run (unsupported)
+  double nn_agreement = 0.0;             // fraction of queries with the same nearest database patch
   double max_distance_difference = 0.0;  // over all query-database pairs
 };
 
