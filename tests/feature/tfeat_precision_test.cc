@@ -94,6 +94,19 @@ TEST_P(TFeatPrecisionTest, RowsIndependentOfBatchAndThreads) {
   EXPECT_EQ(cv::norm(all.rowRange(10, 23), part, cv::NORM_INF), 0.0);
 }
 
+// Flat patches: int8 quantises the input with scale max |x| / 127, which is 0 for a zero patch.
+TEST_P(TFeatPrecisionTest, FlatPatchesMatchFp32) {
+  const TFeatWeights w = LoadTFeatOnnx(ShippedModelPath());
+  cv::Mat input(3, kPatchPixels, CV_32FC1);
+  input.row(0).setTo(0.0f);
+  input.row(1).setTo(1.5f);
+  input.row(2).setTo(-2.0f);
+  const cv::Mat want = RunTFeat(*Native(w, TFeatPrecision::kFp32, 1), input);
+  const cv::Mat got = RunTFeat(*Native(w, GetParam(), 1), input);
+  EXPECT_TRUE(cv::checkRange(got));
+  EXPECT_LT(MaxRowDistance(want, got), RowBound());
+}
+
 TEST_P(TFeatPrecisionTest, PassesItsLoadTimeCheck) {
   const TFeatWeights w = LoadTFeatOnnx(ShippedModelPath());
   const auto fp32 = Native(w, TFeatPrecision::kFp32, 2);

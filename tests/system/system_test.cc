@@ -49,6 +49,17 @@ class SystemTest : public ::testing::Test {
     options.deterministic = true;
     return options;
   }
+  static std::string TFeatVocabularyPath() {
+    return dfslam::testing::SourceDir() + "/Vocabulary/tfeat.dfvoc";
+  }
+  // RgbdOptions with TFeat, the shipped model and its vocabulary.
+  SystemOptions TFeatRgbdOptions() const {
+    SystemOptions options = RgbdOptions();
+    options.vocabulary_path = TFeatVocabularyPath();
+    options.descriptor = DescriptorType::kTFeat;
+    options.descriptor_model = dfslam::testing::SourceDir() + "/models/tfeat.onnx";
+    return options;
+  }
   static cv::Mat Black() { return cv::Mat(480, 640, CV_8UC3, cv::Scalar::all(0)); }
   static cv::Mat NoDepth() { return cv::Mat(480, 640, CV_16UC1, cv::Scalar::all(0)); }
 
@@ -80,12 +91,8 @@ TEST_F(SystemTest, VocabularyOfTheOtherDescriptorIsModelError) {
 }
 
 TEST_F(SystemTest, ShippedTFeatVocabularyMatchesTheTFeatDescriptor) {
-  const std::string path = dfslam::testing::SourceDir() + "/Vocabulary/tfeat.dfvoc";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
-  SystemOptions options = RgbdOptions();
-  options.vocabulary_path = path;
-  options.descriptor = DescriptorType::kTFeat;
-  options.descriptor_model = dfslam::testing::SourceDir() + "/models/tfeat.onnx";
+  if (!std::filesystem::exists(TFeatVocabularyPath())) GTEST_SKIP() << "no shipped tfeat.dfvoc";
+  SystemOptions options = TFeatRgbdOptions();
   System slam(options);
   EXPECT_EQ(slam.descriptor_type(), DescriptorType::kTFeat);
   options.descriptor = DescriptorType::kOrb;  // and the other way round
@@ -94,12 +101,8 @@ TEST_F(SystemTest, ShippedTFeatVocabularyMatchesTheTFeatDescriptor) {
 
 // Descriptor.precision reaches the extractor, and the System reports what runs.
 TEST_F(SystemTest, DescriptorDescriptionNamesThePrecisionUsed) {
-  const std::string path = dfslam::testing::SourceDir() + "/Vocabulary/tfeat.dfvoc";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not shipped yet";
-  SystemOptions options = RgbdOptions();
-  options.vocabulary_path = path;
-  options.descriptor = DescriptorType::kTFeat;
-  options.descriptor_model = dfslam::testing::SourceDir() + "/models/tfeat.onnx";
+  if (!std::filesystem::exists(TFeatVocabularyPath())) GTEST_SKIP() << "no shipped tfeat.dfvoc";
+  const SystemOptions options = TFeatRgbdOptions();
   {
     System slam(options);  // the default: fp32
     EXPECT_NE(slam.descriptor_description().find("tfeat, native"), std::string::npos);
