@@ -90,8 +90,8 @@ struct KernelTable {
 const KernelTable* ScalarKernels();
 const KernelTable* Avx2Kernels();
 const KernelTable* Avx512Kernels();
-const KernelTable* Avx512Bf16Kernels();  // needs AVX512F + AVX512_BF16
-const KernelTable* Avx512Int8Kernels();  // needs AVX512F + AVX512_VNNI
+const KernelTable* Avx512Bf16Kernels();  // needs AVX512F, BW, VNNI, BF16
+const KernelTable* Avx512Int8Kernels();  // needs AVX512F, BW, VNNI
 
 // The AVX-512 fp32 conv1 + pool + tanh of one patch (1024 floats -> pool1 [169][32]), shared by
 // the reduced-precision kernels; call only when the CPU supports AVX-512F.

@@ -1,12 +1,15 @@
 // Reduced-precision AVX-512 kernels of the native TFeat executor: bf16 (vdpbf16ps, fp32
 // accumulation) and int8 (vpdpbusd, uint8 x int8 with int32 accumulation) for conv2 and fc,
-// which are 83% of TFeat's arithmetic; conv1 stays fp32 (Conv1PoolTanhAvx512). Layouts and the
-// quantisation are described in tfeat_kernels.h; the blocking follows tfeat_kernels_impl.h.
+// which are 83% of TFeat's arithmetic; conv1 runs in int8 for int8 and in fp32 for bf16
+// (Conv1PoolTanhAvx512). Layouts and the quantisation are described in tfeat_kernels.h; the
+// blocking follows tfeat_kernels_impl.h.
 //
 // Both precisions share one code path over 32-bit groups: a lane of a weight register holds
 // the G values (2 bf16 or 4 int8) of one output for G consecutive k, and the matching G input
 // values are one 32-bit word broadcast to all lanes. Compiled through a target pragma with
-// AVX512_BF16 and AVX512_VNNI, used only when the CPU has the instruction the table needs.
+// AVX512BW, AVX512_BF16 and AVX512_VNNI: the dispatcher (tfeat_native.cc) takes the int8 table
+// only with AVX512BW + VNNI and the bf16 table only with AVX512BW + VNNI + BF16 (every CPU with
+// BF16 also has VNNI), so no instruction of the file can reach a CPU without it.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>

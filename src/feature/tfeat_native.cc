@@ -74,9 +74,13 @@ const KernelTable* ReducedPrecisionKernels(TFeatPrecision precision) {
 bool CpuSupports(TFeatPrecision precision) {
   if (precision == TFeatPrecision::kFp32) return true;
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  if (!CpuSupports(TFeatIsa::kAvx512)) return false;
+  // The file is compiled for AVX512BW + VNNI + BF16 (tfeat_kernels_lowp.cc says why this set).
+  if (!CpuSupports(TFeatIsa::kAvx512) || !__builtin_cpu_supports("avx512bw") ||
+      !__builtin_cpu_supports("avx512vnni")) {
+    return false;
+  }
   if (precision == TFeatPrecision::kBf16) return __builtin_cpu_supports("avx512bf16");
-  if (precision == TFeatPrecision::kInt8) return __builtin_cpu_supports("avx512vnni");
+  if (precision == TFeatPrecision::kInt8) return true;
 #endif
   return false;
 }
@@ -245,9 +249,9 @@ bool TFeatPrecisionSupported(TFeatPrecision precision) {
 std::string TFeatPrecisionRequirement(TFeatPrecision precision) {
   switch (precision) {
     case TFeatPrecision::kBf16:
-      return "AVX-512F and AVX512_BF16 (vdpbf16ps)";
+      return "AVX-512F, AVX512BW, AVX512_VNNI and AVX512_BF16 (vdpbf16ps)";
     case TFeatPrecision::kInt8:
-      return "AVX-512F and AVX512_VNNI (vpdpbusd)";
+      return "AVX-512F, AVX512BW and AVX512_VNNI (vpdpbusd)";
     default:
       return "nothing";
   }

@@ -44,7 +44,7 @@ enum class TFeatPrecision {
   kAuto,  // the fastest precision this CPU supports that passes its load-time check
   kFp32,  // float everywhere: the reference
   kBf16,  // conv2 and fc with bf16 inputs and weights, fp32 accumulation (AVX512_BF16)
-  kInt8,  // conv2 and fc with uint8 activations x int8 weights, int32 accumulation (AVX512_VNNI)
+  kInt8,  // all layers with uint8 activations x int8 weights, int32 accumulation (AVX512_VNNI)
 };
 
 struct TFeatOptions {
