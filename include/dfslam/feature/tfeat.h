@@ -9,8 +9,8 @@
 // patches at load time (max abs difference < kTFeatSelfCheckTolerance), falling back to OpenCV
 // DNN with a LOG(WARNING) when they disagree.
 //
-// The native executor also runs in reduced precision (TFeatPrecision, AVX-512 only): bf16 or
-// int8 conv2 and fc, conv1 in fp32. A reduced-precision network is checked against the fp32 one
+// The native executor also runs in reduced precision (TFeatPrecision, AVX-512 only): bf16 conv2
+// and fc (conv1 fp32), or int8 throughout. A reduced-precision network is checked against fp32
 // at load time on a fixed set of query / database patches (TFeatPrecisionCheckInput): the
 // nearest database patch of at least kTFeatMinNnAgreement of the queries must be the same, and
 // every query-database distance must differ from fp32's by less than
