@@ -7,8 +7,9 @@ endif()
 # The ORB-SLAM2-style SLAM examples (docs/examples.md), once the System exists. They share the
 # command line, the frame loop and the report (example_common.h).
 if(TARGET dfslam_system)
-  add_library(dfslam_example_common STATIC example_common.cc)
-  target_link_libraries(dfslam_example_common PUBLIC dfslam::system dfslam::io dfslam::util)
+  add_library(dfslam_example_common STATIC example_common.cc example_viewer.cc)
+  target_link_libraries(dfslam_example_common PUBLIC dfslam::system dfslam::io dfslam::util
+                                                     dfslam::viewer)
   target_include_directories(dfslam_example_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   dfslam_set_warnings(dfslam_example_common)
   foreach(example IN ITEMS mono_tum rgbd_tum mono_euroc stereo_euroc mono_kitti stereo_kitti)

@@ -297,8 +297,10 @@ std::string UsageText(const ExampleInfo& info) {
   text += "\npositional arguments:\n";
   text += info.positional_help;
   text += "\n";
-  text += Format(kOptionsHelp, info.default_output, TrajectoryFormatName(info.default_format));
-  return text;
+  std::string options =
+      Format(kOptionsHelp, info.default_output, TrajectoryFormatName(info.default_format));
+  options.insert(options.find("  -h, --help"), kViewerOptionsHelp);
+  return text + options;
 }
 
 std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, char** argv) {
@@ -363,6 +365,7 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
     } else if (a == "--localization") {
       flag();
       args.localization = true;
+    } else if (ParseViewerOption(argc, argv, &i, &args.viewer)) {
     } else if (a.size() > 1 && a[0] == '-') {
       throw InvalidArgument("unknown option '" + a + "' (try --help)");
     } else {
@@ -414,7 +417,9 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
     throw FileError(DescribeProblem(args.save_map, "--save-map",
                                     "exists and is not replaced; pass --overwrite to replace it"));
   }
+  const std::unique_ptr<viewer::Viewer> live = StartViewer(args.viewer);  // before the System
   System slam(options);
+  if (live != nullptr) slam.SetObserver(live.get());
   if (!args.load_map.empty()) slam.LoadMap(args.load_map);
   if (args.localization) slam.ActivateLocalizationMode();
   if (!args.model.empty() && slam.descriptor_type() != DescriptorType::kTFeat) {
@@ -477,6 +482,7 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
                         SummaryJson(info, args, slam, deterministic, format, s));
     std::printf("  summary written to %s\n", args.summary_output.c_str());
   }
+  WaitWithViewer(args.viewer, live.get());
   return s;
 }
 

@@ -28,6 +28,7 @@
 #include "dfslam/io/datasets.h"
 #include "dfslam/io/trajectory_io.h"
 #include "dfslam/util/types.h"
+#include "example_viewer.h"
 
 namespace dfslam::examples {
 
@@ -64,6 +65,7 @@ struct ExampleArgs {
   std::string load_map;                      // --load-map: start from a saved map ("" = none)
   std::string save_map;                      // --save-map: save the map at the end ("" = none)
   bool localization = false;                 // --localization: localization-only mode
+  ViewerArgs viewer;                         // --viewer, --viewer-bind, --viewer-wait
 };
 
 // The --help text of an example (every option documented).

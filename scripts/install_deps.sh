@@ -12,6 +12,8 @@ packages=(
   libeigen3-dev libopencv-dev libceres-dev libsuitesparse-dev libflann-dev
   libgoogle-glog-dev libgflags-dev libgtest-dev libgmock-dev
   opencv-doc   # real image pairs with ground-truth homographies (graf1/graf3) for dfslam_descbench
+  # Live viewer and dfslam_report (docs/viewer.md); the browser test drives Chromium.
+  libcpp-httplib-dev libjs-three chromium chromium-driver python3-selenium
 )
 training_packages=(python3 python3-numpy python3-torch python3-onnx python3-opencv)
 

@@ -9,7 +9,8 @@ dfslam_add_library(geometry
 
 # Further modules register themselves from their own CMake fragments so that parallel work on
 # different modules does not conflict in this file.
-foreach(order IN ITEMS io eval synth feature vocabulary map match optim mapping tracking loop system)
+foreach(order IN ITEMS io eval synth feature vocabulary map match optim mapping tracking loop system
+                      viewer)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${order}/module.cmake")
     include("${CMAKE_CURRENT_SOURCE_DIR}/${order}/module.cmake")
   endif()

@@ -8,7 +8,7 @@ target_compile_definitions(dfslam_testing PUBLIC
 
 # One test binary per module: tests/<module>/*_test.cc (the layout mirrors src/).
 foreach(module IN ITEMS util geometry io eval synth feature vocabulary map match optim
-                        tracking mapping loop system)
+                        tracking mapping loop system viewer)
   if(IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/${module}")
     dfslam_add_test_module(${module} DEPS dfslam::dfslam GTest::gtest_main)
   endif()
@@ -34,6 +34,18 @@ if(TARGET dfslam_make_patches AND TARGET dfslam_check_tfeat)
             --check-tool $<TARGET_FILE:dfslam_check_tfeat>)
   set_tests_properties(training.train_tfeat_smoke PROPERTIES
     LABELS training TIMEOUT 600 SKIP_RETURN_CODE 77)
+endif()
+
+# The live viewer and the offline report in headless Chromium (tests/viewer/browser_test.py,
+# docs/viewer.md). Skipped (77) without Chromium / chromium-driver / Selenium, except under CI=true.
+if(TARGET dfslam_report AND TARGET rgbd_tum AND TARGET dfslam_synth_cli)
+  add_test(NAME viewer.browser
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/viewer/browser_test.py
+            --synth $<TARGET_FILE:dfslam_synth_cli> --rgbd-tum $<TARGET_FILE:rgbd_tum>
+            --report $<TARGET_FILE:dfslam_report>
+            --vocabulary ${PROJECT_SOURCE_DIR}/Vocabulary/orb.dfvoc
+            --out ${PROJECT_BINARY_DIR}/viewer_browser_test)
+  set_tests_properties(viewer.browser PROPERTIES LABELS viewer TIMEOUT 300 SKIP_RETURN_CODE 77)
 endif()
 
 # System-level regression test on rendered sequences (tests/regression/CMakeLists.txt).

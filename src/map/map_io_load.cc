@@ -304,7 +304,8 @@ std::string Describe(const VocabularyIdentity& v) {
          Hex(v.hash);
 }
 
-Header GetHeader(ByteReader* r, const MapFileContext& context) {
+// `context` null: the file is only inspected (ReadMapFileForInspection), nothing to agree with.
+Header GetHeader(ByteReader* r, const MapFileContext* context) {
   const std::string& path = r->file();
   for (int i = 0; i < 3; ++i) r->Get<uint64_t>("preamble");  // magic, version, size: checked
   Header h;
@@ -317,29 +318,35 @@ Header GetHeader(ByteReader* r, const MapFileContext& context) {
   if (cols != static_cast<uint32_t>(DescriptorCols(h.descriptor))) {
     r->Fail("descriptor size", std::to_string(cols) + " does not fit the descriptor type");
   }
-  if (h.descriptor != context.descriptor) {
+  if (context != nullptr && h.descriptor != context->descriptor) {
     throw ModelError(DescribeProblem(
         path, "descriptor type",
         std::string("the map holds ") + DescriptorTypeName(h.descriptor) +
-            " descriptors, the run uses " + DescriptorTypeName(context.descriptor)));
+            " descriptors, the run uses " + DescriptorTypeName(context->descriptor)));
   }
   const uint8_t sensor = r->Get<uint8_t>("sensor");
   if (sensor > static_cast<uint8_t>(SensorType::kRgbd)) {
     r->Fail("sensor", "unknown value " + std::to_string(sensor));
   }
   h.sensor = static_cast<SensorType>(sensor);
-  if (h.sensor != context.sensor) {
+  if (context != nullptr && h.sensor != context->sensor) {
     throw SettingsError(DescribeProblem(path, "sensor",
                                         std::string("the map was built with ") +
                                             SensorTypeName(h.sensor) + ", the run uses " +
-                                            SensorTypeName(context.sensor)));
+                                            SensorTypeName(context->sensor)));
   }
   h.vocabulary.words = r->Get<uint64_t>("vocabulary words");
   h.vocabulary.nodes = r->Get<uint64_t>("vocabulary nodes");
   h.vocabulary.branching = r->Get<int32_t>("vocabulary k");
   h.vocabulary.depth = r->Get<int32_t>("vocabulary L");
   h.vocabulary.hash = r->Get<uint64_t>("vocabulary hash");
-  const VocabularyIdentity current = IdentifyVocabulary(*context.vocabulary);
+  h.camera = GetCamera(r);
+  h.next_keyframe_id = r->Get<uint64_t>("next keyframe id");
+  h.next_point_id = r->Get<uint64_t>("next map point id");
+  h.num_keyframes = r->GetCount("keyframe count", kMinKeyFrameBytes);
+  h.num_points = r->GetCount("map point count", kMinPointBytes);
+  if (context == nullptr) return h;
+  const VocabularyIdentity current = IdentifyVocabulary(*context->vocabulary);
   if (h.vocabulary.words != current.words || h.vocabulary.nodes != current.nodes ||
       h.vocabulary.branching != current.branching || h.vocabulary.depth != current.depth ||
       h.vocabulary.hash != current.hash) {
@@ -348,12 +355,7 @@ Header GetHeader(ByteReader* r, const MapFileContext& context) {
                                          Describe(h.vocabulary) + ") than the current one (" +
                                          Describe(current) + ")"));
   }
-  h.camera = GetCamera(r);
-  CheckCamera(path, h.camera, context.camera);
-  h.next_keyframe_id = r->Get<uint64_t>("next keyframe id");
-  h.next_point_id = r->Get<uint64_t>("next map point id");
-  h.num_keyframes = r->GetCount("keyframe count", kMinKeyFrameBytes);
-  h.num_points = r->GetCount("map point count", kMinPointBytes);
+  CheckCamera(path, h.camera, context->camera);
   return h;
 }
 
@@ -411,7 +413,7 @@ void CheckReferences(const std::string& path, const ParsedMap& m) {
   for (KeyFrameId id : m.origins) require_kf(id, "keyframe origins");
 }
 
-ParsedMap Parse(const std::string& path, const std::string& bytes, const MapFileContext& context) {
+ParsedMap Parse(const std::string& path, const std::string& bytes, const MapFileContext* context) {
   CheckPreamble(path, bytes);
   ByteReader r(path, bytes.data(), bytes.size() - kChecksumBytes);
   ParsedMap m;
@@ -481,7 +483,7 @@ MapFileSummary LoadMapFile(const std::string& path, const MapFileContext& contex
   }
   RequireFile(path, "map file");
   const std::string bytes = ReadFileToString(path);
-  const ParsedMap parsed = Parse(path, bytes, context);
+  const ParsedMap parsed = Parse(path, bytes, &context);
   Build(parsed, map);
   MapFileSummary summary;
   for (const auto& kf : map->KeyFrames()) {
@@ -498,6 +500,23 @@ MapFileSummary LoadMapFile(const std::string& path, const MapFileContext& contex
   LOG(INFO) << "Loaded map " << path << ": " << summary.num_keyframes << " keyframes, "
             << summary.num_map_points << " points";
   return summary;
+}
+
+MapFileInspection ReadMapFileForInspection(const std::string& path, Map* map) {
+  CHECK(map != nullptr);
+  if (map->NumKeyFrames() > 0 || map->NumMapPoints() > 0) {
+    throw InvalidArgument(DescribeProblem(path, "", "loading needs an empty map"));
+  }
+  RequireFile(path, "map file");
+  const std::string bytes = ReadFileToString(path);
+  const ParsedMap parsed = Parse(path, bytes, nullptr);
+  Build(parsed, map);
+  MapFileInspection inspection;
+  inspection.descriptor = parsed.header.descriptor;
+  inspection.sensor = parsed.header.sensor;
+  inspection.camera = parsed.header.camera;
+  inspection.bytes = bytes.size();
+  return inspection;
 }
 
 }  // namespace dfslam

@@ -55,7 +55,10 @@ ExtractedImage Extract(FeatureExtractor* extractor, const cv::Mat& gray) {
 
 struct System::Impl {
   explicit Impl(const SystemOptions& options);
-  ~Impl() { Shutdown(); }  // never destroy a joinable std::thread
+  ~Impl() {  // never destroy a joinable std::thread
+    Shutdown();
+    if (observer != nullptr) observer->OnDetach();
+  }
 
   std::optional<Rigid3d> Monocular(const cv::Mat& image, double timestamp);
   std::optional<Rigid3d> Stereo(const cv::Mat& left, const cv::Mat& right, double timestamp);
@@ -69,6 +72,7 @@ struct System::Impl {
   void ResetAll();
   void RequireRunning(const std::string& caller) const;
   void Shutdown();
+  void NotifyObserver(double frame_ms, bool final);  // SetObserver (docs/viewer.md)
 
   const SystemOptions options;
   const SensorType sensor;
@@ -101,6 +105,8 @@ struct System::Impl {
   int frames = 0, frames_tracked = 0, frames_lost = 0, num_resets = 0;
   int relocalizations = 0;                    // frames the tracker relocalized (issue 7)
   std::atomic<bool> localization_mode{false};  // ActivateLocalizationMode (issue 7)
+  SystemObserver* observer = nullptr;  // tracking thread only
+  cv::Mat observed_image;              // the image of the current Track* call, for the observer
 };
 
 System::Impl::Impl(const SystemOptions& opts)
@@ -168,6 +174,7 @@ void System::Impl::BeginFrame(const cv::Mat& image, const std::string& what, dou
              settings.camera.width > 0 ? "Camera.width x Camera.height of the settings"
                                        : "the size of the first image; the settings give none");
   CheckTimestamp(last_timestamp, timestamp, caller);
+  if (observer != nullptr) observed_image = image;  // a header, no copy
 }
 
 std::optional<Rigid3d> System::Impl::Monocular(const cv::Mat& image, double timestamp) {
@@ -264,15 +271,44 @@ std::optional<Rigid3d> System::Impl::Finish(Frame frame, const Timer& total,
   }
   state.store(tracker->state());
 
-  std::lock_guard<std::mutex> lock(stats_mutex);
-  ++frames;
-  if (tracked_state == TrackingState::kOk) ++frames_tracked;
-  if (tracked_state == TrackingState::kLost) ++frames_lost;
-  if (reset) ++num_resets;
-  if (!reset && tracker->relocalized()) ++relocalizations;
-  extraction_ms.push_back(frame_extraction_ms);
-  tracking_ms.push_back(total.ElapsedMs());
+  const double frame_ms = total.ElapsedMs();
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    ++frames;
+    if (tracked_state == TrackingState::kOk) ++frames_tracked;
+    if (tracked_state == TrackingState::kLost) ++frames_lost;
+    if (reset) ++num_resets;
+    if (!reset && tracker->relocalized()) ++relocalizations;
+    extraction_ms.push_back(frame_extraction_ms);
+    tracking_ms.push_back(frame_ms);
+  }
+  if (observer != nullptr) NotifyObserver(frame_ms, false);
   return cam_from_world;
+}
+
+void System::Impl::NotifyObserver(double frame_ms, bool final) {
+  TrackedFrame view;
+  const std::optional<Frame>& frame = tracker->last_frame();
+  if (!final) {
+    view.image = &observed_image;
+    view.frame = frame ? &*frame : nullptr;
+    if (frame && frame->HasPose() && tracker->state() == TrackingState::kOk)
+      view.cam_from_world = frame->cam_from_world();
+  }
+  view.state = tracker->state();
+  view.map = map.get();
+  view.tracking_ms = frame_ms;
+  view.final = final;
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    view.frames = frames;
+    view.frames_tracked = frames_tracked;
+    view.resets = num_resets;
+    view.relocalizations = relocalizations;
+  }
+  if (loop_closer != nullptr) view.loops_closed = loop_closer->stats().loops_closed;
+  observer->OnFrame(view);
+  observed_image.release();
 }
 
 void System::Impl::ResetAll() {
@@ -296,6 +332,7 @@ void System::Impl::Shutdown() {
   mapper->RequestFinish();
   if (loop_thread.joinable()) loop_thread.join();
   if (mapping_thread.joinable()) mapping_thread.join();
+  if (observer != nullptr) NotifyObserver(0.0, true);
   LOG(INFO) << "System: shut down after " << frames << " frames";
 }
 
@@ -330,6 +367,11 @@ void System::Reset() {
 
 void System::Shutdown() {
   if (impl_ != nullptr) impl_->Shutdown();
+}
+
+void System::SetObserver(SystemObserver* observer) {
+  if (impl_->observer != nullptr && impl_->observer != observer) impl_->observer->OnDetach();
+  impl_->observer = observer;
 }
 
 TrackingState System::state() const { return impl_->state.load(); }

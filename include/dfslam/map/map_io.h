@@ -86,6 +86,20 @@ MapFileSummary SaveMapFile(const Map& map, const MapFileContext& context, const 
 MapFileSummary LoadMapFile(const std::string& path, const MapFileContext& context, Map* map,
                            KeyFrameDatabase* database);
 
+// What ReadMapFileForInspection found in the file's header.
+struct MapFileInspection {
+  DescriptorType descriptor = DescriptorType::kOrb;
+  SensorType sensor = SensorType::kMonocular;
+  Camera camera;     // the camera of the run that saved the file
+  size_t bytes = 0;  // file size
+};
+
+// For tools that only look at a map (dfslam_report): reads `path` into the empty `map` with
+// every check of the file itself that LoadMapFile makes (preamble, size, checksum, counts,
+// references), but nothing to agree with (no vocabulary, descriptor type, sensor or camera) and
+// no BoW vectors. Throws FileError naming the file for a missing, truncated or corrupt file.
+MapFileInspection ReadMapFileForInspection(const std::string& path, Map* map);
+
 // The bytes SaveMapFile writes (for tests and checksums).
 std::string SerializeMap(const Map& map, const MapFileContext& context);
 

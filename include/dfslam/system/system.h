@@ -37,6 +37,7 @@
 #include "dfslam/geometry/trajectory.h"
 #include "dfslam/io/settings.h"
 #include "dfslam/io/trajectory_io.h"
+#include "dfslam/system/system_observer.h"
 #include "dfslam/tracking/tracker.h"
 #include "dfslam/util/timer.h"
 #include "dfslam/util/types.h"
@@ -143,6 +144,10 @@ class System {
   // stays empty and usable), InvalidArgument when the System already holds a map.
   // Monocular: a loaded map with <= 5 keyframes is reset on the first lost frame, as any map.
   void LoadMap(const std::string& path);
+
+  // A live viewer or another observer (system_observer.h), or nullptr; not owned. Call from the
+  // tracking thread between Track* calls. The previous observer gets OnDetach().
+  void SetObserver(SystemObserver* observer);
 
  private:
   struct Impl;
