@@ -11,6 +11,10 @@
 #include <utility>
 #include <vector>
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -24,6 +28,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr int kMaxEvents = 50;  // events kept and sent with every snapshot
+// Niceness of the snapshot thread (Linux, per thread): on a machine with few cores its map
+// reads, JPEG encoding and JSON yield to tracking and the SLAM threads.
+constexpr int kSnapshotNiceness = 10;
 
 // What OnFrame copies for one snapshot (owned data only).
 struct FrameCopy {
@@ -110,6 +117,7 @@ struct Viewer::Impl {
   Clock::time_point last_copy{};
   TrackedFrame previous;  // counters of the previous frame (events)
   std::vector<Eigen::Vector3d> trajectory;  // camera centres of tracked frames
+  FrameCopy last;  // image (shared pixels) and keypoints of the last copy, for the final one
   int frames_since_copy = 0;
 
   std::mutex mutex;  // guards the fields below
@@ -177,6 +185,8 @@ void Viewer::Impl::AddEvents(const TrackedFrame& now) {
 }
 
 void Viewer::Impl::Run() {
+  if (setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), kSnapshotNiceness) != 0)
+    VLOG(1) << "viewer: could not lower the snapshot thread's priority";
   for (;;) {
     FrameCopy copy;
     std::vector<Eigen::Vector3d> centres;
@@ -271,6 +281,13 @@ void Viewer::OnFrame(const TrackedFrame& frame) {
   const auto period = std::chrono::duration<double>(1.0 / s.options.max_rate_hz);
   if (!frame.final && (s.hub.clients() == 0 || now - s.last_copy < period)) return;
   FrameCopy copy = s.Copy(frame);
+  if (frame.final) {  // no image: keep showing the last one
+    copy.image = s.last.image;
+    copy.keypoints = s.last.keypoints;
+  } else {
+    s.last.image = copy.image;
+    s.last.keypoints = copy.keypoints;
+  }
   const double seconds = std::chrono::duration<double>(now - s.last_copy).count();
   if (s.last_copy != Clock::time_point{} && seconds > 0.0) copy.fps = s.frames_since_copy / seconds;
   {

@@ -121,6 +121,8 @@ def live(args, seq, out, driver):
             for k in ("points", "keyframes"):
                 if during[k] != during["map_" + k]:
                     fail("live: drew %d %s, the snapshot's map has %d" % (during[k], k, during["map_" + k]))
+            if during["keypoints"] <= 0:
+                fail("live: no keypoints drawn on the image")
             print("browser_test: during the run (frame %d): %s" % (during["frame"], during))
         else:
             fail("the run ended before the page showed a live snapshot (machine too slow?)")
@@ -140,8 +142,6 @@ def live(args, seq, out, driver):
     for k, v in expected.items():
         if final[k] != v:
             fail("live (final): drew %d %s, the map / trajectory has %d" % (final[k], k, v))
-    if final["keypoints"] <= 0:
-        fail("live: no keypoints drawn on the image")
     print("browser_test: live final drawn %s == map %s" % (final, expected))
     return expected
 

@@ -84,14 +84,25 @@ function DfslamFrustum(pose, k, size, out) {
   }
 }
 
+// The box to frame: cameras and trajectory, and the 5-95 % range of the points on each axis
+// (a few far points must not shrink the view).
 DfslamView.prototype.sceneSize = function (s) {
   const box = new THREE.Box3();
-  const add = function (arr) {
-    for (let i = 0; i + 2 < arr.length; i += 3) box.expandByPoint(new THREE.Vector3(arr[i], arr[i + 1], arr[i + 2]));
-  };
-  add(s.trajectory);
+  for (let i = 0; i + 2 < s.trajectory.length; i += 3) box.expandByPoint(new THREE.Vector3(s.trajectory[i], s.trajectory[i + 1], s.trajectory[i + 2]));
   for (let i = 0; i < s.keyframe_poses.length; i += 7) box.expandByPoint(new THREE.Vector3(s.keyframe_poses[i], s.keyframe_poses[i + 1], s.keyframe_poses[i + 2]));
-  if (box.isEmpty()) add(s.points);
+  const n = s.points.length / 3;
+  if (n >= 20) {
+    const lo = [], hi = [];
+    for (let axis = 0; axis < 3; ++axis) {
+      const v = [];
+      for (let i = 0; i < n; ++i) v.push(s.points[3 * i + axis]);
+      v.sort(function (a, b) { return a - b; });
+      lo.push(v[Math.floor(0.05 * n)]);
+      hi.push(v[Math.floor(0.95 * n)]);
+    }
+    box.expandByPoint(new THREE.Vector3(lo[0], lo[1], lo[2]));
+    box.expandByPoint(new THREE.Vector3(hi[0], hi[1], hi[2]));
+  }
   return box;
 };
 
@@ -126,7 +137,8 @@ DfslamView.prototype.update = function (s) {
   if (!this.fitted && !box.isEmpty()) {
     const c = box.getCenter(new THREE.Vector3());
     this.controls.target.copy(c);
-    this.camera.position.set(c.x + 0.3 * extent, c.y - 0.8 * extent, c.z - 0.9 * extent);
+    // Behind the first camera and above it (y points down), looking at the middle of the map.
+    this.camera.position.set(c.x + 0.15 * extent, c.y - 0.55 * extent, c.z - 0.75 * extent);
     this.controls.update();
     this.fitted = true;
   }
