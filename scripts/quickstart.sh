@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job, from a fresh Debian 12 machine: install dependencies, build, render the default
 # sequence, run the SLAM system (rgbd_tum, deterministic mode) with ORB and with TFeat, and
-# evaluate both against the ground truth (ATE table on stdout, trajectory plot as PNG and SVG).
+# evaluate both against the ground truth (ATE table on stdout, trajectory plot as PNG and SVG),
+# and write a 3-D report of the ORB run (report.html, docs/viewer.md).
 #
 #   scripts/quickstart.sh [--sequence NAME] [--frames N] [--with-odometry] [--no-deps]
 #
@@ -12,7 +13,7 @@
 #   --no-deps         skip the dependency step (scripts/install_deps.sh)
 #
 # Outputs: data/quickstart/<sequence>_<N>/ (the rendered sequence, reused when present) and
-# results/quickstart/ (trajectories, run summaries, logs, plot, JSON); both folders are
+# results/quickstart/ (trajectories, run summaries, maps, logs, plot, JSON, report.html); both are
 # git-ignored. Environment: DFSLAM_BUILD_DIR (default build), DFSLAM_JOBS (default nproc).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -47,7 +48,7 @@ jobs="${DFSLAM_JOBS:-$(nproc)}"
 generator=()
 if command -v ninja >/dev/null 2>&1 && [ ! -f "$build/Makefile" ]; then generator=(-G Ninja); fi
 cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release >/dev/null
-targets=(dfslam_synth_cli dfslam_eval_cli rgbd_tum)
+targets=(dfslam_synth_cli dfslam_eval_cli rgbd_tum dfslam_report)
 [ "$with_odometry" = 1 ] && targets+=(rgbd_odometry_tum)
 cmake --build "$build" --parallel "$jobs" --target "${targets[@]}"
 
@@ -80,7 +81,8 @@ for d in "${descriptors[@]}"; do
   [ "$d" = tfeat ] && model_args=(--model "$model")
   "$build/Examples/rgbd_tum" "$root/Vocabulary/$d.dfvoc" "$seq_dir/settings.yaml" "$seq_dir" \
     "$seq_dir/associations.txt" --descriptor "$d" "${model_args[@]}" --deterministic \
-    --output "$out/$d.txt" --summary "$out/$d.summary.json" 2> >(tee "$out/$d.log" >&2)
+    --output "$out/$d.txt" --summary "$out/$d.summary.json" \
+    --save-map "$out/$d.dfmap" --overwrite 2> >(tee "$out/$d.log" >&2)
   label=$([ "$d" = orb ] && echo ORB || echo TFeat)
   eval_args+=(--est "$out/$d.txt" --label "$label")
 done
@@ -95,6 +97,11 @@ step "5/5 evaluate (ATE after SE3 alignment, RPE per frame)"
 "$build/tools/dfslam_eval" --gt "$seq_dir/groundtruth.txt" "${eval_args[@]}" \
   --align se3 --title "$sequence ($frames frames)" \
   --plot "$out/trajectories.png" --svg "$out/trajectories.svg" --json-out "$out/ate.json"
+# The 3-D report of the ORB run (map, keyframes, trajectory coloured by ATE; docs/viewer.md).
+"$build/tools/dfslam_report" --map "$out/orb.dfmap" --est "$out/orb.txt" \
+  --gt "$seq_dir/groundtruth.txt" --title "$sequence ($frames frames), ORB" \
+  --out "$out/report.html" --ply "$out/orb_map.ply"
 echo
 echo "plot: $out/trajectories.png   JSON: $out/ate.json   run summaries: $out/*.summary.json"
+echo "3-D report (open in a browser): $out/report.html   map points: $out/orb_map.ply"
 echo "quickstart took $(( $(date +%s) - start_time )) s"
