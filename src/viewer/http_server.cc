@@ -1,6 +1,8 @@
 // cpp-httplib behind the viewer: exact-path asset table, one SSE stream, nothing else.
 #include "viewer/http_server.h"
 
+#include <sys/socket.h>
+
 #include <thread>
 #include <utility>
 
@@ -81,6 +83,12 @@ HttpServer::HttpServer(const std::string& address, int port, std::map<std::strin
                        const std::string& events_path, EventHub* hub)
     : impl_(std::make_unique<Impl>()) {
   httplib::Server& server = impl_->server;
+  // SO_REUSEADDR only: httplib's default adds SO_REUSEPORT, with which a second server binds a
+  // port already in use without an error.
+  server.set_socket_options([](socket_t socket) {
+    const int yes = 1;
+    setsockopt(socket, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+  });
   auto table = std::make_shared<const std::map<std::string, Asset>>(std::move(assets));
   server.Get(".*", [table, hub, events_path](const httplib::Request& req, httplib::Response& res) {
     if (req.path == events_path) {

@@ -63,7 +63,8 @@ void CopyGraphs(const std::vector<std::shared_ptr<KeyFrame>>& keyframes,
 
 void AppendNumber(double value, int decimals, std::string* out) {
   char buffer[48];
-  std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, std::isfinite(value) ? value : 0.0);
+  // + 0.0 turns -0 into 0.
+  std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, std::isfinite(value) ? value + 0.0 : 0.0);
   out->append(buffer);
 }
 
@@ -218,8 +219,9 @@ std::string RenderPly(const Scene& scene) {
   out += "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n";
   auto vertex = [&out](const Eigen::Vector3d& p, const std::array<uint8_t, 3>& c) {
     char line[128];
-    std::snprintf(line, sizeof(line), "%.6f %.6f %.6f %d %d %d\n", p.x(), p.y(), p.z(), c[0], c[1],
-                  c[2]);
+    std::snprintf(line, sizeof(line), "%.6f %.6f %.6f %d %d %d\n", p.x() + 0.0, p.y() + 0.0,
+                  p.z() + 0.0, c[0], c[1], c[2]);  // + 0.0: no "-0.000000"
+
     out += line;
   };
   for (const ScenePoint& p : scene.points) {

@@ -199,8 +199,9 @@ void Viewer::Impl::Run() {
       centres = std::move(pending_trajectory);
       busy = true;
     }
-    hub.Publish(Snapshot(copy, std::move(centres)));
-    published.fetch_add(1);
+    std::string text = Snapshot(copy, std::move(centres));
+    published.fetch_add(1);  // before the text is visible: a reader of it sees the count
+    hub.Publish(std::move(text));
     {
       std::lock_guard<std::mutex> lock(mutex);
       busy = false;

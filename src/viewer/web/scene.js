@@ -15,12 +15,13 @@ function DfslamView(container) {
   this.controls = new THREE.OrbitControls(this.camera, this.renderer.domElement);
   this.scene = new THREE.Scene();
   this.groups = {};
-  this.fitted = false;
+  this.userMoved = false;  // the view follows the map until the user moves it
   this.graph = 'covisibility';  // 'covisibility' | 'essential' | 'none'
   this.resize();
   const self = this;
   window.addEventListener('resize', function () { self.resize(); self.render(); });
   this.controls.addEventListener('change', function () { self.render(); });
+  this.controls.addEventListener('start', function () { self.userMoved = true; });
 }
 
 DfslamView.prototype.resize = function () {
@@ -134,13 +135,12 @@ DfslamView.prototype.update = function (s) {
   drawn.edges = this.drawGraph(s);
   drawn.poses = this.drawTrajectory(s);
   this.drawCurrent(s, frustum);
-  if (!this.fitted && !box.isEmpty()) {
+  if (!this.userMoved && !box.isEmpty()) {
     const c = box.getCenter(new THREE.Vector3());
     this.controls.target.copy(c);
     // Behind the first camera and above it (y points down), looking at the middle of the map.
     this.camera.position.set(c.x + 0.15 * extent, c.y - 0.55 * extent, c.z - 0.75 * extent);
     this.controls.update();
-    this.fitted = true;
   }
   this.render();
   return drawn;
