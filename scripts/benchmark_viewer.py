@@ -69,17 +69,6 @@ def run_once(args, associations, out, driver, rss=None):
     return summary, connected, drawn, samples
 
 
-def ping_pong_associations(sequence, frames, path):
-    with open(os.path.join(sequence, "associations.txt")) as f:
-        rows = [line.split() for line in f if line.strip() and not line.startswith("#")]
-    order = rows + rows[-2:0:-1]
-    with open(path, "w") as f:
-        for i in range(frames):
-            r = order[i % len(order)]
-            t = "%.6f" % (i / 30.0)
-            f.write("%s %s %s %s\n" % (t, r[1], t, r[3]))
-
-
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--build", default="build")
@@ -93,8 +82,7 @@ def main():
     driver = browser_test.start_browser()
     try:
         if args.memory:
-            associations = os.path.join(tmp, "ping_pong.txt")
-            ping_pong_associations(args.sequence, args.memory, associations)
+            associations, _ = browser_test.ping_pong(args.sequence, args.memory, tmp)
             args.frames = 0
             s, connected, drawn, samples = run_once(args, associations, tmp + "/mem", driver, rss=True)
             print("memory run: %d frames, page connected %s, last drawn %s" % (s["frames"], connected, drawn))

@@ -112,15 +112,15 @@ HttpServer::HttpServer(const std::string& address, int port, std::map<std::strin
   server.Put(".*", refuse);
   server.Delete(".*", refuse);
   server.Patch(".*", refuse);
-  const std::string where = address + ":" + std::to_string(port);
+  const std::string where = address + ":" + (port == 0 ? "any port" : std::to_string(port));
   if (port == 0) {
     port_ = server.bind_to_any_port(address);
-    if (port_ <= 0) throw Error("viewer: cannot listen on " + address + " (any port)");
-  } else if (!server.bind_to_port(address, port)) {
-    throw Error("viewer: cannot listen on " + where +
-                " (port in use, or not an address of this machine: --viewer / --viewer-bind)");
   } else {
-    port_ = port;
+    port_ = server.bind_to_port(address, port) ? port : -1;
+  }
+  if (port_ <= 0) {
+    throw Error("viewer: cannot listen on " + where + " (port in use, or not an IPv4 address " +
+                "of this machine: see --viewer / --viewer-bind)");
   }
   impl_->thread = std::thread([this] { impl_->server.listen_after_bind(); });
   LOG(INFO) << "viewer: serving http://" << address << ":" << port_ << "/";

@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Browser test of the live viewer and the offline report (docs/viewer.md, "Tests").
 
-Renders a short sequence, runs rgbd_tum with --viewer while headless Chromium (driven through
+Renders a short sequence, runs rgbd_tum with --viewer (the frames played forwards, backwards
+and forwards again) while headless Chromium (driven through
 chromium-driver / Selenium) shows the live page, then writes a report with dfslam_report and
 opens it from disk. Reads back what each page drew from its test hook (#dfslam-drawn) and
 compares it with the map: points, keyframes and poses must equal the run's summary and the
@@ -82,6 +83,29 @@ def count_poses(path):
         return sum(1 for line in f if line.strip() and not line.startswith("#"))
 
 
+def ping_pong(sequence, frames, out):
+    """`frames` frames of the sequence played forwards, backwards, forwards... with increasing
+    timestamps (1/30 s apart): out/ping_pong.txt (associations) and, when the sequence has one,
+    out/ping_pong_gt.txt (its ground truth at the new timestamps). A long run without rendering
+    more frames. Returns the two paths."""
+    with open(os.path.join(sequence, "associations.txt")) as f:
+        rows = [line.split() for line in f if line.strip() and not line.startswith("#")]
+    gt = {}
+    if os.path.exists(os.path.join(sequence, "groundtruth.txt")):
+        with open(os.path.join(sequence, "groundtruth.txt")) as f:
+            gt = {l.split()[0]: l.split()[1:] for l in f if l.strip() and not l.startswith("#")}
+    order = rows + rows[-2:0:-1]
+    paths = (os.path.join(out, "ping_pong.txt"), os.path.join(out, "ping_pong_gt.txt"))
+    with open(paths[0], "w") as a, open(paths[1], "w") as g:
+        for i in range(frames):
+            r = order[i % len(order)]
+            t = "%.6f" % (i / 30.0)
+            a.write("%s %s %s %s\n" % (t, r[1], t, r[3]))
+            if r[0] in gt:
+                g.write("%s %s\n" % (t, " ".join(gt[r[0]])))
+    return paths
+
+
 def refused_paths(port):
     """Every request outside the asset table must be refused (404 / 400), never a file."""
     for target in ["/../../../../etc/passwd", "/%2e%2e/%2e%2e/etc/passwd", "/etc/passwd",
@@ -98,8 +122,11 @@ def refused_paths(port):
 
 
 def live(args, seq, out, driver):
-    cmd = [args.rgbd_tum, args.vocabulary, seq + "/settings.yaml", seq, seq + "/associations.txt",
-           "--deterministic", "--viewer=0", "--viewer-wait", "60", "--progress", "0",
+    # 3 x the rendered frames (forwards, backwards, forwards): the run lasts long enough for the
+    # page to load and draw live snapshots even on a loaded machine.
+    associations, _ = ping_pong(seq, 3 * args.frames, out)
+    cmd = [args.rgbd_tum, args.vocabulary, seq + "/settings.yaml", seq, associations,
+           "--viewer=0", "--viewer-wait", "60", "--progress", "0",
            "--output", out + "/trajectory.txt", "--summary", out + "/summary.json",
            "--save-map", out + "/map.dfmap", "--overwrite"]
     print("+ " + " ".join(cmd), flush=True)
@@ -149,7 +176,7 @@ def live(args, seq, out, driver):
 def report(args, seq, out, driver, expected):
     html, ply = out + "/report.html", out + "/map.ply"
     run([args.report, "--map", out + "/map.dfmap", "--est", out + "/trajectory.txt",
-         "--gt", seq + "/groundtruth.txt", "--out", html, "--ply", ply])
+         "--gt", out + "/ping_pong_gt.txt", "--out", html, "--ply", ply])
     driver.get("file://" + os.path.abspath(html))
     d = wait_for(driver, lambda d: d.get("ready") == 1, 60, "the report to draw")
     driver.save_screenshot(out + "/report.png")
@@ -170,7 +197,7 @@ def main():
     p.add_argument("--rgbd-tum", required=True, help="rgbd_tum binary")
     p.add_argument("--report", required=True, help="dfslam_report binary")
     p.add_argument("--vocabulary", required=True, help="Vocabulary/orb.dfvoc")
-    p.add_argument("--frames", type=int, default=60)
+    p.add_argument("--frames", type=int, default=30, help="frames to render (played 3 times)")
     p.add_argument("--out", default="", help="keep outputs (screenshots) here; default: a temp dir")
     args = p.parse_args()
     browser_or_skip()
