@@ -31,6 +31,10 @@ constexpr int kMaxEvents = 50;  // events kept and sent with every snapshot
 // Niceness of the snapshot thread (Linux, per thread): on a machine with few cores its map
 // reads, JPEG encoding and JSON yield to tracking and the SLAM threads.
 constexpr int kSnapshotNiceness = 10;
+// The map (points, keyframes, graphs) goes into at most 2 snapshots a second; the others carry
+// the image, keypoints, pose, trajectory and counters only. Map reads and the page's rebuilds
+// of the 3-D map are the expensive part, and the map changes slowly.
+constexpr auto kMapPeriod = std::chrono::milliseconds(500);
 
 // What OnFrame copies for one snapshot (owned data only).
 struct FrameCopy {
@@ -129,6 +133,7 @@ struct Viewer::Impl {
   std::deque<std::string> events;  // JSON objects
   bool stop = false;
   std::atomic<uint64_t> published{0};
+  Clock::time_point last_map_snapshot{};  // snapshot thread only
   std::thread thread;
 };
 
@@ -212,22 +217,32 @@ void Viewer::Impl::Run() {
 
 std::string Viewer::Impl::Snapshot(const FrameCopy& copy, std::vector<Eigen::Vector3d> centres) {
   Scene scene;
+  const Clock::time_point now = Clock::now();
+  const bool with_map = copy.info.final || now - last_map_snapshot >= kMapPeriod;
   // The map stays valid while busy: OnDetach waits for the snapshot in progress.
-  if (copy.info.map != nullptr) scene = SceneFromMap(*copy.info.map);
+  if (with_map && copy.info.map != nullptr) {
+    scene = SceneFromMap(*copy.info.map);
+    last_map_snapshot = now;
+  }
   scene.trajectory = std::move(centres);
   if (copy.info.cam_from_world) scene.current_world_from_cam = copy.info.cam_from_world->Inverse();
   const TrackedFrame& f = copy.info;
+  // Counters: the scene's (live objects) when it holds the map, else the map's own sizes.
+  const Map* map = f.map;
+  const size_t keyframes = with_map || map == nullptr ? scene.keyframes.size() : map->NumKeyFrames();
+  const size_t points = with_map || map == nullptr ? scene.points.size() : map->NumMapPoints();
   std::string out = "{\"frame\":" + std::to_string(f.frames) +
                     ",\"final\":" + (f.final ? "true" : "false") +
                     ",\"state\":" + JsonString(StateName(f.state)) +
                     ",\"tracking_ms\":" + std::to_string(f.tracking_ms) +
                     ",\"fps\":" + std::to_string(copy.fps) + ",\"counters\":{\"frames\":" +
                     std::to_string(f.frames) + ",\"tracked\":" + std::to_string(f.frames_tracked) +
-                    ",\"keyframes\":" + std::to_string(scene.keyframes.size()) +
-                    ",\"map_points\":" + std::to_string(scene.points.size()) +
+                    ",\"keyframes\":" + std::to_string(keyframes) +
+                    ",\"map_points\":" + std::to_string(points) +
                     ",\"resets\":" + std::to_string(f.resets) +
                     ",\"relocalizations\":" + std::to_string(f.relocalizations) +
-                    ",\"loops_closed\":" + std::to_string(f.loops_closed) + "}";
+                    ",\"loops_closed\":" + std::to_string(f.loops_closed) +
+                    "},\"map_included\":" + (with_map ? "true" : "false");
   cv::Mat image = copy.image;
   double scale = 1.0;
   if (!image.empty() && image.cols > 640) {

@@ -1,12 +1,15 @@
 // The live page: one EventSource on /events; each message (a snapshot, docs/viewer.md) replaces
-// the drawing. A message that arrives while the previous one is still being drawn replaces the
-// waiting one, so a slow page shows the newest state and never queues.
+// the drawing (the map only when the snapshot includes it, at most twice a second; else the
+// trajectory, camera and image). A message that arrives while the previous one is still being
+// drawn replaces the waiting one, so a slow page shows the newest state and never queues.
 'use strict';
 (function () {
   const view = new DfslamView(document.getElementById('view'));
   const canvas = document.getElementById('image');
   const ctx = canvas.getContext('2d');
   let waiting = null, drawing = false, last = null;
+  // What the last snapshot with the map drew, and that map's sizes (for the test hook).
+  let drawnMap = null, mapCounts = null;
 
   function drawImage(m, done) {
     const keypoints = function () {
@@ -42,10 +45,18 @@
     document.getElementById('events').textContent = m.events.map(function (e) {
       return 'frame ' + e.frame + ': ' + e.text;
     }).join('\n');
-    const drawn = view.update(m.scene);
+    if (m.map_included) {
+      drawnMap = view.update(m.scene);
+      mapCounts = {keyframes: c.keyframes, points: c.map_points};
+      last = m;
+    } else if (drawnMap) {
+      drawnMap.poses = view.updateMotion(m.scene);
+    }
     drawImage(m, function (keypoints) {
-      DfslamPublishDrawn(drawn, 'frame=' + c.frames + ' keypoints=' + keypoints + ' map_keyframes=' +
-          c.keyframes + ' map_points=' + c.map_points + ' final=' + (m.final ? 1 : 0));
+      if (drawnMap) {
+        DfslamPublishDrawn(drawnMap, 'frame=' + c.frames + ' keypoints=' + keypoints + ' map_keyframes=' +
+            mapCounts.keyframes + ' map_points=' + mapCounts.points + ' final=' + (m.final ? 1 : 0));
+      }
       drawing = false;
       if (waiting) { const next = waiting; waiting = null; show(next); }
     });
@@ -53,12 +64,14 @@
 
   document.getElementById('graph').addEventListener('change', function (e) {
     view.graph = e.target.value;
-    if (last) view.update(last.scene);
+    if (last) drawnMap = view.update(last.scene);
   });
   const source = new EventSource('events');
   source.onmessage = function (e) {
-    last = JSON.parse(e.data);
-    if (drawing) waiting = last; else show(last);
+    const m = JSON.parse(e.data);
+    // A waiting snapshot with the map is not replaced by one without it.
+    if (!drawing) show(m);
+    else if (m.map_included || !waiting || !waiting.map_included) waiting = m;
   };
   source.onerror = function () {
     document.getElementById('state').textContent = 'disconnected (the run may have ended)';

@@ -5,7 +5,8 @@
 'use strict';
 
 function DfslamView(container) {
-  this.renderer = new THREE.WebGLRenderer({antialias: true, preserveDrawingBuffer: true});
+  // No antialiasing: without a GPU (software WebGL) multisampling costs most of the drawing time.
+  this.renderer = new THREE.WebGLRenderer({antialias: false});
   this.renderer.setPixelRatio(window.devicePixelRatio || 1);
   this.renderer.setClearColor(0x15181d);
   container.appendChild(this.renderer.domElement);
@@ -112,6 +113,8 @@ DfslamView.prototype.update = function (s) {
   const box = this.sceneSize(s);
   const extent = box.isEmpty() ? 1 : Math.max(0.2, box.getSize(new THREE.Vector3()).length());
   const frustum = 0.04 * extent;
+  this.frustumSize = frustum;
+  this.intrinsics = s.keyframe_intrinsics.slice(0, 6);
   const drawn = {points: 0, keyframes: 0, poses: 0, edges: 0};
 
   const pc = [];
@@ -144,6 +147,14 @@ DfslamView.prototype.update = function (s) {
   }
   this.render();
   return drawn;
+};
+
+// A snapshot without the map (live viewer): only the trajectory and the current camera change.
+DfslamView.prototype.updateMotion = function (s) {
+  const poses = this.drawTrajectory(s);
+  this.drawCurrent(s, this.frustumSize || 0.05);
+  this.render();
+  return poses;
 };
 
 DfslamView.prototype.drawGraph = function (s) {
@@ -181,9 +192,10 @@ DfslamView.prototype.drawTrajectory = function (s) {
 };
 
 DfslamView.prototype.drawCurrent = function (s, size) {
-  if (!s.current_pose || s.keyframe_intrinsics.length < 6) { this.put('current', null); return; }
+  const k = s.keyframe_intrinsics.length >= 6 ? s.keyframe_intrinsics.slice(0, 6) : this.intrinsics;
+  if (!s.current_pose || !k || k.length < 6) { this.put('current', null); return; }
   const fr = [];
-  DfslamFrustum(s.current_pose, s.keyframe_intrinsics.slice(0, 6), 1.5 * size, fr);
+  DfslamFrustum(s.current_pose, k, 1.5 * size, fr);
   this.put('current', new THREE.LineSegments(DfslamGeometry(fr), new THREE.LineBasicMaterial({color: 0x00ff66})));
 };
 
