@@ -11,10 +11,6 @@
 #include <utility>
 #include <vector>
 
-#include <sys/resource.h>
-#include <sys/syscall.h>
-#include <unistd.h>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -28,9 +24,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr int kMaxEvents = 50;  // events kept and sent with every snapshot
-// Niceness of the snapshot thread (Linux, per thread): on a machine with few cores its map
-// reads, JPEG encoding and JSON yield to tracking and the SLAM threads.
-constexpr int kSnapshotNiceness = 10;
 // The map (points, keyframes, graphs) goes into at most 2 snapshots a second; the others carry
 // the image, keypoints, pose, trajectory and counters only. Map reads and the page's rebuilds
 // of the 3-D map are the expensive part, and the map changes slowly.
@@ -190,8 +183,8 @@ void Viewer::Impl::AddEvents(const TrackedFrame& now) {
 }
 
 void Viewer::Impl::Run() {
-  if (setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), kSnapshotNiceness) != 0)
-    VLOG(1) << "viewer: could not lower the snapshot thread's priority";
+  // Normal priority on purpose: the thread takes the map's locks, and a lowered priority let
+  // it be preempted while holding one, stalling tracking (measured: docs/viewer.md).
   for (;;) {
     FrameCopy copy;
     std::vector<Eigen::Vector3d> centres;
