@@ -183,8 +183,8 @@ void Viewer::Impl::AddEvents(const TrackedFrame& now) {
 }
 
 void Viewer::Impl::Run() {
-  // Normal priority on purpose: the thread takes the map's locks, and a lowered priority let
-  // it be preempted while holding one, stalling tracking (measured: docs/viewer.md).
+  // Normal priority on purpose: the thread takes locks that tracking takes too, and a niced
+  // lock holder can stall tracking (priority inversion; a niced version measured slower).
   for (;;) {
     FrameCopy copy;
     std::vector<Eigen::Vector3d> centres;
