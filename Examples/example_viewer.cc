@@ -10,7 +10,8 @@
 
 namespace dfslam::examples {
 
-const char kViewerOptionsHelp[] = R"(  --viewer[=PORT]          live web viewer on http://127.0.0.1:PORT/ (default 8080; 0 = any
+const char kViewerOptionsHelp[] =
+    R"(  --viewer[=PORT]          live web viewer on http://127.0.0.1:PORT/ (default 8080; 0 = any
                            free port, printed): image and keypoints, map, keyframes, graph,
                            trajectory, state and events (docs/viewer.md). Off by default
   --viewer-bind ADDR       address the viewer listens on (default 127.0.0.1: this machine

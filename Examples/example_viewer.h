@@ -12,9 +12,9 @@
 namespace dfslam::examples {
 
 struct ViewerArgs {
-  std::optional<int> port;               // --viewer[=PORT] (8080 without a value); off if unset
+  std::optional<int> port;                 // --viewer[=PORT] (8080 without a value); off if unset
   std::string bind_address = "127.0.0.1";  // --viewer-bind ADDR
-  double wait_seconds = 0.0;             // --viewer-wait S: keep serving the final map S seconds
+  double wait_seconds = 0.0;               // --viewer-wait S: keep serving the final map S seconds
 };
 
 // The help lines of the options.

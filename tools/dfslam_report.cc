@@ -74,15 +74,24 @@ std::optional<dfslam::TrajectoryFormat> FormatFlag(const std::string& flag, cons
 }
 
 void ApplyFlag(const std::string& flag, const std::string& value, Args* args) {
-  if (flag == "--map") args->map = value;
-  else if (flag == "--est") args->est = value;
-  else if (flag == "--gt") args->gt = value;
-  else if (flag == "--out") args->out = value;
-  else if (flag == "--ply") args->ply = value;
-  else if (flag == "--title") args->title = value;
-  else if (flag == "--three-dir") args->three_dir = value;
-  else if (flag == "--est-format") args->est_format = FormatFlag(flag, value);
-  else if (flag == "--gt-format") args->gt_format = FormatFlag(flag, value);
+  if (flag == "--map")
+    args->map = value;
+  else if (flag == "--est")
+    args->est = value;
+  else if (flag == "--gt")
+    args->gt = value;
+  else if (flag == "--out")
+    args->out = value;
+  else if (flag == "--ply")
+    args->ply = value;
+  else if (flag == "--title")
+    args->title = value;
+  else if (flag == "--three-dir")
+    args->three_dir = value;
+  else if (flag == "--est-format")
+    args->est_format = FormatFlag(flag, value);
+  else if (flag == "--gt-format")
+    args->gt_format = FormatFlag(flag, value);
   else if (flag == "--align") {
     const auto type = dfslam::eval::ParseAlignmentType(value);
     if (!type) throw UsageError("--align: expected se3, sim3 or none, got '" + value + "'");
@@ -96,14 +105,16 @@ void ApplyFlag(const std::string& flag, const std::string& value, Args* args) {
 }
 
 void CheckArgs(const Args& args) {
-  if (args.map.empty() && args.est.empty()) throw UsageError("give --map and/or --est (see --help)");
+  if (args.map.empty() && args.est.empty())
+    throw UsageError("give --map and/or --est (see --help)");
   if (!args.gt.empty() && args.est.empty()) throw UsageError("--gt needs --est");
   if (args.out.empty() && args.ply.empty()) throw UsageError("give --out FILE.html and/or --ply");
   if (!args.ply.empty() && args.map.empty()) throw UsageError("--ply needs --map");
   for (const auto& [flag, output] : {std::pair{"--out", args.out}, std::pair{"--ply", args.ply}}) {
     for (const std::string& input : {args.map, args.est, args.gt}) {
       if (!output.empty() && !input.empty() && dfslam::SameFile(output, input))
-        throw UsageError(std::string(flag) + " " + output + ": is an input file; refusing to replace it");
+        throw UsageError(std::string(flag) + " " + output +
+                         ": is an input file; refusing to replace it");
     }
   }
   if (!args.out.empty() && !args.ply.empty() && dfslam::SameFile(args.out, args.ply))
@@ -140,7 +151,8 @@ dfslam::Trajectory ReadTrajectoryFile(const std::string& path,
   dfslam::RequireFile(path, what);
   dfslam::Trajectory t =
       dfslam::ReadTrajectory(path, format ? *format : dfslam::DetectTrajectoryFormat(path));
-  if (t.empty()) throw dfslam::DatasetError(dfslam::DescribeProblem(path, "", what + " has no poses"));
+  if (t.empty())
+    throw dfslam::DatasetError(dfslam::DescribeProblem(path, "", what + " has no poses"));
   return t;
 }
 
@@ -164,25 +176,30 @@ int Run(const Args& args) {
     content.summary.push_back({"map points", std::to_string(scene.points.size())});
   }
   if (!args.est.empty()) {
-    const dfslam::Trajectory est = ReadTrajectoryFile(args.est, args.est_format, "estimated trajectory");
+    const dfslam::Trajectory est =
+        ReadTrajectoryFile(args.est, args.est_format, "estimated trajectory");
     scene.trajectory = dfslam::viewer::CameraCentres(est);
-    content.summary.push_back({"estimated poses", std::to_string(est.size()) + " (" + args.est + ")"});
+    content.summary.push_back(
+        {"estimated poses", std::to_string(est.size()) + " (" + args.est + ")"});
     if (!args.gt.empty()) {
-      const dfslam::Trajectory gt = ReadTrajectoryFile(args.gt, args.gt_format, "ground-truth trajectory");
+      const dfslam::Trajectory gt =
+          ReadTrajectoryFile(args.gt, args.gt_format, "ground-truth trajectory");
       const std::string label = std::filesystem::path(args.est).stem().string();
       const auto report = dfslam::eval::EvaluateTrajectories(gt, {{label, args.est, est}},
                                                              args.evaluation, args.gt);
       dfslam::viewer::AddEvaluation(report.results[0], est, report.ground_truth, &scene);
       const auto& ate = report.results[0].ate;
-      content.summary.push_back({"ATE rmse / max [m] (" +
-                                     dfslam::eval::AlignmentTypeName(ate.alignment) + ")",
-                                 Fixed(ate.errors.rmse, 4) + " / " + Fixed(ate.errors.max, 4)});
+      content.summary.push_back(
+          {"ATE rmse / max [m] (" + dfslam::eval::AlignmentTypeName(ate.alignment) + ")",
+           Fixed(ate.errors.rmse, 4) + " / " + Fixed(ate.errors.max, 4)});
       content.summary.push_back({"matched poses", std::to_string(ate.num_matched)});
       content.plots_svg = dfslam::eval::RenderPlotSvg(report);
     }
   }
-  content.title = !args.title.empty() ? args.title
-                  : std::filesystem::path(args.map.empty() ? args.est : args.map).filename().string();
+  content.title =
+      !args.title.empty()
+          ? args.title
+          : std::filesystem::path(args.map.empty() ? args.est : args.map).filename().string();
   content.subtitle = "dfslam report";
   if (!args.out.empty()) {
     dfslam::WriteFileAtomically(

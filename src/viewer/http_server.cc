@@ -1,12 +1,11 @@
 // cpp-httplib behind the viewer: exact-path asset table, one SSE stream, nothing else.
 #include "viewer/http_server.h"
 
+#include <httplib.h>
 #include <sys/socket.h>
 
 #include <thread>
 #include <utility>
-
-#include <httplib.h>
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
@@ -22,8 +21,7 @@ void EventHub::Publish(std::string text) {
   changed_.notify_all();
 }
 
-bool EventHub::WaitNewer(uint64_t* version, std::string* text,
-                         std::chrono::milliseconds timeout) {
+bool EventHub::WaitNewer(uint64_t* version, std::string* text, std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(mutex_);
   changed_.wait_for(lock, timeout, [&] { return closed_ || version_ > *version; });
   if (closed_ || version_ <= *version) return false;

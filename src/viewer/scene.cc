@@ -160,15 +160,14 @@ std::string SceneToJson(const Scene& scene) {
   out.append(",");
   AppendArray(
       "keyframe_poses", keyframes.size(), 7, 5,
-      [&keyframes](size_t i, int j) { return PoseNumber(keyframes[i].world_from_cam, j); },
-      &out);
+      [&keyframes](size_t i, int j) { return PoseNumber(keyframes[i].world_from_cam, j); }, &out);
   out.append(",");
   AppendArray(
       "keyframe_intrinsics", keyframes.size(), 6, 2,
       [&keyframes](size_t i, int j) {
         const SceneKeyFrame& k = keyframes[i];
-        const double values[6] = {k.fx, k.fy, k.cx, k.cy, static_cast<double>(k.width),
-                                  static_cast<double>(k.height)};
+        const double values[6] = {
+            k.fx, k.fy, k.cx, k.cy, static_cast<double>(k.width), static_cast<double>(k.height)};
         return values[j];
       },
       &out);
@@ -227,7 +226,8 @@ std::string RenderPly(const Scene& scene) {
   for (const ScenePoint& p : scene.points) {
     vertex(p.position_in_world.cast<double>(), PointColour(p.observations));
   }
-  for (const SceneKeyFrame& k : scene.keyframes) vertex(k.world_from_cam.translation, {255, 255, 255});
+  for (const SceneKeyFrame& k : scene.keyframes)
+    vertex(k.world_from_cam.translation, {255, 255, 255});
   return out;
 }
 

@@ -7,12 +7,11 @@
 #include <deque>
 #include <map>
 #include <mutex>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <thread>
 #include <utility>
 #include <vector>
-
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
@@ -38,8 +37,7 @@ struct FrameCopy {
 };
 
 std::string Base64(const std::vector<uchar>& bytes) {
-  static const char kTable[] =
-      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  static const char kTable[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string out;
   out.reserve((bytes.size() + 2) / 3 * 4);
   for (size_t i = 0; i < bytes.size(); i += 3) {
@@ -64,10 +62,14 @@ std::string JsonString(const std::string& text) {
 
 std::string StateName(TrackingState state) {
   switch (state) {
-    case TrackingState::kNoImagesYet: return "no images yet";
-    case TrackingState::kNotInitialized: return "initialising";
-    case TrackingState::kOk: return "tracking";
-    case TrackingState::kLost: return "lost";
+    case TrackingState::kNoImagesYet:
+      return "no images yet";
+    case TrackingState::kNotInitialized:
+      return "initialising";
+    case TrackingState::kOk:
+      return "tracking";
+    case TrackingState::kLost:
+      return "lost";
   }
   return "unknown";
 }
@@ -100,7 +102,7 @@ bool ViewerOptions::Check(std::string* why) const {
 struct Viewer::Impl {
   explicit Impl(const ViewerOptions& options);
   ~Impl();
-  void Run();                              // the snapshot thread
+  void Run();  // the snapshot thread
   // Map read + JPEG + JSON, in the snapshot thread.
   std::string Snapshot(const FrameCopy& copy, std::vector<Eigen::Vector3d> trajectory);
   void AddEvents(const TrackedFrame& now);
@@ -112,7 +114,7 @@ struct Viewer::Impl {
 
   // Tracking thread only.
   Clock::time_point last_copy{};
-  TrackedFrame previous;  // counters of the previous frame (events)
+  TrackedFrame previous;                    // counters of the previous frame (events)
   std::vector<Eigen::Vector3d> trajectory;  // camera centres of tracked frames
   FrameCopy last;  // image (shared pixels) and keypoints of the last copy, for the final one
   int frames_since_copy = 0;
@@ -122,7 +124,7 @@ struct Viewer::Impl {
   std::condition_variable idle;
   std::optional<FrameCopy> pending;
   std::vector<Eigen::Vector3d> pending_trajectory;
-  bool busy = false;  // the snapshot thread works on a copy (and may read `map`)
+  bool busy = false;               // the snapshot thread works on a copy (and may read `map`)
   std::deque<std::string> events;  // JSON objects
   bool stop = false;
   std::atomic<uint64_t> published{0};
@@ -222,20 +224,20 @@ std::string Viewer::Impl::Snapshot(const FrameCopy& copy, std::vector<Eigen::Vec
   const TrackedFrame& f = copy.info;
   // Counters: the scene's (live objects) when it holds the map, else the map's own sizes.
   const Map* map = f.map;
-  const size_t keyframes = with_map || map == nullptr ? scene.keyframes.size() : map->NumKeyFrames();
+  const size_t keyframes =
+      with_map || map == nullptr ? scene.keyframes.size() : map->NumKeyFrames();
   const size_t points = with_map || map == nullptr ? scene.points.size() : map->NumMapPoints();
-  std::string out = "{\"frame\":" + std::to_string(f.frames) +
-                    ",\"final\":" + (f.final ? "true" : "false") +
-                    ",\"state\":" + JsonString(StateName(f.state)) +
-                    ",\"tracking_ms\":" + std::to_string(f.tracking_ms) +
-                    ",\"fps\":" + std::to_string(copy.fps) + ",\"counters\":{\"frames\":" +
-                    std::to_string(f.frames) + ",\"tracked\":" + std::to_string(f.frames_tracked) +
-                    ",\"keyframes\":" + std::to_string(keyframes) +
-                    ",\"map_points\":" + std::to_string(points) +
-                    ",\"resets\":" + std::to_string(f.resets) +
-                    ",\"relocalizations\":" + std::to_string(f.relocalizations) +
-                    ",\"loops_closed\":" + std::to_string(f.loops_closed) +
-                    "},\"map_included\":" + (with_map ? "true" : "false");
+  std::string out =
+      "{\"frame\":" + std::to_string(f.frames) + ",\"final\":" + (f.final ? "true" : "false") +
+      ",\"state\":" + JsonString(StateName(f.state)) +
+      ",\"tracking_ms\":" + std::to_string(f.tracking_ms) + ",\"fps\":" + std::to_string(copy.fps) +
+      ",\"counters\":{\"frames\":" + std::to_string(f.frames) +
+      ",\"tracked\":" + std::to_string(f.frames_tracked) +
+      ",\"keyframes\":" + std::to_string(keyframes) + ",\"map_points\":" + std::to_string(points) +
+      ",\"resets\":" + std::to_string(f.resets) +
+      ",\"relocalizations\":" + std::to_string(f.relocalizations) +
+      ",\"loops_closed\":" + std::to_string(f.loops_closed) +
+      "},\"map_included\":" + (with_map ? "true" : "false");
   cv::Mat image = copy.image;
   double scale = 1.0;
   if (!image.empty() && image.cols > 640) {
@@ -247,7 +249,8 @@ std::string Viewer::Impl::Snapshot(const FrameCopy& copy, std::vector<Eigen::Vec
     cv::imencode(".jpg", image, jpeg, {cv::IMWRITE_JPEG_QUALITY, options.jpeg_quality});
   }
   out += ",\"width\":" + std::to_string(image.cols) + ",\"height\":" + std::to_string(image.rows);
-  out += ",\"image\":\"" + (jpeg.empty() ? std::string() : "data:image/jpeg;base64," + Base64(jpeg));
+  out +=
+      ",\"image\":\"" + (jpeg.empty() ? std::string() : "data:image/jpeg;base64," + Base64(jpeg));
   out += "\",\"keypoints\":[";
   for (size_t i = 0; i < copy.keypoints.size(); ++i) {
     if (i > 0) out += ',';

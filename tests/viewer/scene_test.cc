@@ -1,11 +1,11 @@
 // Scene snapshots, their JSON, the PLY export and the report page, on a small synthetic map.
 #include "dfslam/viewer/scene.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <sstream>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "dfslam/map/map_point.h"
 #include "dfslam/util/error.h"
@@ -30,8 +30,8 @@ struct TestMap {
 void Build(TestMap* t) {
   for (int k = 0; k < 5; ++k) {
     t->keyframes.push_back(
-        MakeKeyFrame(t->map, 300, 10 + k, Rigid3d(Eigen::Quaterniond::Identity(),
-                                                  Eigen::Vector3d(-0.1 * k, 0, 0))));
+        MakeKeyFrame(t->map, 300, 10 + k,
+                     Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-0.1 * k, 0, 0))));
   }
   std::vector<int> next(5, 0);
   std::vector<std::shared_ptr<MapPoint>> points;
@@ -49,7 +49,8 @@ void Build(TestMap* t) {
   t->keyframes[4]->AddLoopEdge(t->keyframes[0]);
   points[7]->SetBadFlag();
   points[8]->SetBadFlag();
-  t->map.SetReferenceMapPoints(std::vector<std::shared_ptr<MapPoint>>(points.end() - 10, points.end()));
+  t->map.SetReferenceMapPoints(
+      std::vector<std::shared_ptr<MapPoint>>(points.end() - 10, points.end()));
   t->live_points = 198;
 }
 
@@ -149,7 +150,8 @@ TEST(ReportTest, PageEmbedsEverythingAndEscapesText) {
   TestMap t;
   Build(&t);
   ThreeJs three{"/*three-marker*/", "/*orbit-marker*/"};
-  ReportContent content{"<b>room</b>", "sub & title", {{"keyframes", "5"}}, "<?xml?><svg>plot</svg>"};
+  ReportContent content{
+      "<b>room</b>", "sub & title", {{"keyframes", "5"}}, "<?xml?><svg>plot</svg>"};
   const std::string page = RenderReportHtml(SceneFromMap(t.map), content, three);
   EXPECT_NE(page.find("&lt;b&gt;room&lt;/b&gt;"), std::string::npos);
   EXPECT_NE(page.find("sub &amp; title"), std::string::npos);

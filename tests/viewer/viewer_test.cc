@@ -4,6 +4,7 @@
 #include "dfslam/viewer/viewer.h"
 
 #include <arpa/inet.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -11,8 +12,6 @@
 #include <chrono>
 #include <string>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
@@ -78,11 +77,12 @@ TEST(ViewerTest, RefusesEverythingElse) {
   Viewer viewer(AnyPort());
   const int port = viewer.port();
   for (const char* target :
-       {"/../../../../etc/passwd", "/%2e%2e/%2e%2e/%2e%2e/etc/passwd", "/..%2f..%2f..%2fetc%2fpasswd",
-        "/etc/passwd", "//etc/passwd", "/live.js/../../../etc/passwd", "/./live.js/..",
-        "/examples/js/controls/OrbitControls.js", "/three.js", "/build/three.min.js",
-        "/usr/share/javascript/three/three.min.js", "/CMakeLists.txt", "/src/viewer/web/live.js",
-        "/live.js?x=/../../etc/passwd", "/live.js%00.html", "/events/../../etc/passwd"}) {
+       {"/../../../../etc/passwd", "/%2e%2e/%2e%2e/%2e%2e/etc/passwd",
+        "/..%2f..%2f..%2fetc%2fpasswd", "/etc/passwd", "//etc/passwd",
+        "/live.js/../../../etc/passwd", "/./live.js/..", "/examples/js/controls/OrbitControls.js",
+        "/three.js", "/build/three.min.js", "/usr/share/javascript/three/three.min.js",
+        "/CMakeLists.txt", "/src/viewer/web/live.js", "/live.js?x=/../../etc/passwd",
+        "/live.js%00.html", "/events/../../etc/passwd"}) {
     const std::string reply = Get(port, target);
     const int status = Status(reply);
     // A query string on an asset is that asset (200); anything else is not found / bad.
@@ -93,8 +93,9 @@ TEST(ViewerTest, RefusesEverythingElse) {
     EXPECT_TRUE(status == 404 || status == 400) << target << ": " << status;
     EXPECT_EQ(reply.find("root:"), std::string::npos) << target;
   }
-  EXPECT_EQ(Status(Exchange(port, "POST / HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\n"
-                                  "Connection: close\r\n\r\n")),
+  EXPECT_EQ(Status(Exchange(port,
+                            "POST / HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\n"
+                            "Connection: close\r\n\r\n")),
             405);
 }
 

@@ -8,9 +8,8 @@
 #ifndef DFSLAM_SYSTEM_SYSTEM_OBSERVER_H_
 #define DFSLAM_SYSTEM_SYSTEM_OBSERVER_H_
 
-#include <optional>
-
 #include <opencv2/core.hpp>
+#include <optional>
 
 #include "dfslam/geometry/rigid3.h"
 #include "dfslam/map/frame.h"

@@ -32,8 +32,8 @@ struct ThreeJs {
 ThreeJs LoadThreeJs(const std::string& dir = kDefaultThreeJsDir);
 
 struct ReportContent {
-  std::string title;     // page heading (HTML-escaped)
-  std::string subtitle;  // one line under it (HTML-escaped)
+  std::string title;                                         // page heading (HTML-escaped)
+  std::string subtitle;                                      // one line under it (HTML-escaped)
   std::vector<std::pair<std::string, std::string>> summary;  // table rows (escaped)
   std::string plots_svg;  // an SVG document (eval::RenderPlotSvg), or "" for no plots
 };

@@ -12,13 +12,12 @@
 #ifndef DFSLAM_VIEWER_SCENE_H_
 #define DFSLAM_VIEWER_SCENE_H_
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "dfslam/geometry/rigid3.h"
 #include "dfslam/geometry/trajectory.h"

@@ -33,10 +33,10 @@
 namespace dfslam::viewer {
 
 struct ViewerOptions {
-  int port = 8080;                          // TCP port; 0 = any free port (see Viewer::port())
+  int port = 8080;                         // TCP port; 0 = any free port (see Viewer::port())
   std::string bind_address = "127.0.0.1";  // IPv4 address to listen on (0.0.0.0: every one)
-  double max_rate_hz = 10.0;                // snapshots per second at most, in (0, 10]
-  int jpeg_quality = 70;                    // of the streamed image, 1..100
+  double max_rate_hz = 10.0;               // snapshots per second at most, in (0, 10]
+  int jpeg_quality = 70;                   // of the streamed image, 1..100
   std::string three_js_dir = kDefaultThreeJsDir;  // Debian libjs-three's files
   bool Check(std::string* why) const;
 };
@@ -50,9 +50,9 @@ class Viewer final : public SystemObserver {
   Viewer(const Viewer&) = delete;
   Viewer& operator=(const Viewer&) = delete;
 
-  int port() const;         // the port listened on
-  std::string url() const;  // http://address:port/
-  int num_clients() const;  // pages connected to the event stream now
+  int port() const;            // the port listened on
+  std::string url() const;     // http://address:port/
+  int num_clients() const;     // pages connected to the event stream now
   uint64_t snapshots() const;  // snapshots published so far
 
   void OnFrame(const TrackedFrame& frame) override;
