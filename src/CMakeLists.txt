@@ -1,6 +1,6 @@
 # One target per module, lowest first. A module may only link modules above it in this file.
 dfslam_add_library(util
-  SRCS util/error.cc util/file.cc util/logging.cc util/timer.cc util/types.cc
+  SRCS util/error.cc util/file.cc util/logging.cc util/text.cc util/timer.cc util/types.cc
   PUBLIC_DEPS glog::glog Threads::Threads)
 
 dfslam_add_library(geometry

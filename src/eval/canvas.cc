@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "dfslam/util/error.h"
+#include "dfslam/util/text.h"
 
 namespace dfslam::eval {
 namespace {
@@ -37,28 +38,6 @@ std::string Num(double v) {
   char buf[32];
   std::snprintf(buf, sizeof(buf), "%.2f", v);
   return buf;
-}
-std::string XmlEscape(const std::string& text) {
-  std::string out;
-  for (char c : text) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
 }
 
 }  // namespace
@@ -193,7 +172,7 @@ void SvgCanvas::Text(const Eigen::Vector2d& anchor, const std::string& text, dou
   // Sans-serif capitals are about 0.72 em high.
   body_ += "<text x=\"" + Num(anchor.x()) + "\" y=\"" + Num(anchor.y()) + "\" font-size=\"" +
            Num(height / 0.72) + "\" text-anchor=\"" + anchor_name + "\" fill=\"" + Hex(color) +
-           "\"" + (bold ? " font-weight=\"bold\"" : "") + ">" + XmlEscape(text) + "</text>\n";
+           "\"" + (bold ? " font-weight=\"bold\"" : "") + ">" + EscapeXml(text) + "</text>\n";
 }
 
 double SvgCanvas::TextWidth(const std::string& text, double height, bool bold) const {

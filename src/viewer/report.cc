@@ -5,6 +5,7 @@
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
 #include "dfslam/util/logging.h"
+#include "dfslam/util/text.h"
 #include "viewer/web_assets.h"
 
 namespace dfslam::viewer {
@@ -38,33 +39,6 @@ ThreeJs LoadThreeJs(const std::string& dir) {
   return three;
 }
 
-std::string EscapeHtml(const std::string& text) {
-  std::string out;
-  out.reserve(text.size());
-  for (char c : text) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      case '\'':
-        out += "&#39;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
-}
-
 void AddEvaluation(const eval::EvaluationResult& result, const Trajectory& estimate,
                    const Trajectory& ground_truth, Scene* scene) {
   CHECK(scene != nullptr);
@@ -85,11 +59,11 @@ void AddEvaluation(const eval::EvaluationResult& result, const Trajectory& estim
 std::string RenderReportHtml(const Scene& scene, const ReportContent& content,
                              const ThreeJs& three) {
   std::string page = web_internal::WebAssetText("report.html");
-  Fill("@TITLE@", EscapeHtml(content.title), &page);
-  Fill("@SUBTITLE@", EscapeHtml(content.subtitle), &page);
+  Fill("@TITLE@", EscapeXml(content.title), &page);
+  Fill("@SUBTITLE@", EscapeXml(content.subtitle), &page);
   std::string rows;
   for (const auto& [name, value] : content.summary) {
-    rows += "<tr><td>" + EscapeHtml(name) + "</td><td>" + EscapeHtml(value) + "</td></tr>";
+    rows += "<tr><td>" + EscapeXml(name) + "</td><td>" + EscapeXml(value) + "</td></tr>";
   }
   Fill("@SUMMARY@", rows, &page);
   Fill("@PLOTS@", SvgElement(content.plots_svg), &page);

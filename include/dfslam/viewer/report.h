@@ -48,9 +48,6 @@ void AddEvaluation(const eval::EvaluationResult& result, const Trajectory& estim
 std::string RenderReportHtml(const Scene& scene, const ReportContent& content,
                              const ThreeJs& three);
 
-// Escapes & < > " ' for HTML text and attributes.
-std::string EscapeHtml(const std::string& text);
-
 }  // namespace dfslam::viewer
 
 #endif  // DFSLAM_VIEWER_REPORT_H_
