@@ -29,6 +29,7 @@
 #include "dfslam/io/datasets.h"
 #include "dfslam/io/trajectory_io.h"
 #include "dfslam/util/types.h"
+#include "example_viewer.h"
 
 namespace dfslam::examples {
 
@@ -70,6 +71,7 @@ struct ExampleArgs {
   // ends the run (stop; the outputs up to that frame are still written, marked partial).
   bool stop_on_bad_frame = false;
   std::string map_ids_output;  // --map-ids: the map id of every trajectory pose ("" = not written)
+  ViewerArgs viewer;                         // --viewer, --viewer-bind, --viewer-wait
 };
 
 // The --help text of an example (every option documented).

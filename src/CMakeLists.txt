@@ -1,6 +1,6 @@
 # One target per module, lowest first. A module may only link modules above it in this file.
 dfslam_add_library(util
-  SRCS util/error.cc util/file.cc util/logging.cc util/timer.cc util/types.cc
+  SRCS util/error.cc util/file.cc util/logging.cc util/text.cc util/timer.cc util/types.cc
   PUBLIC_DEPS glog::glog Threads::Threads)
 
 dfslam_add_library(geometry
@@ -9,7 +9,8 @@ dfslam_add_library(geometry
 
 # Further modules register themselves from their own CMake fragments so that parallel work on
 # different modules does not conflict in this file.
-foreach(order IN ITEMS io eval synth feature vocabulary map match optim mapping tracking loop system)
+foreach(order IN ITEMS io eval synth feature vocabulary map match optim mapping tracking loop system
+                      viewer)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${order}/module.cmake")
     include("${CMAKE_CURRENT_SOURCE_DIR}/${order}/module.cmake")
   endif()
