@@ -19,8 +19,11 @@ endif()
 option(DFSLAM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(DFSLAM_BUILD_TOOLS "Build the command-line tools and examples" ON)
 option(DFSLAM_WERROR "Treat warnings as errors" OFF)
-# Sanitizer build (docs/sanitizers.md): thread, address or undefined; empty (default) is off.
-set(DFSLAM_SANITIZE "" CACHE STRING "Sanitizer for library, tests, tools and examples: thread, address, undefined or empty")
+# Sanitizer build (docs/sanitizers.md): thread, address, undefined or address,undefined; empty
+# (default) is off.
+set(DFSLAM_SANITIZE "" CACHE STRING "Sanitizer for library, tests, tools and examples: thread, address, undefined, address,undefined or empty")
+# libFuzzer harnesses of every file reader (fuzz/, docs/sanitizers.md); needs clang.
+option(DFSLAM_FUZZ "Build the libFuzzer targets (clang only)" OFF)
 # Never add -march=native to the whole build: Eigen objects crossing into Debian's prebuilt
 # libraries (Ceres, OpenCV) must agree on alignment. Hot kernels use runtime CPU dispatch.
 
@@ -48,6 +51,10 @@ if(DFSLAM_BUILD_TOOLS)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/Examples/CMakeLists.txt")
     add_subdirectory(Examples)
   endif()
+endif()
+
+if(DFSLAM_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 if(DFSLAM_BUILD_TESTS)

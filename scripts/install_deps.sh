@@ -5,6 +5,8 @@
 #
 #   scripts/install_deps.sh             build + test dependencies
 #   scripts/install_deps.sh --training  also Python/PyTorch for scripts/train_tfeat.py
+#   scripts/install_deps.sh --sanitizers  also clang-14, libFuzzer, lld and ccache for the
+#                                         ASan + UBSan build and the fuzz targets (docs/sanitizers.md)
 set -euo pipefail
 
 packages=(
@@ -14,11 +16,13 @@ packages=(
   opencv-doc   # real image pairs with ground-truth homographies (graf1/graf3) for dfslam_descbench
 )
 training_packages=(python3 python3-numpy python3-torch python3-onnx python3-opencv)
+sanitizer_packages=(clang-14 libclang-rt-14-dev libfuzzer-14-dev lld ccache)
 
 for arg in "$@"; do
   case "$arg" in
     --training) packages+=("${training_packages[@]}") ;;
-    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
+    --sanitizers) packages+=("${sanitizer_packages[@]}") ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
     *) echo "install_deps.sh: unknown option '$arg' (try --help)" >&2; exit 2 ;;
   esac
 done

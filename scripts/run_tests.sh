@@ -9,7 +9,13 @@ jobs="${DFSLAM_JOBS:-$(nproc)}"
 
 generator=()
 if command -v ninja >/dev/null 2>&1 && [ ! -f "$build/Makefile" ]; then generator=(-G Ninja); fi
-cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release -DDFSLAM_BUILD_TESTS=ON
+# ccache (installed by install_deps.sh --sanitizers) makes rebuilds of an unchanged tree cheap.
+launcher=()
+if command -v ccache >/dev/null 2>&1; then
+  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+fi
+cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release -DDFSLAM_BUILD_TESTS=ON \
+  "${launcher[@]}"
 cmake --build "$build" --parallel "$jobs"
 cd "$build"
 ctest --output-on-failure --parallel "$jobs" "$@"

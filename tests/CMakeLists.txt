@@ -19,6 +19,13 @@ if(TARGET dfslam_example_common AND IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/ex
   dfslam_add_test_module(examples DEPS dfslam::dfslam dfslam_example_common GTest::gtest_main)
 endif()
 
+# Readers of tool-only file formats (tools/make_patches/patch_dataset.cc): tests/tools.
+if(DFSLAM_BUILD_TOOLS AND IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/tools")
+  dfslam_add_test_module(tools DEPS dfslam::dfslam GTest::gtest_main)
+  target_sources(dfslam_tools_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/make_patches/patch_dataset.cc)
+  target_include_directories(dfslam_tools_test PRIVATE ${PROJECT_SOURCE_DIR}/tools)
+endif()
+
 # The installed package works from an external project (find_package(dfslam)).
 add_test(NAME install.find_package
   COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}

@@ -9,8 +9,13 @@
 namespace dfslam::internal {
 namespace {
 
+// clang ignores the GCC target pragma (a clang build: docs/sanitizers.md, fuzzing).
+#if defined(__clang__)
+#pragma clang attribute push(__attribute__((target("avx2,fma"))), apply_to = function)
+#else
 #pragma GCC push_options
 #pragma GCC target("avx2,fma")
+#endif
 
 constexpr int kLanes = 8;
 
@@ -139,7 +144,11 @@ void ScanRow(const float* dist, int count, int first_train, int query, float* d1
   _mm256_storeu_si256(reinterpret_cast<__m256i*>(i2p), i2);
 }
 
+#if defined(__clang__)
+#pragma clang attribute pop
+#else
 #pragma GCC pop_options
+#endif
 
 void BinaryStrip(const StripQueries& queries, const PackedTrain& train, int block_begin,
                  int block_end, float* dist, int stride) {

@@ -14,8 +14,13 @@
 namespace dfslam::internal {
 namespace {
 
+// clang ignores the GCC target pragma (a clang build: docs/sanitizers.md, fuzzing).
+#if defined(__clang__)
+#pragma clang attribute push(__attribute__((target("avx512f,avx512bw,avx512vl,avx512vpopcntdq,avx2,fma"))), apply_to = function)
+#else
 #pragma GCC push_options
 #pragma GCC target("avx512f,avx512bw,avx512vl,avx512vpopcntdq,avx2,fma")
+#endif
 
 constexpr int kLanes = 16;
 
@@ -127,7 +132,11 @@ void ScanRow(const float* dist, int count, int first_train, int query, float* d1
   _mm512_storeu_si512(i2p, i2);
 }
 
+#if defined(__clang__)
+#pragma clang attribute pop
+#else
 #pragma GCC pop_options
+#endif
 #pragma GCC diagnostic pop
 
 void BinaryStrip(const StripQueries& queries, const PackedTrain& train, int block_begin,

@@ -1,0 +1,13 @@
+1Camera.fx: 500
+Camera.fy: 500
+Camera.cx: 320
+Camera.cy: 240
+Camera.width: 640
+Camera.height: 480
+Camera.fps: 30
+Camera.RGB: 1
+ORBextractor.nFeatures: 1000
+ORBextractor.scaleFactor: 1.2
+ORBextractor.nLevels: 8
+ORBextractor.iniThFAST: 20
+ORBextractor.minThFAST: 7

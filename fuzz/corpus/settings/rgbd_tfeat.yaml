@@ -1,0 +1,21 @@
+3%YAML:1.0
+Camera.fx: 517.3
+Camera.fy: 516.5
+Camera.cx: 318.6
+Camera.cy: 255.3
+Camera.k1: 0.26
+Camera.k2: -0.95
+Camera.p1: -0.005
+Camera.p2: 0.002
+Camera.k3: 1.16
+Camera.width: 640
+Camera.height: 480
+Camera.fps: 30.0
+Camera.RGB: 1
+Camera.bf: 40.0
+ThDepth: 40.0
+DepthMapFactor: 5000.0
+Descriptor.type: "tfeat"
+Descriptor.executor: "native"
+Matcher.tfeat.ratio: 0.8
+System.deterministic: 1

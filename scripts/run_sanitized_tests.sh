@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# The CI sanitizer stage (docs/sanitizers.md, "AddressSanitizer + UBSan in CI"): one configure
+# and one build of the combined configuration (clang-14, -DDFSLAM_SANITIZE=address,undefined,
+# UBSan without recovery, -DDFSLAM_FUZZ=ON, ccache when installed) serves both parts:
+#   1. the test suite under ASan + UBSan (CTest; a test with any sanitizer report fails);
+#   2. every fuzz target for --fuzz-seconds on its corpus (scripts/fuzz.sh --no-build).
+#
+#   scripts/run_sanitized_tests.sh [options] [extra ctest arguments]
+#
+#   --build-dir DIR     build folder (default build-asan)
+#   --fuzz-seconds N    seconds per fuzz target (default 30; 0 skips the fuzz smoke)
+#   --no-build          use the binaries already built there
+#
+# Environment: DFSLAM_JOBS (build and ctest jobs, default: number of cores).
+# Extra arguments go to ctest, e.g. -LE 'regression|training' to leave out labels.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build="$root/build-asan"
+fuzz_seconds=30
+do_build=1
+ctest_args=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --build-dir) build="$(realpath -m "$2")"; shift 2 ;;
+    --fuzz-seconds) fuzz_seconds="$2"; shift 2 ;;
+    --no-build) do_build=0; shift ;;
+    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) ctest_args+=("$1"); shift ;;
+  esac
+done
+jobs="${DFSLAM_JOBS:-$(nproc)}"
+
+if [ "$do_build" = 1 ]; then
+  start=$(date +%s)
+  # -O1: the usual sanitizer level, and much quicker to compile than the Release -O3.
+  cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DDFSLAM_BUILD_TESTS=ON \
+    -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 \
+    -DCMAKE_CXX_FLAGS=-gline-tables-only -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" \
+    -DCMAKE_C_FLAGS_RELEASE="-O1 -DNDEBUG" -DCMAKE_EXE_LINKER_FLAGS=-fuse-ld=lld \
+    -DDFSLAM_SANITIZE=address,undefined -DDFSLAM_FUZZ=ON \
+    $(command -v ccache >/dev/null && echo -DCMAKE_CXX_COMPILER_LAUNCHER=ccache \
+      -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+  cmake --build "$build" --parallel "$jobs"
+  echo "run_sanitized_tests.sh: build $(( $(date +%s) - start )) s"
+fi
+
+# detect_leaks: LeakSanitizer runs at each test's exit. UBSan aborts at the first report (the
+# build has -fno-sanitize-recover=undefined; halt_on_error covers what is recoverable anyway).
+export ASAN_OPTIONS="detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=0:${ASAN_OPTIONS:-}"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
+start=$(date +%s)
+(cd "$build" && ctest --output-on-failure --parallel "$jobs" --timeout 1500 "${ctest_args[@]}")
+echo "run_sanitized_tests.sh: sanitized ctest $(( $(date +%s) - start )) s"
+
+if [ "$fuzz_seconds" != 0 ]; then
+  start=$(date +%s)
+  bash "$root/scripts/fuzz.sh" --no-build --build-dir "$build" --seconds "$fuzz_seconds"
+  echo "run_sanitized_tests.sh: fuzz smoke $(( $(date +%s) - start )) s"
+fi
