@@ -51,8 +51,9 @@ std::unique_ptr<Vocabulary> TrainTiny(DescriptorType type) {
 
 const std::string& ScratchDir() {
   static const std::string dir = [] {
-    const std::filesystem::path base =
-        std::filesystem::is_directory("/dev/shm") ? "/dev/shm" : std::filesystem::temp_directory_path();
+    const std::filesystem::path base = std::filesystem::is_directory("/dev/shm")
+                                           ? "/dev/shm"
+                                           : std::filesystem::temp_directory_path();
     const std::filesystem::path d = base / ("dfslam_fuzz_" + std::to_string(::getpid()));
     std::filesystem::create_directories(d);
     return d.string();
@@ -125,8 +126,7 @@ void ResealMap(std::string* bytes) {
   if (bytes->size() < kSizeOffset + 8 + kChecksumBytes) return;
   const uint64_t size = bytes->size();
   std::memcpy(&(*bytes)[kSizeOffset], &size, sizeof(size));
-  const uint64_t checksum =
-      map_io_internal::Fnv1a64(bytes->data(), bytes->size() - kChecksumBytes);
+  const uint64_t checksum = map_io_internal::Fnv1a64(bytes->data(), bytes->size() - kChecksumBytes);
   std::memcpy(&(*bytes)[bytes->size() - kChecksumBytes], &checksum, sizeof(checksum));
 }
 

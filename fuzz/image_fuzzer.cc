@@ -11,7 +11,8 @@
 
 namespace {
 
-constexpr int kTypes[] = {CV_8UC1, CV_8UC3, CV_8UC4, CV_16UC1, CV_32FC1, CV_64FC1, CV_8SC1, CV_16UC3};
+constexpr int kTypes[] = {CV_8UC1,  CV_8UC3,  CV_8UC4, CV_16UC1,
+                          CV_32FC1, CV_64FC1, CV_8SC1, CV_16UC3};
 
 std::string Settings() {
   return "%YAML:1.0\nCamera.fx: 50.0\nCamera.fy: 50.0\nCamera.cx: 31.5\nCamera.cy: 23.5\n"

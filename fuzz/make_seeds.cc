@@ -2,8 +2,8 @@
 // inputs that the shipped files are too large to serve as: a 2 MB .dfvoc or ONNX makes every
 // libFuzzer execution slow): OUT_DIR/<target>/<name>. scripts/fuzz.sh calls it.
 #include <cstdio>
-#include <opencv2/imgcodecs.hpp>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <string>
 #include <vector>
@@ -34,8 +34,8 @@ std::string SeedMap() {
       depth[i] = i % 3 == 0 ? -1.0 : 1.0 + 0.1 * i;
       right_x[i] = features.keypoints[i].pt.x - camera.bf / depth[i];
     }
-    Frame frame = Frame::Stereo(10 + k, 0.1 * k, features, camera, map_testing::TestScales(),
-                                right_x, depth);
+    Frame frame =
+        Frame::Stereo(10 + k, 0.1 * k, features, camera, map_testing::TestScales(), right_x, depth);
     frame.SetPose(Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.1 * k, 0, 0)));
     keyframes.push_back(map.NewKeyFrame(frame));
     map.AddKeyFrame(keyframes.back());
@@ -79,7 +79,8 @@ std::string ImageSeed(bool encoded) {
   for (int y = 0; y < image.rows; ++y) {
     for (int x = 0; x < image.cols; ++x) image.at<uint8_t>(y, x) = ((x / 8 + y / 8) % 2) * 200 + 20;
   }
-  std::string bytes = encoded ? std::string("\x01\x00\x00\x03", 4) : std::string("\x00\x00\x00\x03", 4);
+  std::string bytes =
+      encoded ? std::string("\x01\x00\x00\x03", 4) : std::string("\x00\x00\x00\x03", 4);
   if (encoded) {
     std::vector<uint8_t> png;
     cv::imencode(".png", image, png);

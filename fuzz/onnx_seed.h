@@ -52,8 +52,7 @@ inline std::string OnnxNode(const std::string& op, const std::vector<std::string
 }
 
 // A float initializer; raw_data when `raw`, packed float_data otherwise.
-inline std::string OnnxTensor(const std::string& name, const std::vector<int64_t>& dims,
-                              bool raw) {
+inline std::string OnnxTensor(const std::string& name, const std::vector<int64_t>& dims, bool raw) {
   std::string t, packed_dims, data;
   for (int64_t d : dims) PutVarint(static_cast<uint64_t>(d), &packed_dims);
   PutBytes(1, packed_dims, &t);

@@ -10,11 +10,21 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string path = dfslam::fuzz::WriteInput(data + 1, size - 1, "trajectory.txt");
   dfslam::fuzz::ExpectCleanError(path, [&] {
     switch (choice) {
-      case 0: dfslam::ReadTrajectory(path, dfslam::TrajectoryFormat::kTum); break;
-      case 1: dfslam::ReadTrajectory(path, dfslam::TrajectoryFormat::kEuroc); break;
-      case 2: dfslam::ReadTrajectory(path, dfslam::TrajectoryFormat::kKitti); break;
-      case 3: dfslam::ReadTrajectory(path, dfslam::DetectTrajectoryFormat(path)); break;
-      case 4: dfslam::ReadKittiTimes(path); break;
+      case 0:
+        dfslam::ReadTrajectory(path, dfslam::TrajectoryFormat::kTum);
+        break;
+      case 1:
+        dfslam::ReadTrajectory(path, dfslam::TrajectoryFormat::kEuroc);
+        break;
+      case 2:
+        dfslam::ReadTrajectory(path, dfslam::TrajectoryFormat::kKitti);
+        break;
+      case 3:
+        dfslam::ReadTrajectory(path, dfslam::DetectTrajectoryFormat(path));
+        break;
+      case 4:
+        dfslam::ReadKittiTimes(path);
+        break;
       default: {
         // The same text as poses and as times: only a count match gets past the first checks.
         dfslam::ReadKittiTrajectory(path, path);

@@ -5,8 +5,10 @@
 # unless --no-build, assembles each target's corpus (fuzz/corpus/<target>, the generated seeds
 # of dfslam_fuzz_seeds and shipped files) in BUILD/fuzz/corpus/<target>, and runs every target
 # for --seconds on it. New coverage stays in that corpus (a later run continues from it);
-# findings go to BUILD/fuzz/artifacts/<target>/. Prints one line per target (executions,
-# coverage, corpus size, seconds, result) and PASS / FAIL; exits 0 only with no finding.
+# findings go to BUILD/fuzz/artifacts/<target>/. The reproducers of fixed findings
+# (fuzz/regressions/<target>/) are replayed first. Prints one line per target (executions,
+# edge coverage "cov", features "ft", the execution at which cov last grew, corpus size,
+# seconds, result) and PASS / FAIL; exits 0 only with no finding.
 #
 #   scripts/fuzz.sh [options] [TARGET...]     (default: every target)
 #
@@ -35,7 +37,7 @@ while [ $# -gt 0 ]; do
     --no-build) do_build=0; shift ;;
     --fresh) fresh=1; shift ;;
     --list) printf '%s\n' "${all_targets[@]}"; exit 0 ;;
-    -h|--help) sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) echo "fuzz.sh: unknown option '$1' (try --help)" >&2; exit 2 ;;
     *) [[ " ${all_targets[*]} " == *" $1 "* ]] ||
          { echo "fuzz.sh: unknown target '$1' (try --list)" >&2; exit 2; }
@@ -92,6 +94,14 @@ for t in "${targets[@]}"; do
   log="$work/$t.log"
   dict=()
   [ -f "$root/fuzz/dict/$t.dict" ] && dict=(-dict="$root/fuzz/dict/$t.dict")
+  # Reproducers of fixed findings (fuzz/regressions/<target>/) must stay fixed.
+  if [ -d "$root/fuzz/regressions/$t" ] &&
+     ! "$bin/dfslam_fuzz_$t" "$root/fuzz/regressions/$t"/* >"$work/$t.regressions.log" 2>&1; then
+    results+=("$(printf '%-14s FAIL: a fixed reproducer fails again (see %s)' "$t" \
+      "$work/$t.regressions.log")")
+    failed=$((failed + 1))
+    continue
+  fi
   echo "== $t: ${seconds}s on $(ls "$corpus" | wc -l) inputs" >&2
   start=$(date +%s)
   # -max_len 65536: the binary seeds are a few kB; larger inputs only slow every execution.
@@ -105,10 +115,13 @@ for t in "${targets[@]}"; do
   last=$(grep -E '^#[0-9]+' "$log" | tail -1)
   cov=$(grep -o 'cov: [0-9]*' <<<"$last" | grep -o '[0-9]*')
   ft=$(grep -o 'ft: [0-9]*' <<<"$last" | grep -o '[0-9]*')
+  # The execution at which the edge coverage last grew (a plateau: far below execs).
+  cov_at=$(awk '/^#[0-9]+/ { n = substr($1, 2); for (i = 1; i < NF; ++i) if ($i == "cov:" && $(i + 1) > c) { c = $(i + 1); at = n } } END { print at }' "$log")
   verdict=ok
   if [ "$rc" != 0 ] || [ -n "$(ls -A "$artifacts")" ]; then verdict="FAIL (see $log)"; failed=$((failed + 1)); fi
-  results+=("$(printf '%-14s execs=%-9s cov=%-6s ft=%-6s corpus=%-6s %5ss  %s' "$t" "${execs:-?}" \
-    "${cov:-?}" "${ft:-?}" "$(ls "$corpus" | wc -l)" $((end - start)) "$verdict")")
+  results+=("$(printf '%-14s execs=%-9s cov=%-6s ft=%-6s cov_last_grew_at=%-9s corpus=%-6s %5ss  %s' \
+    "$t" "${execs:-?}" "${cov:-?}" "${ft:-?}" "${cov_at:-?}" "$(ls "$corpus" | wc -l)" \
+    $((end - start)) "$verdict")")
 done
 
 # The shipped models are larger than -max_len: each is run once as a single input.

@@ -186,8 +186,8 @@ std::vector<Sample> RunSoak(const Args& args, const dfslam::synth::SyntheticSequ
     if ((i + 1) % args.sample_every == 0 || i + 1 == args.frames) {
       const dfslam::SystemStats s = system->stats();
       const int window = (i % args.sample_every) + 1;
-      samples.push_back({i + 1, ResidentMb(), window_ms / window, s.num_keyframes,
-                         s.num_map_points, s.frames_tracked});
+      samples.push_back({i + 1, ResidentMb(), window_ms / window, s.num_keyframes, s.num_map_points,
+                         s.frames_tracked});
       window_ms = 0.0;
       const Sample& p = samples.back();
       std::printf("SAMPLE frame=%d rss_mb=%.1f track_ms=%.2f keyframes=%d points=%d tracked=%d\n",
@@ -210,10 +210,9 @@ int main(int argc, char** argv) {
     spec.motion.loop_fraction = 1.0;  // the ellipse closes at the lap's end: laps join smoothly
     spec.stereo = args.sensor == "stereo";
     const dfslam::synth::SyntheticSequence sequence(spec);
-    const std::string settings_path =
-        (std::filesystem::temp_directory_path() /
-         ("dfslam_soak_" + std::to_string(::getpid()) + ".yaml"))
-            .string();
+    const std::string settings_path = (std::filesystem::temp_directory_path() /
+                                       ("dfslam_soak_" + std::to_string(::getpid()) + ".yaml"))
+                                          .string();
     dfslam::WriteFileAtomically(settings_path, dfslam::synth::MakeOrbSlamSettings(spec));
     std::unique_ptr<dfslam::System> system = MakeSystem(args, settings_path);
     std::filesystem::remove(settings_path);

@@ -19,6 +19,14 @@ bool FrameOptions::Check(std::string* why) const {
 
 namespace {
 
+// floor(cell) as an int in [-1, limit]; NaN gives -1. (A NaN or out-of-range double cast to int
+// is undefined: a query at a NaN or huge position, e.g. from a corrupt map file, finds nothing.)
+int GridIndex(double cell, int limit) {
+  const double f = std::floor(cell);
+  if (!(f >= -1.0)) return -1;
+  return f >= limit ? limit : static_cast<int>(f);
+}
+
 ImageBounds UndistortedBounds(const Camera& camera) {
   ImageBounds b;
   if (!camera.HasDistortion()) {
@@ -120,7 +128,8 @@ FrameFeatures::FrameFeatures(const Features& features, const Camera& camera,
 bool FrameFeatures::CellOf(const cv::KeyPoint& kp, int* col, int* row) const {
   const double cx = std::floor((kp.pt.x - bounds_.min_x) * cells_per_pixel_x_);
   const double cy = std::floor((kp.pt.y - bounds_.min_y) * cells_per_pixel_y_);
-  if (cx < 0 || cy < 0 || cx >= grid_cols_ || cy >= grid_rows_) return false;
+  // Written so that a NaN coordinate is outside too: casting it to int is undefined.
+  if (!(cx >= 0 && cy >= 0 && cx < grid_cols_ && cy < grid_rows_)) return false;
   *col = static_cast<int>(cx);
   *row = static_cast<int>(cy);
   return true;
@@ -129,14 +138,12 @@ bool FrameFeatures::CellOf(const cv::KeyPoint& kp, int* col, int* row) const {
 std::vector<int> FrameFeatures::FeaturesInArea(double x, double y, double r, int min_level,
                                                int max_level) const {
   std::vector<int> found;
-  const int min_col =
-      std::max(0, static_cast<int>(std::floor((x - r - bounds_.min_x) * cells_per_pixel_x_)));
-  const int max_col = std::min(
-      grid_cols_ - 1, static_cast<int>(std::floor((x + r - bounds_.min_x) * cells_per_pixel_x_)));
-  const int min_row =
-      std::max(0, static_cast<int>(std::floor((y - r - bounds_.min_y) * cells_per_pixel_y_)));
-  const int max_row = std::min(
-      grid_rows_ - 1, static_cast<int>(std::floor((y + r - bounds_.min_y) * cells_per_pixel_y_)));
+  const int min_col = std::max(0, GridIndex((x - r - bounds_.min_x) * cells_per_pixel_x_, grid_cols_));
+  const int max_col =
+      std::min(grid_cols_ - 1, GridIndex((x + r - bounds_.min_x) * cells_per_pixel_x_, grid_cols_));
+  const int min_row = std::max(0, GridIndex((y - r - bounds_.min_y) * cells_per_pixel_y_, grid_rows_));
+  const int max_row =
+      std::min(grid_rows_ - 1, GridIndex((y + r - bounds_.min_y) * cells_per_pixel_y_, grid_rows_));
   if (min_col > max_col || min_row > max_row) return found;
   for (int row = min_row; row <= max_row; ++row) {
     for (int col = min_col; col <= max_col; ++col) {

@@ -101,6 +101,11 @@ cv::KeyPoint GetKeyPoint(ByteReader* r) {
   kp.response = r->Get<float>("keypoint response");
   kp.octave = r->Get<int32_t>("keypoint octave");
   kp.class_id = r->Get<int32_t>("keypoint class_id");
+  for (const float v : {kp.pt.x, kp.pt.y, kp.size, kp.angle, kp.response}) {
+    if (!std::isfinite(v)) {
+      r->Fail("keypoint", "has a non-finite coordinate, size, angle or response");
+    }
+  }
   return kp;
 }
 

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <random>
 
 #include "dfslam/util/error.h"
@@ -171,6 +172,24 @@ TEST(Frame, GridAreaSearchEqualsBruteForce) {
   // Without distortion every keypoint is in the grid.
   const Frame frame = Frame::Monocular(0, 0.0, RandomFeatures(500, 7), TestCamera(), TestScales());
   EXPECT_EQ(frame.features().FeaturesInArea(320, 240, 1000).size(), 500u);
+}
+
+// Fuzz finding (a NaN keypoint of a map file): grid cells of NaN or huge positions were a NaN /
+// out-of-range double cast to int (undefined behaviour). Such keypoints are left out of the
+// grid, and area queries there find nothing.
+TEST(Frame, NonFinitePositionsStayOutOfTheGrid) {
+  Features features = RandomFeatures(50, 11);
+  features.keypoints[3].pt.x = std::numeric_limits<float>::quiet_NaN();
+  features.keypoints[4].pt.y = std::numeric_limits<float>::infinity();
+  features.keypoints[5].pt.x = 3e38f;
+  const Frame frame = Frame::Monocular(0, 0.0, features, TestCamera(), TestScales());
+  const FrameFeatures& f = frame.features();
+  EXPECT_EQ(f.FeaturesInArea(320, 240, 1000).size(), 47u);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(f.FeaturesInArea(nan, 240, 10).empty());
+  EXPECT_TRUE(f.FeaturesInArea(320, nan, 10).empty());
+  EXPECT_TRUE(f.FeaturesInArea(1e300, -1e300, 10).empty());
+  EXPECT_TRUE(f.FeaturesInArea(320, 240, nan).empty());
 }
 
 }  // namespace

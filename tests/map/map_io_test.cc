@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <random>
 #include <string>
@@ -436,6 +437,26 @@ TEST_F(MapIoTest, CorruptFilesAreFileErrors) {
     ExpectFileError(Reseal(huge), "huge count at " + std::to_string(offset));
   }
   ExpectFileError(std::string("not a map file at all, but long enough to hold a header"), "text");
+}
+
+// Fuzz finding (fuzz/regressions/map/keypoint_nan_grid_cell.dfmap): a NaN keypoint coordinate
+// reached the keyframe's feature grid, where its cell was a NaN cast to int (undefined
+// behaviour; UBSan aborted). Non-finite keypoint values are a FileError now. The first keypoint
+// x of the first keyframe record is at byte 455: counts end at 190, then id, frame index and
+// timestamp 24, sensor 1, pose 56, camera 96, grid 8, scale count 8 + 8 scales 64, keypoint
+// count 8.
+TEST_F(MapIoTest, NonFiniteKeypointsAreFileErrors) {
+  const std::string sealed = SerializeMap(*map_, ContextFor(vocabulary_));
+  const std::string bytes = sealed.substr(0, sealed.size() - 8);
+  float x = 0.0f;
+  std::memcpy(&x, &bytes[455], 4);
+  ASSERT_TRUE(x >= 0.0f && x < 640.0f) << "file layout changed: " << x;
+  for (const float bad : {std::numeric_limits<float>::quiet_NaN(),
+                          std::numeric_limits<float>::infinity()}) {
+    std::string edited = bytes;
+    std::memcpy(&edited[455], &bad, 4);
+    ExpectFileError(Reseal(edited), "keypoint x " + std::to_string(bad));
+  }
 }
 
 TEST_F(MapIoTest, MismatchedRunsAreClearErrors) {

@@ -71,7 +71,7 @@ TEST(PatchDataset, RoundTrip) {
   EXPECT_EQ(d.sources, std::vector<std::string>{"a.png"});
 }
 
-// Fuzz finding: num_patches = 2^32 (the old limit) made the reader allocate 4 TiB of patches
+// Fuzz finding: num_patches up to 2^32 (the old limit) made the reader allocate up to 4 TiB
 // before reading any of them (std::bad_alloc, or the process killed). Counts the file cannot
 // hold are now a FileError naming the field.
 TEST(PatchDataset, CountsLargerThanTheFileAreRefusedBeforeAllocating) {
@@ -79,7 +79,9 @@ TEST(PatchDataset, CountsLargerThanTheFileAreRefusedBeforeAllocating) {
   const std::string path = dir.File("ok.dfpatch");
   WritePatchDataset(TwoPoints(), path);
   const std::string good = Bytes(path);
-  for (const uint64_t n : {uint64_t{1} << 32, uint64_t{1} << 20, uint64_t{5}}) {
+  // 335544324: the fuzz reproducer (fuzz/regressions/patch_dataset/), 343 GB of patches.
+  for (const uint64_t n :
+       {uint64_t{335544324}, uint64_t{1} << 32, uint64_t{1} << 20, uint64_t{5}}) {
     std::string bytes = good;
     std::memcpy(&bytes[16], &n, 8);
     EXPECT_THAT(RefusalOf(dir, bytes), HasSubstr("num_patches")) << n;

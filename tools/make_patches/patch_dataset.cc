@@ -53,6 +53,32 @@ void ReadExactly(std::ifstream& file, void* dst, size_t bytes, const std::string
   }
 }
 
+// Bytes per patch in the file: the 32x32 pixels and the record columns (point, source, scene,
+// view, octave, x, y, angle).
+constexpr uint64_t kBytesPerPatch = kPatchPixels + 3 * 4 + 2 * 2 + 3 * 4;
+
+// Refuses counts that the rest of the file cannot hold, before anything is allocated for them (a
+// hostile num_patches made the reader allocate terabytes).
+void CheckCountsFit(const std::string& path, uint64_t num_patches, uint32_t num_sources,
+                    std::ifstream& file) {
+  const std::streampos here = file.tellg();
+  file.seekg(0, std::ios::end);
+  const uint64_t left = static_cast<uint64_t>(file.tellg() - here);
+  file.seekg(here);
+  if (num_patches > left / kBytesPerPatch) {
+    throw FileError(DescribeProblem(
+        path, "num_patches",
+        std::to_string(num_patches) + " patches need " + std::to_string(kBytesPerPatch) +
+            " bytes each, the file has " + std::to_string(left) + " after the header"));
+  }
+  // Each source name takes at least its 4-byte length.
+  if (num_sources > (left - num_patches * kBytesPerPatch) / 4) {
+    throw FileError(DescribeProblem(
+        path, "num_sources",
+        std::to_string(num_sources) + " source names cannot fit in the rest of the file"));
+  }
+}
+
 template <typename T, typename F>
 void GetColumn(std::ifstream& file, std::vector<PatchRecord>* records, const std::string& path,
                const char* field, F assign) {
@@ -130,9 +156,7 @@ PatchDataset ReadPatchDataset(const std::string& path) {
   if (patch_size != static_cast<uint32_t>(kPatchSize)) {
     throw FileError(DescribeProblem(path, "patch_size", "expected 32"));
   }
-  if (num_patches > (uint64_t{1} << 32)) {
-    throw FileError(DescribeProblem(path, "num_patches", "implausibly large"));
-  }
+  CheckCountsFit(path, num_patches, num_sources, file);
   PatchDataset dataset;
   dataset.num_points = static_cast<int64_t>(num_points);
   dataset.num_scenes = static_cast<int32_t>(num_scenes);
