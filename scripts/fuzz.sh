@@ -37,7 +37,7 @@ while [ $# -gt 0 ]; do
     --no-build) do_build=0; shift ;;
     --fresh) fresh=1; shift ;;
     --list) printf '%s\n' "${all_targets[@]}"; exit 0 ;;
-    -h|--help) sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) echo "fuzz.sh: unknown option '$1' (try --help)" >&2; exit 2 ;;
     *) [[ " ${all_targets[*]} " == *" $1 "* ]] ||
          { echo "fuzz.sh: unknown target '$1' (try --list)" >&2; exit 2; }

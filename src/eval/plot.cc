@@ -112,7 +112,10 @@ std::pair<int, int> TopViewAxes(const Trajectory& ground_truth) {
 }
 
 void DrawTopView(Canvas& canvas, const Box& area, const EvaluationReport& report) {
-  const auto [a, b] = TopViewAxes(report.ground_truth);
+  // Plain variables, not a structured binding: the lambdas below capture them (clang before 16
+  // cannot capture bindings; the sanitizer / fuzz build uses clang-14).
+  const std::pair<int, int> axes_ab = TopViewAxes(report.ground_truth);
+  const int a = axes_ab.first, b = axes_ab.second;
   const char* names = "xyz";
   double x_min = std::numeric_limits<double>::infinity(), x_max = -x_min, y_min = x_min,
          y_max = -x_min;

@@ -130,6 +130,7 @@ class WireReader {
       const char* e;
       ReadBytes(&b, &e);
       if ((e - b) % 4 != 0) Fail("packed float field of " + std::to_string(e - b) + " bytes");
+      if (e == b) return;  // an empty packed field: nothing to copy (memcpy to a null data())
       const size_t old = out->size();
       out->resize(old + (e - b) / 4);
       std::memcpy(out->data() + old, b, e - b);

@@ -435,6 +435,12 @@ Settings LoadSettings(const std::string& path, std::optional<SensorType> sensor)
                  cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   } catch (const cv::Exception& e) {
     throw FileError(DescribeProblem(path, "", YamlParseProblem(e, add_directive ? 1 : 0)));
+  } catch (const std::exception& e) {
+    // OpenCV's parser lets other exceptions out for some malformed files (a fuzz finding:
+    // std::length_error from a string it sizes from the input).
+    throw FileError(DescribeProblem(
+        path, "",
+        std::string("not a valid YAML settings file (OpenCV's parser: ") + e.what() + ")"));
   }
   if (!storage.isOpened() || !storage.root().isMap()) {
     throw FileError(DescribeProblem(path, "", "not a YAML map of 'key: value' settings"));

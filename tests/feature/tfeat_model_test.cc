@@ -106,6 +106,22 @@ TEST(TFeatModelTest, RandomBytesAreModelErrors) {
   EXPECT_THAT(LoadError(text), HasSubstr("text.onnx"));
 }
 
+// Fuzz finding (fuzz/regressions/onnx/): an empty packed float_data field made the reader
+// memcpy zero bytes to the null data() of an empty vector (undefined behaviour; UBSan aborted).
+// The smallest such file: ModelProto.graph { initializer { float_data: packed, 0 bytes } }.
+TEST(TFeatModelTest, EmptyPackedFloatFieldIsAModelErrorNotUndefinedBehaviour) {
+  const std::string bytes("\x3a\x04\x2a\x02\x22\x00", 6);
+  try {
+    ParseTFeatOnnx(bytes, "empty_floats.onnx");
+    ADD_FAILURE() << "accepted";
+  } catch (const ModelError& e) {
+    EXPECT_THAT(e.what(), AllOf(HasSubstr("empty_floats.onnx"), HasSubstr("no graph with nodes")));
+  }
+  const std::string fuzz_input =
+      ReadFileToString(testing::SourceDir() + "/fuzz/regressions/onnx/empty_packed_floats.onnx");
+  EXPECT_THROW(ParseTFeatOnnx(fuzz_input, "reproducer.onnx"), ModelError);
+}
+
 // Corrupting single bytes of a valid file either still gives a TFeat model (the byte was in the
 // weights) or a ModelError; never a crash, a hang or another exception type.
 TEST(TFeatModelTest, CorruptedBytesNeverCrash) {

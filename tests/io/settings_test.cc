@@ -155,6 +155,19 @@ TEST_F(SettingsTest, MissingRequiredKeyNamesFileAndKey) {
   }
 }
 
+// Fuzz finding (fuzz/regressions/settings/, minimised): on this text cv::FileStorage throws
+// std::length_error, not cv::Exception, and LoadSettings let it out (std::terminate in a tool).
+// It is a FileError naming the file now.
+TEST_F(SettingsTest, ParserExceptionsOtherThanCvExceptionAreFileErrors) {
+  const std::string path = Write("%0\n# s\n   ls: 3\n   :\n");
+  try {
+    LoadSettings(path);
+    ADD_FAILURE() << "loaded";
+  } catch (const FileError& e) {
+    EXPECT_THAT(e.what(), AllOf(HasSubstr(path), HasSubstr("not a valid YAML")));
+  }
+}
+
 TEST_F(SettingsTest, StringWhereNumberExpected) {
   const std::string path = dir_.File("settings.yaml");
   EXPECT_THAT(ErrorOf(With("Camera.fx", "Camera.fx: abc")),
