@@ -46,7 +46,8 @@ TEST(Texture, BilinearAndFootprintSampling) {
 }
 
 TEST(Texture, RejectsUnsupportedImages) {
-  EXPECT_THROW(Texture(cv::Mat()), InvalidArgument);
+  // Braces: clang parses Texture(cv::Mat()) inside EXPECT_THROW as a declaration.
+  EXPECT_THROW(Texture{cv::Mat()}, InvalidArgument);
   EXPECT_THROW(Texture(cv::Mat(4, 4, CV_32FC1)), InvalidArgument);
 }
 
