@@ -16,6 +16,7 @@ constexpr int kTypes[] = {CV_8UC1,  CV_8UC3,  CV_8UC4, CV_16UC1,
 
 std::string Settings() {
   return "%YAML:1.0\nCamera.fx: 50.0\nCamera.fy: 50.0\nCamera.cx: 31.5\nCamera.cy: 23.5\n"
+         "Camera.k1: 0.0\nCamera.k2: 0.0\nCamera.p1: 0.0\nCamera.p2: 0.0\n"
          "Camera.width: 64\nCamera.height: 48\nCamera.fps: 30.0\nCamera.RGB: 1\nCamera.bf: 4.0\n"
          "ThDepth: 40.0\nDepthMapFactor: 5000.0\nORBextractor.nFeatures: 200\n"
          "ORBextractor.scaleFactor: 1.2\nORBextractor.nLevels: 3\nORBextractor.iniThFAST: 20\n"

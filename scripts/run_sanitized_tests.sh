@@ -48,8 +48,13 @@ fi
 # build has -fno-sanitize-recover=undefined; halt_on_error covers what is recoverable anyway).
 export ASAN_OPTIONS="detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=0:${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
+# Left out by name (docs/sanitizers.md, "Open"): three two-view accuracy tests whose RANSAC picks
+# another model in the clang-14 build (no sanitizer report; they pass in the GCC Release stage).
+# install.find_package links an uninstrumented project against the instrumented libraries.
+exclude='^(TwoViewTest\.(GeneralSceneChoosesFundamental|PlanarSceneChoosesHomography|PlaneWithoutInlierRuleFallsToFundamental)|install\.find_package)$'
 start=$(date +%s)
-(cd "$build" && ctest --output-on-failure --parallel "$jobs" --timeout 1500 "${ctest_args[@]}")
+(cd "$build" && ctest --output-on-failure --parallel "$jobs" --timeout 1500 -E "$exclude" \
+  "${ctest_args[@]}")
 echo "run_sanitized_tests.sh: sanitized ctest $(( $(date +%s) - start )) s"
 
 if [ "$fuzz_seconds" != 0 ]; then

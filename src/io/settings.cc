@@ -157,6 +157,17 @@ class KeyReader {
   cv::Mat Matrix(const std::string& key, const std::string& expected) const {
     if (!Has(key)) Fail(key, "required key is missing (expected " + expected + ")");
     const cv::FileNode node = root_[key];
+    // OpenCV allocates rows x cols before it reads the data: a hostile "rows: 100000" made it
+    // allocate gigabytes (a fuzz finding), so the size is checked first (the largest settings
+    // matrix is 3x4).
+    if (node.isMap()) {
+      const double rows = static_cast<double>(node["rows"]);
+      const double cols = static_cast<double>(node["cols"]);
+      if (!(rows >= 0 && cols >= 0 && rows * cols <= 64)) {
+        Fail(key, "expected " + expected + ", got rows: " + FormatDouble(rows) +
+                      ", cols: " + FormatDouble(cols));
+      }
+    }
     cv::Mat m;
     try {
       if (node.isMap()) node >> m;

@@ -9,9 +9,17 @@
 
 namespace dfslam {
 
+// Upper bound of FrameOptions::grid_cols / grid_rows.
+constexpr int kMaxGridCells = 1024;
+
 bool FrameOptions::Check(std::string* why) const {
-  if (grid_cols < 1 || grid_rows < 1) {
-    if (why != nullptr) *why = "grid_cols and grid_rows must be >= 1";
+  // The upper bound keeps a hostile map file from making each keyframe allocate gigabytes of
+  // grid cells (a fuzz finding; ORB-SLAM2 uses 64 x 48).
+  if (grid_cols < 1 || grid_rows < 1 || grid_cols > kMaxGridCells || grid_rows > kMaxGridCells) {
+    if (why != nullptr) {
+      *why = "grid_cols and grid_rows must be in 1.." + std::to_string(kMaxGridCells) + ", not " +
+             std::to_string(grid_cols) + " x " + std::to_string(grid_rows);
+    }
     return false;
   }
   return true;

@@ -168,6 +168,15 @@ TEST_F(SettingsTest, ParserExceptionsOtherThanCvExceptionAreFileErrors) {
   }
 }
 
+// Fuzz finding: cv::FileStorage allocates an !!opencv-matrix's rows x cols before reading its
+// data, so "rows: 100000" made LoadSettings allocate gigabytes. Sizes are checked first now.
+TEST_F(SettingsTest, HugeMatrixSizesAreRefusedBeforeOpenCvAllocates) {
+  const std::string huge =
+      "LEFT.K: !!opencv-matrix\n   rows: 100000\n   cols: 100000\n   dt: d\n   data: [1]\n";
+  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "LEFT.height: 480\nLEFT.width: 640\n" + huge),
+              AllOf(HasSubstr("LEFT.K"), HasSubstr("rows: 100000")));
+}
+
 TEST_F(SettingsTest, StringWhereNumberExpected) {
   const std::string path = dir_.File("settings.yaml");
   EXPECT_THAT(ErrorOf(With("Camera.fx", "Camera.fx: abc")),

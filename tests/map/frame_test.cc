@@ -174,6 +174,18 @@ TEST(Frame, GridAreaSearchEqualsBruteForce) {
   EXPECT_EQ(frame.features().FeaturesInArea(320, 240, 1000).size(), 500u);
 }
 
+// Fuzz finding (a map file asking for a 100000 x 100000 grid): the grid is bounded.
+TEST(FrameOptions, GridSizeIsBounded) {
+  FrameOptions options;
+  EXPECT_TRUE(options.Check(nullptr));
+  options.grid_cols = 1024;
+  EXPECT_TRUE(options.Check(nullptr));
+  options.grid_rows = 1025;
+  std::string why;
+  EXPECT_FALSE(options.Check(&why));
+  EXPECT_NE(why.find("1..1024"), std::string::npos) << why;
+}
+
 // Fuzz finding (a NaN keypoint of a map file): grid cells of NaN or huge positions were a NaN /
 // out-of-range double cast to int (undefined behaviour). Such keypoints are left out of the
 // grid, and area queries there find nothing.

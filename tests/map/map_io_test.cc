@@ -459,6 +459,25 @@ TEST_F(MapIoTest, NonFiniteKeypointsAreFileErrors) {
   }
 }
 
+// Fuzz finding: a keyframe's grid size (at bytes 367 and 371: counts end at 190, then 24 + 1 +
+// 56 + 96) was only checked to be >= 1, so a file asking for 100000 x 100000 cells made the
+// loader allocate and clear hundreds of GB (the fuzzer timed out in memset). FrameOptions::Check
+// now bounds both by 1024.
+TEST_F(MapIoTest, HugeKeyFrameGridsAreFileErrors) {
+  const std::string sealed = SerializeMap(*map_, ContextFor(vocabulary_));
+  const std::string bytes = sealed.substr(0, sealed.size() - 8);
+  int32_t cols = 0, rows = 0;
+  std::memcpy(&cols, &bytes[367], 4);
+  std::memcpy(&rows, &bytes[371], 4);
+  ASSERT_EQ(cols, FrameOptions{}.grid_cols) << "file layout changed";
+  ASSERT_EQ(rows, FrameOptions{}.grid_rows) << "file layout changed";
+  std::string edited = bytes;
+  const int32_t huge = 100000;
+  std::memcpy(&edited[367], &huge, 4);
+  std::memcpy(&edited[371], &huge, 4);
+  ExpectFileError(Reseal(edited), "grid 100000 x 100000");
+}
+
 TEST_F(MapIoTest, MismatchedRunsAreClearErrors) {
   const std::string path = dir_.File("map.dfmap");
   SaveMapFile(*map_, ContextFor(vocabulary_), path);
