@@ -58,17 +58,21 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   data += 4;
   size -= 4;
   timestamp += 0.033;
-  const std::string name = dfslam::fuzz::ScratchDir() + "/frame.png";
-  dfslam::fuzz::ExpectCleanError(mode & 1 ? name : std::string("image"), [&] {
-    cv::Mat image;
-    if (mode & 1) {
-      image = dfslam::ReadDatasetImage(dfslam::fuzz::WriteInput(data, size, "frame.png"), "image");
-    } else {
-      image = RawImage(data, size, shape, type);
-    }
-    const cv::Mat depth = RawImage(data, size, mode & 2 ? shape : 0, depth_type);
-    system.TrackRGBD(image, depth, timestamp);
-  });
+  cv::Mat image;
+  if (mode & 1) {  // a file: a decoding error must name it
+    const std::string path = dfslam::fuzz::WriteInput(data, size, "frame.png");
+    bool decoded = false;
+    dfslam::fuzz::ExpectCleanError(path, [&] {
+      image = dfslam::ReadDatasetImage(path, "image");
+      decoded = true;
+    });
+    if (!decoded) return 0;
+  } else {
+    image = RawImage(data, size, shape, type);
+  }
+  const cv::Mat depth = RawImage(data, size, mode & 2 ? shape : 0, depth_type);
+  // The System does not know files: its refusals name the call ("TrackRGBD: image: ...").
+  dfslam::fuzz::ExpectCleanError("TrackRGBD", [&] { system.TrackRGBD(image, depth, timestamp); });
   if ((mode & 0xf0) == 0xf0) system.Reset();
   return 0;
 }

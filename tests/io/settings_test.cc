@@ -174,7 +174,7 @@ TEST_F(SettingsTest, HugeMatrixSizesAreRefusedBeforeOpenCvAllocates) {
   const std::string huge =
       "LEFT.K: !!opencv-matrix\n   rows: 100000\n   cols: 100000\n   dt: d\n   data: [1]\n";
   EXPECT_THAT(ErrorOf(std::string(kMinimal) + "LEFT.height: 480\nLEFT.width: 640\n" + huge),
-              AllOf(HasSubstr("LEFT.K"), HasSubstr("rows: 100000")));
+              AllOf(HasSubstr("LEFT.K"), HasSubstr("3x3, got rows: 1e+05, cols: 1e+05")));
 }
 
 TEST_F(SettingsTest, StringWhereNumberExpected) {
