@@ -160,6 +160,17 @@ class KeyReader {
   cv::Mat Matrix(const std::string& key, const std::string& expected) const {
     if (!Has(key)) Fail(key, "required key is missing (expected " + expected + ")");
     const cv::FileNode node = root_[key];
+    // OpenCV allocates rows x cols before it reads the data: a hostile "rows: 100000" made it
+    // allocate gigabytes (a fuzz finding), so the size is checked first (the largest settings
+    // matrix is 3x4).
+    if (node.isMap()) {
+      const double rows = static_cast<double>(node["rows"]);
+      const double cols = static_cast<double>(node["cols"]);
+      if (!(rows >= 0 && cols >= 0 && rows * cols <= 64)) {
+        Fail(key, "expected " + expected + ", got rows: " + FormatDouble(rows) +
+                      ", cols: " + FormatDouble(cols));
+      }
+    }
     cv::Mat m;
     try {
       if (node.isMap()) node >> m;
@@ -475,6 +486,12 @@ Settings LoadSettings(const std::string& path, std::optional<SensorType> sensor)
                  cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   } catch (const cv::Exception& e) {
     throw FileError(DescribeProblem(path, "", YamlParseProblem(e, add_directive ? 1 : 0)));
+  } catch (const std::exception& e) {
+    // OpenCV's parser lets other exceptions out for some malformed files (a fuzz finding:
+    // std::length_error from a string it sizes from the input).
+    throw FileError(DescribeProblem(
+        path, "",
+        std::string("not a valid YAML settings file (OpenCV's parser: ") + e.what() + ")"));
   }
   if (!storage.isOpened() || !storage.root().isMap()) {
     throw FileError(DescribeProblem(path, "", "not a YAML map of 'key: value' settings"));

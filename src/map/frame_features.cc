@@ -9,15 +9,31 @@
 
 namespace dfslam {
 
+// Upper bound of FrameOptions::grid_cols / grid_rows.
+constexpr int kMaxGridCells = 1024;
+
 bool FrameOptions::Check(std::string* why) const {
-  if (grid_cols < 1 || grid_rows < 1) {
-    if (why != nullptr) *why = "grid_cols and grid_rows must be >= 1";
+  // The upper bound keeps a hostile map file from making each keyframe allocate gigabytes of
+  // grid cells (a fuzz finding; ORB-SLAM2 uses 64 x 48).
+  if (grid_cols < 1 || grid_rows < 1 || grid_cols > kMaxGridCells || grid_rows > kMaxGridCells) {
+    if (why != nullptr) {
+      *why = "grid_cols and grid_rows must be in 1.." + std::to_string(kMaxGridCells) + ", not " +
+             std::to_string(grid_cols) + " x " + std::to_string(grid_rows);
+    }
     return false;
   }
   return true;
 }
 
 namespace {
+
+// floor(cell) as an int in [-1, limit]; NaN gives -1. (A NaN or out-of-range double cast to int
+// is undefined: a query at a NaN or huge position, e.g. from a corrupt map file, finds nothing.)
+int GridIndex(double cell, int limit) {
+  const double f = std::floor(cell);
+  if (!(f >= -1.0)) return -1;
+  return f >= limit ? limit : static_cast<int>(f);
+}
 
 ImageBounds UndistortedBounds(const Camera& camera) {
   ImageBounds b;
@@ -120,7 +136,8 @@ FrameFeatures::FrameFeatures(const Features& features, const Camera& camera,
 bool FrameFeatures::CellOf(const cv::KeyPoint& kp, int* col, int* row) const {
   const double cx = std::floor((kp.pt.x - bounds_.min_x) * cells_per_pixel_x_);
   const double cy = std::floor((kp.pt.y - bounds_.min_y) * cells_per_pixel_y_);
-  if (cx < 0 || cy < 0 || cx >= grid_cols_ || cy >= grid_rows_) return false;
+  // Written so that a NaN coordinate is outside too: casting it to int is undefined.
+  if (!(cx >= 0 && cy >= 0 && cx < grid_cols_ && cy < grid_rows_)) return false;
   *col = static_cast<int>(cx);
   *row = static_cast<int>(cy);
   return true;
@@ -129,14 +146,12 @@ bool FrameFeatures::CellOf(const cv::KeyPoint& kp, int* col, int* row) const {
 std::vector<int> FrameFeatures::FeaturesInArea(double x, double y, double r, int min_level,
                                                int max_level) const {
   std::vector<int> found;
-  const int min_col =
-      std::max(0, static_cast<int>(std::floor((x - r - bounds_.min_x) * cells_per_pixel_x_)));
-  const int max_col = std::min(
-      grid_cols_ - 1, static_cast<int>(std::floor((x + r - bounds_.min_x) * cells_per_pixel_x_)));
-  const int min_row =
-      std::max(0, static_cast<int>(std::floor((y - r - bounds_.min_y) * cells_per_pixel_y_)));
-  const int max_row = std::min(
-      grid_rows_ - 1, static_cast<int>(std::floor((y + r - bounds_.min_y) * cells_per_pixel_y_)));
+  const int min_col = std::max(0, GridIndex((x - r - bounds_.min_x) * cells_per_pixel_x_, grid_cols_));
+  const int max_col =
+      std::min(grid_cols_ - 1, GridIndex((x + r - bounds_.min_x) * cells_per_pixel_x_, grid_cols_));
+  const int min_row = std::max(0, GridIndex((y - r - bounds_.min_y) * cells_per_pixel_y_, grid_rows_));
+  const int max_row =
+      std::min(grid_rows_ - 1, GridIndex((y + r - bounds_.min_y) * cells_per_pixel_y_, grid_rows_));
   if (min_col > max_col || min_row > max_row) return found;
   for (int row = min_row; row <= max_row; ++row) {
     for (int col = min_col; col <= max_col; ++col) {

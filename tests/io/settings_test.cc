@@ -161,6 +161,28 @@ TEST_F(SettingsTest, MissingRequiredKeyNamesFileAndKey) {
   }
 }
 
+// Fuzz finding (fuzz/regressions/settings/, minimised): on this text cv::FileStorage throws
+// std::length_error, not cv::Exception, and LoadSettings let it out (std::terminate in a tool).
+// It is a FileError naming the file now.
+TEST_F(SettingsTest, ParserExceptionsOtherThanCvExceptionAreFileErrors) {
+  const std::string path = Write("%0\n# s\n   ls: 3\n   :\n");
+  try {
+    LoadSettings(path);
+    ADD_FAILURE() << "loaded";
+  } catch (const FileError& e) {
+    EXPECT_THAT(e.what(), AllOf(HasSubstr(path), HasSubstr("not a valid YAML")));
+  }
+}
+
+// Fuzz finding: cv::FileStorage allocates an !!opencv-matrix's rows x cols before reading its
+// data, so "rows: 100000" made LoadSettings allocate gigabytes. Sizes are checked first now.
+TEST_F(SettingsTest, HugeMatrixSizesAreRefusedBeforeOpenCvAllocates) {
+  const std::string huge =
+      "LEFT.K: !!opencv-matrix\n   rows: 100000\n   cols: 100000\n   dt: d\n   data: [1]\n";
+  EXPECT_THAT(ErrorOf(std::string(kMinimal) + "LEFT.height: 480\nLEFT.width: 640\n" + huge),
+              AllOf(HasSubstr("LEFT.K"), HasSubstr("3x3, got rows: 1e+05, cols: 1e+05")));
+}
+
 TEST_F(SettingsTest, StringWhereNumberExpected) {
   const std::string path = dir_.File("settings.yaml");
   EXPECT_THAT(ErrorOf(With("Camera.fx", "Camera.fx: abc")),
