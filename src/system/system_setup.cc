@@ -136,10 +136,11 @@ TrackerOptions TrackerOptionsFromSettings(const Settings& settings, SensorType s
 }
 
 void ScaleInitializationToBudget(int num_features, TrackerOptions* options) {
-  // ORB-SLAM2's counts are for 1000 features (stereo / RGB-D: > 500 keypoints with depth, half
-  // the budget; monocular: 100 keypoints, matches and points, a tenth). A smaller budget keeps
-  // the same shares, so that a user asking for 300 or 500 features still gets a map.
-  options->min_stereo_init_points = std::min(options->min_stereo_init_points, num_features / 2);
+  // ORB-SLAM2's counts: stereo / RGB-D > 500 keypoints with depth, a quarter of its stereo KITTI
+  // budget of 2000 (real KITTI stereo gives depth to about 30% of the keypoints); monocular 100
+  // keypoints, matches and points, a tenth of its 1000. A smaller budget keeps those shares, so
+  // that a user asking for 300 or 500 features still gets a map.
+  options->min_stereo_init_points = std::min(options->min_stereo_init_points, num_features / 4);
   const int mono = std::max(30, num_features / 10);
   options->min_mono_init_keypoints = std::min(options->min_mono_init_keypoints, mono);
   options->min_mono_init_matches = std::min(options->min_mono_init_matches, mono);

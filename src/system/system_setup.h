@@ -30,7 +30,7 @@ SearchThresholds SearchThresholdsFromSettings(const Settings& settings);
 LocalMappingOptions LocalMappingOptionsFromSettings(const Settings& settings, SensorType sensor);
 TrackerOptions TrackerOptionsFromSettings(const Settings& settings, SensorType sensor);
 // Lowers the initialisation counts of `options` (ORB-SLAM2's, for 1000 features) in proportion
-// to a smaller feature budget: stereo / RGB-D need num_features / 2 keypoints with depth,
+// to a smaller feature budget: stereo / RGB-D need num_features / 4 keypoints with depth,
 // monocular max(30, num_features / 10) keypoints, matches and points. Never raises them.
 void ScaleInitializationToBudget(int num_features, TrackerOptions* options);
 

@@ -59,12 +59,12 @@ std::string Settings() {
 }
 std::string Vocabulary() { return testing::SourceDir() + "/Vocabulary/orb.dfvoc"; }
 
-ExampleArgs Parse(const std::vector<std::string>& words) {
-  std::vector<std::string> storage = {"mono_test"};
+ExampleArgs Parse(const std::vector<std::string>& words, const ExampleInfo& info = kMonoInfo) {
+  std::vector<std::string> storage = {info.program};
   storage.insert(storage.end(), words.begin(), words.end());
   std::vector<char*> argv;
   for (std::string& w : storage) argv.push_back(w.data());
-  return ParseExampleArgs(kMonoInfo, static_cast<int>(argv.size()), argv.data()).value();
+  return ParseExampleArgs(info, static_cast<int>(argv.size()), argv.data()).value();
 }
 
 // The message of the FileError that RunExample throws before it runs anything.
@@ -261,13 +261,7 @@ class RenderedRgbdReader final : public DatasetReader {
   std::vector<size_t> bad_;
 };
 
-ExampleArgs ParseRgbd(const std::vector<std::string>& words) {
-  std::vector<std::string> storage = {"rgbd_test"};
-  storage.insert(storage.end(), words.begin(), words.end());
-  std::vector<char*> argv;
-  for (std::string& w : storage) argv.push_back(w.data());
-  return ParseExampleArgs(kRgbdInfo, static_cast<int>(argv.size()), argv.data()).value();
-}
+ExampleArgs ParseRgbd(const std::vector<std::string>& words) { return Parse(words, kRgbdInfo); }
 
 std::vector<std::string> RgbdWords(const testing::TempDir& dir) {
   system_testing::WriteTumSettings(dir.File("settings.yaml"));
