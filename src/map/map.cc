@@ -187,7 +187,12 @@ std::vector<std::shared_ptr<KeyFrame>> Map::KeyFramesOfMap(int map_id) const {
   return out;
 }
 
-size_t Map::NumKeyFramesOfMap(int map_id) const { return KeyFramesOfMap(map_id).size(); }
+size_t Map::NumKeyFramesOfMap(int map_id) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  size_t count = 0;
+  for (const auto& [id, keyframe] : keyframes_) count += keyframe->map_id() == map_id ? 1 : 0;
+  return count;
+}
 
 // ---- Restoring a saved map ---------------------------------------------------------------------
 

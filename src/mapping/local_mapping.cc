@@ -121,7 +121,7 @@ void LocalMapper::Impl::ProcessKeyFrame(const std::shared_ptr<KeyFrame>& keyfram
     stop = stop_requested || reset_requested;  // a reset discards this work anyway
   }
   if (!HasQueued() && !stop) {
-    if (map->NumKeyFrames() > 2) {
+    if (map->NumKeyFramesOfMap(keyframe->map_id()) > 2) {
       BundleAdjustmentOptions ba = options.local_ba;
       ba.abort = &abort_ba;
       const Timer timer;

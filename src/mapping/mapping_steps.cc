@@ -85,6 +85,13 @@ int CullRecentMapPoints(const KeyFrame& current, const LocalMappingOptions& opti
       it = recent->erase(it);
       continue;
     }
+    // A point of another map (the multi-map store gave that map up) is no longer judged: the
+    // keyframes of the active map cannot see it, which would cull it for not being found.
+    const std::shared_ptr<KeyFrame> reference = point->reference_keyframe();
+    if (reference != nullptr && reference->map_id() != current.map_id()) {
+      it = recent->erase(it);
+      continue;
+    }
     if (point->FoundRatio() < options.recent_point_min_found_ratio) {
       cull = true;
     } else if (age >= 2.0 && point->NumObservations() <= max_observations) {

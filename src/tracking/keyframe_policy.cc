@@ -82,7 +82,9 @@ KeyFrameInputs GatherKeyFrameInputs(const TrackerOptions& options, const Frame& 
   inputs.sensor = options.sensor;
   inputs.max_frames = static_cast<int>(options.fps);
   inputs.frame_index = frame.index();
-  inputs.keyframes_in_map = static_cast<int>(map.NumKeyFrames());
+  // The active map's keyframes: a map started after a loss (multi-map store) is small, however
+  // many keyframes the inactive maps hold.
+  inputs.keyframes_in_map = static_cast<int>(map.NumKeyFramesOfMap(map.active_map_id()));
   inputs.tracked_inliers = tracked_inliers;
   const int min_observations = ReferenceMinObservations(inputs.keyframes_in_map);
   inputs.reference_tracked = reference.TrackedMapPoints(min_observations);

@@ -63,6 +63,33 @@ void MakeCorrespondences(const Frame& frame, const std::vector<std::shared_ptr<M
   }
 }
 
+// The keyframes whose points the projection searches of step 5 use: the candidate, then its
+// options.covisible_keyframes best covisibles (same map, not bad).
+std::vector<std::shared_ptr<const KeyFrame>> SearchKeyFrames(const RelocalizationOptions& options,
+                                                             const KeyFrame& keyframe) {
+  std::vector<std::shared_ptr<const KeyFrame>> keyframes;
+  if (options.covisible_keyframes <= 0) return keyframes;
+  for (const auto& covisible : keyframe.BestCovisibles(options.covisible_keyframes)) {
+    if (covisible == nullptr || covisible->IsBad()) continue;
+    if (covisible->map_id() != keyframe.map_id()) continue;
+    keyframes.push_back(covisible);
+  }
+  return keyframes;
+}
+
+// SearchByProjection of the candidate's points, then of each covisible's, skipping the points
+// already associated; returns the associations added.
+int SearchCandidatePoints(const KeyFrame& keyframe,
+                          const std::vector<std::shared_ptr<const KeyFrame>>& covisibles,
+                          const SearchThresholds& thresholds,
+                          const KeyFrameProjectionSearchOptions& search, Frame* frame) {
+  int added = SearchByProjection(keyframe, AssociatedIds(*frame), thresholds, search, frame);
+  for (const auto& covisible : covisibles) {
+    added += SearchByProjection(*covisible, AssociatedIds(*frame), thresholds, search, frame);
+  }
+  return added;
+}
+
 // Steps 4-6 for one candidate whose RANSAC found `ransac`: returns the inliers at the end.
 int VerifyCandidate(const RelocalizationOptions& options, const SearchThresholds& thresholds,
                     const PoseOptimizationOptions& pose_options, const KeyFrame& keyframe,
@@ -71,12 +98,10 @@ int VerifyCandidate(const RelocalizationOptions& options, const SearchThresholds
                     const std::vector<int>& indices, Frame* frame) {
   ClearAssociations(frame);
   frame->SetPose(ransac.cam_from_world);
-  std::unordered_set<MapPointId> found;
   for (size_t k = 0; k < indices.size(); ++k) {
     if (!ransac.inliers[k]) continue;
     frame->SetMapPoint(indices[k], matches[indices[k]]);
     frame->SetOutlier(indices[k], false);
-    found.insert(matches[indices[k]]->id());
   }
   int good = OptimizeAndDrop(pose_options, frame);
   VLOG(1) << "frame " << frame->index() << ": relocalization candidate " << keyframe.id() << " "
@@ -88,14 +113,15 @@ int VerifyCandidate(const RelocalizationOptions& options, const SearchThresholds
   search.radius = options.search_radius;
   search.max_distance = thresholds.loose;
   search.check_orientation = options.check_orientation;
-  int added = SearchByProjection(keyframe, found, thresholds, search, frame);
+  const std::vector<std::shared_ptr<const KeyFrame>> covisibles = SearchKeyFrames(options, keyframe);
+  int added = SearchCandidatePoints(keyframe, covisibles, thresholds, search, frame);
   if (good + added < options.min_inliers) return good;
   good = OptimizeAndDrop(pose_options, frame);
   if (good > options.fine_search_min_inliers && good < options.min_inliers) {
     search.radius = options.fine_search_radius;
     search.max_distance =
         thresholds.strict + options.fine_distance_fraction * (thresholds.loose - thresholds.strict);
-    added = SearchByProjection(keyframe, AssociatedIds(*frame), thresholds, search, frame);
+    added = SearchCandidatePoints(keyframe, covisibles, thresholds, search, frame);
     if (good + added >= options.min_inliers) good = OptimizeAndDrop(pose_options, frame);
   }
   VLOG(1) << "frame " << frame->index() << ": relocalization candidate " << keyframe.id() << " "
@@ -124,6 +150,7 @@ bool RelocalizationOptions::Check(std::string* why) const {
   if (!Positive(search_radius)) return Fail(why, "search_radius", "must be > 0");
   if (!Positive(fine_search_radius)) return Fail(why, "fine_search_radius", "must be > 0");
   if (fine_search_min_inliers < 0) return Fail(why, "fine_search_min_inliers", "must be >= 0");
+  if (covisible_keyframes < 0) return Fail(why, "covisible_keyframes", "must be >= 0");
   if (!(fine_distance_fraction >= 0.0 && fine_distance_fraction <= 1.0)) {
     return Fail(why, "fine_distance_fraction", "must be in [0, 1]");
   }

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "dfslam/util/logging.h"
@@ -311,6 +312,41 @@ TEST(PnpRansacTest, RecoversThePoseAndTheInliers) {
   EXPECT_FALSE(tracking::EpnpRansac(correspondences, camera, options, &sampler2).ok);
 }
 
+// A sparse map, as fast rotation leaves on real footage: every keyframe keeps only every 8th of
+// its point matches (a different 8th per keyframe). With an acceptance threshold above what any
+// single keyframe's points can give, only the searches over the candidate's covisible keyframes
+// (covisible_keyframes) reach it, and the pose they verify is the true one.
+TEST_P(RelocalizationTest, ProjectionSearchesUseTheCandidatesCovisibles) {
+  std::unique_ptr<TrackingRig> rig = MappedRig(GetParam());
+  TrackerOptions options = RigTrackerOptions(SensorType::kRgbd, GetParam());
+  int most_points = 0;
+  for (const auto& keyframe : rig->map().KeyFrames()) {
+    for (int i = 0; i < keyframe->size(); ++i) {
+      if ((i + static_cast<int>(keyframe->id())) % 8 != 0) keyframe->EraseMapPointMatch(i);
+    }
+    most_points = std::max(most_points, keyframe->TrackedMapPoints(1));
+  }
+  options.relocalization.min_inliers = most_points + 10;
+  RelocalizationResult results[2];
+  Rigid3d poses[2];
+  const int covisibles[2] = {0, 10};
+  for (int run = 0; run < 2; ++run) {
+    options.relocalization.covisible_keyframes = covisibles[run];
+    Frame frame = rig->MakeFrame(100, MotionPose(30));
+    results[run] = Relocalize(options.relocalization, options.thresholds, options.pose,
+                              rig->vocabulary(), rig->database(), rig->map(), &frame);
+    poses[run] = frame.cam_from_world();
+    std::printf("[%s] covisible_keyframes %d: ok %d, %d inliers (need %d)\n",
+                DescriptorTypeName(GetParam()), covisibles[run], results[run].ok ? 1 : 0,
+                results[run].inliers, options.relocalization.min_inliers);
+  }
+  EXPECT_FALSE(results[0].ok) << "one keyframe's points cannot reach the threshold";
+  ASSERT_TRUE(results[1].ok);
+  EXPECT_GE(results[1].inliers, options.relocalization.min_inliers);
+  EXPECT_LT(PositionError(poses[1], MotionPose(30)), 0.02);
+  EXPECT_LT(RotationErrorDeg(poses[1], MotionPose(30)), 0.5);
+}
+
 TEST(RelocalizationOptionsTest, ChecksFields) {
   RelocalizationOptions options;
   std::string why;
@@ -321,6 +357,10 @@ TEST(RelocalizationOptionsTest, ChecksFields) {
   options = RelocalizationOptions();
   options.ransac_probability = 1.0;
   EXPECT_FALSE(options.Check(&why));
+  options = RelocalizationOptions();
+  options.covisible_keyframes = -1;
+  EXPECT_FALSE(options.Check(&why));
+  EXPECT_NE(why.find("covisible_keyframes"), std::string::npos);
   TrackerOptions tracker;
   tracker.relocalization.search_radius = 0.0;
   EXPECT_FALSE(tracker.Check(&why));

@@ -10,7 +10,8 @@
 //      at most 300 iterations, inlier gate chi2 5.991 * sigma^2 of the keypoint's level), then
 //      EPnP again on all inliers;
 //   4. motion-only BA from that pose (OptimizePose), at least 10 inliers;
-//   5. below 50 inliers: projection search of the candidate's other points (radius 10, distance
+//   5. below 50 inliers: projection search of the candidate's other points and of its 10 best
+//      covisibles' (covisible_keyframes; ORB-SLAM2: the candidate's only) (radius 10, distance
 //      cap `loose`), BA; if then 30 < inliers < 50, a second search (radius 3, tighter cap), BA;
 //   6. accepted with at least min_inliers (50) inliers; the first accepted candidate wins.
 //
@@ -63,6 +64,9 @@ struct RelocalizationOptions {
   // Distance cap of the second search: strict + fraction * (loose - strict). 0.28 reproduces
   // ORB-SLAM2's 64 for ORB (50 / 100); TFeat 0.6 / 1.2 gives 0.768. The first search uses loose.
   double fine_distance_fraction = 0.28;
+  // The projection searches of step 5 also use the points of the candidate's best covisible
+  // keyframes of the same map, up to this many (0: the candidate's own points, as ORB-SLAM2).
+  int covisible_keyframes = 10;
   uint64_t seed = 7;  // RANSAC samples come from Random(seed + frame index)
   bool Check(std::string* why) const;
 };
