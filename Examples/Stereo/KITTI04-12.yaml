@@ -53,9 +53,9 @@ Vocabulary.path: ""
 Matcher.orb.strict: 50
 Matcher.orb.loose: 100
 Matcher.orb.ratio: 0.75
-# TFeat values are placeholders, to be set by measurement in the feature issue
-Matcher.tfeat.strict: 0.7
-Matcher.tfeat.loose: 1.0
+# TFeat: measured with the shipped models/tfeat.onnx (docs/settings.md); another model needs its own
+Matcher.tfeat.strict: 0.6
+Matcher.tfeat.loose: 1.2
 Matcher.tfeat.ratio: 0.8
 # 1: run local mapping and loop closing inline, so runs are reproducible
 System.deterministic: 0
