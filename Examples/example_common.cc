@@ -286,6 +286,17 @@ std::string SummaryJson(const ExampleInfo& info, const ExampleArgs& args, const 
     << ", \"mean\": " << s.tracking_ms_mean << ", \"max\": " << s.tracking_ms_max << "},\n"
     << "  \"extraction_ms\": {\"median\": " << s.extraction_ms_median
     << ", \"mean\": " << s.extraction_ms_mean << "},\n"
+    << "  \"keyframe_flow\": {\"inserted\": " << s.keyframes_inserted
+    << ", \"refused_busy\": " << s.keyframes_refused_busy
+    << ", \"after_wait\": " << s.keyframes_after_wait
+    << ", \"ba_interrupts\": " << s.ba_interrupts
+    << ", \"tracker_wait_seconds\": " << s.tracker_wait_seconds
+    << ", \"tracker_max_wait_seconds\": " << s.tracker_max_wait_seconds
+    << ", \"processed\": " << s.keyframes_processed << ", \"culled\": " << s.keyframes_culled
+    << ", \"rushed\": " << s.keyframes_rushed << ", \"local_ba_runs\": " << s.local_ba_runs
+    << ", \"local_ba_interrupted\": " << s.local_ba_interrupted
+    << ", \"local_ba_seconds\": " << s.local_ba_seconds
+    << ", \"dropped\": " << s.keyframes_dropped << "},\n"
     << "  \"total_seconds\": " << s.total_seconds << ",\n"
     << "  \"output\": " << JsonString(args.output) << ",\n"
     << "  \"output_format\": \"" << TrajectoryFormatName(format) << "\"\n}\n";
@@ -300,6 +311,14 @@ void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFo
               s.frames_lost, s.init_frame, s.resets);
   std::printf("  keyframes %d, map points %d, relocalizations %d, loops closed %d (detected %d)\n",
               s.keyframes, s.map_points, s.relocalizations, s.loops_closed, s.loops_detected);
+  std::printf(
+      "  keyframe flow: inserted %d, refused (mapper busy) %d, after wait %d, tracker waited "
+      "%.2f s (max %.3f s); mapper processed %d, culled %d, rushed %d, local BA %d (%d cut "
+      "short), dropped %d\n",
+      s.keyframes_inserted, s.keyframes_refused_busy, s.keyframes_after_wait,
+      s.tracker_wait_seconds, s.tracker_max_wait_seconds, s.keyframes_processed,
+      s.keyframes_culled, s.keyframes_rushed, s.local_ba_runs, s.local_ba_interrupted,
+      s.keyframes_dropped);
   std::printf("  maps %d, merges %d, poses per map:", s.maps, s.map_merges);
   for (const auto& [id, count] : s.frames_per_map) std::printf(" %d:%d", id, count);
   std::printf("\n");
@@ -388,6 +407,19 @@ void FillSummary(const System& slam, RunSummary* s) {
   s->tracking_ms_max = st.tracking_ms.max;
   s->extraction_ms_median = st.extraction_ms.median;
   s->extraction_ms_mean = st.extraction_ms.mean;
+  s->keyframes_inserted = st.keyframes_inserted;
+  s->keyframes_refused_busy = st.keyframes_refused_busy;
+  s->keyframes_after_wait = st.keyframes_after_wait;
+  s->ba_interrupts = st.ba_interrupts;
+  s->tracker_wait_seconds = st.tracker_wait_seconds;
+  s->tracker_max_wait_seconds = st.tracker_max_wait_seconds;
+  s->keyframes_processed = st.keyframes_processed;
+  s->keyframes_culled = st.keyframes_culled;
+  s->keyframes_rushed = st.keyframes_rushed;
+  s->local_ba_runs = st.local_ba_runs;
+  s->local_ba_interrupted = st.local_ba_interrupted;
+  s->local_ba_seconds = st.local_ba_seconds;
+  s->keyframes_dropped = st.keyframes_dropped;
   s->descriptor = slam.descriptor_description();
   const std::vector<int> map_ids = slam.FrameTrajectoryMapIds();
   s->trajectory_poses = static_cast<int>(map_ids.size());

@@ -107,6 +107,14 @@ struct RunSummary {
   double extraction_ms_median = 0.0, extraction_ms_mean = 0.0;  // feature extraction part
   double total_seconds = 0.0;  // whole frame loop, image reading included
   std::string descriptor;      // System::descriptor_description() (executor, precision)
+  // SystemStats' keyframe flow (tracker: inserted / refused busy / after wait / BA interrupts /
+  // wait seconds; mapper: processed / culled / rushed / BA runs / BA interrupted / dropped).
+  int keyframes_inserted = 0, keyframes_refused_busy = 0, keyframes_after_wait = 0;
+  int ba_interrupts = 0;
+  double tracker_wait_seconds = 0.0, tracker_max_wait_seconds = 0.0;
+  int keyframes_processed = 0, keyframes_culled = 0, keyframes_rushed = 0;
+  int local_ba_runs = 0, local_ba_interrupted = 0, keyframes_dropped = 0;
+  double local_ba_seconds = 0.0;
 };
 
 // Runs the System of `args` over the frames of `reader` (up to --max-frames), prints progress

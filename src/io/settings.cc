@@ -82,6 +82,7 @@ const std::set<std::string>& KnownKeys() {
                                              "System.deterministic",
                                              "Tracking.multiMap",
                                              "Tracking.lostSecondsBeforeNewMap",
+                                             "Tracking.busyMapperWaitMs",
                                              "LEFT.height",
                                              "LEFT.width",
                                              "LEFT.K",
@@ -319,6 +320,8 @@ void ReadDescriptor(const KeyReader& keys, Settings* s) {
   s->multi_map = keys.Integer("Tracking.multiMap", 1, 0, 1) == 1;
   s->lost_seconds_before_new_map =
       keys.Real("Tracking.lostSecondsBeforeNewMap", 1.0, Range{0.0, 3600.0, true, true});
+  s->busy_mapper_wait_ms =
+      keys.Real("Tracking.busyMapperWaitMs", 0.0, Range{0.0, 60000.0, true, true});
 }
 
 RectificationSide ReadSide(const KeyReader& keys, const std::string& side) {

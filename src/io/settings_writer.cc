@@ -100,6 +100,7 @@ std::string FormatSettings(const Settings& s) {
   out << "System.deterministic: " << (s.deterministic ? 1 : 0) << "\n";
   out << "Tracking.multiMap: " << (s.multi_map ? 1 : 0) << "\n";
   out << "Tracking.lostSecondsBeforeNewMap: " << s.lost_seconds_before_new_map << "\n";
+  out << "Tracking.busyMapperWaitMs: " << s.busy_mapper_wait_ms << "\n";
   return out.str();
 }
 

@@ -92,6 +92,7 @@ struct LocalMapper::Impl {
   }
   // Caller holds the mutex and owns `recent` (processing thread, or no thread running).
   void ResetLocked() {
+    stats.keyframes_dropped += static_cast<int>(queue.size());
     queue.clear();
     recent.clear();
     reset_requested = false;
@@ -113,13 +114,15 @@ void LocalMapper::Impl::ProcessKeyFrame(const std::shared_ptr<KeyFrame>& keyfram
   delta.points_culled = CullRecentMapPoints(*keyframe, options, map, &recent);
   delta.points_created =
       CreateNewMapPoints(keyframe, options, map, &recent, [this] { return HasQueued(); });
-  if (!HasQueued()) SearchInNeighbors(keyframe, options, map);
+  const bool rushed = HasQueued();
+  if (!rushed) SearchInNeighbors(keyframe, options, map);
   abort_ba.store(false);
   bool stop = false;
   {
     std::lock_guard<std::mutex> lock(mutex);
     stop = stop_requested || reset_requested;  // a reset discards this work anyway
   }
+  if (HasQueued()) delta.keyframes_rushed = 1;
   if (!HasQueued() && !stop) {
     if (map->NumKeyFrames() > 2) {
       BundleAdjustmentOptions ba = options.local_ba;
@@ -129,6 +132,9 @@ void LocalMapper::Impl::ProcessKeyFrame(const std::shared_ptr<KeyFrame>& keyfram
       if (summary.ran) {
         delta.local_ba_runs = 1;
         delta.local_ba_seconds = timer.ElapsedSeconds();
+        // The flag is only set by requests that abort the BA (InsertKeyFrame, InterruptBA, stop,
+        // reset, finish), so a set flag after the run means it was cut short.
+        if (abort_ba.load()) delta.local_ba_interrupted = 1;
       }
     }
     delta.keyframes_culled = CullKeyFrames(keyframe, options, map, database);
@@ -141,6 +147,8 @@ void LocalMapper::Impl::ProcessKeyFrame(const std::shared_ptr<KeyFrame>& keyfram
     stats.points_culled += delta.points_culled;
     stats.local_ba_runs += delta.local_ba_runs;
     stats.local_ba_seconds += delta.local_ba_seconds;
+    stats.keyframes_rushed += delta.keyframes_rushed;
+    stats.local_ba_interrupted += delta.local_ba_interrupted;
   }
   VLOG(1) << "local mapping: keyframe " << keyframe->id() << " +" << delta.points_created
           << " points, -" << delta.points_culled << " points, -" << delta.keyframes_culled
@@ -186,6 +194,18 @@ bool LocalMapper::AcceptKeyFrames() const {
 }
 
 void LocalMapper::InterruptBA() { impl_->abort_ba.store(true); }
+
+bool LocalMapper::WaitUntilAcceptsKeyFrames(double timeout_seconds) const {
+  Impl& m = *impl_;
+  std::unique_lock<std::mutex> lock(m.mutex);
+  if (m.running && timeout_seconds > 0.0) {
+    m.cv.wait_for(lock, std::chrono::duration<double>(timeout_seconds), [&m] {
+      return m.accept_keyframes || m.stop_requested || m.stopped || m.finish_requested ||
+             !m.running;
+    });
+  }
+  return m.accept_keyframes && !m.stop_requested;
+}
 
 int LocalMapper::ProcessQueue() {
   Impl& m = *impl_;
@@ -245,6 +265,7 @@ void LocalMapper::Run() {
     std::unique_lock<std::mutex> lock(m.mutex);
     if (m.reset_requested) m.ResetLocked();
     m.accept_keyframes = true;
+    m.cv.notify_all();  // a tracker may wait for an idle mapper (WaitUntilAcceptsKeyFrames)
     if (m.finish_requested) break;
     // Sleep until there is work or a request (at most ~3 ms, as ORB-SLAM2's usleep(3000)).
     m.cv.wait_for(lock, std::chrono::milliseconds(3), [&m] {
@@ -309,6 +330,7 @@ void LocalMapper::Release(StopOwner owner) {
   }
   impl_->stopped = false;
   impl_->stop_requested = false;
+  impl_->stats.keyframes_dropped += static_cast<int>(impl_->queue.size());
   impl_->queue.clear();
   impl_->cv.notify_all();
   VLOG(1) << "local mapping released";

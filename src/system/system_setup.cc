@@ -131,6 +131,7 @@ TrackerOptions TrackerOptionsFromSettings(const Settings& settings, SensorType s
   options.close_point_depth = sensor == SensorType::kMonocular ? 0.0 : settings.ClosePointDepth();
   options.multi_map = settings.multi_map;
   options.lost_seconds_before_new_map = settings.lost_seconds_before_new_map;
+  options.keyframes.busy_mapper_wait_ms = settings.busy_mapper_wait_ms;
   ScaleInitializationToBudget(settings.extractor.num_features, &options);
   return options;
 }

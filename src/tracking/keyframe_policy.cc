@@ -6,6 +6,7 @@
 
 #include "dfslam/map/map_point.h"
 #include "dfslam/util/logging.h"
+#include "dfslam/util/timer.h"
 
 namespace dfslam::tracking {
 
@@ -35,12 +36,14 @@ KeyFrameDecision DecideKeyFrame(const KeyFramePolicyOptions& options,
   const bool confirmed = !mono && options.ratio_counts_confirmed && inputs.tracked_confirmed >= 0;
   const double tracked = confirmed ? inputs.tracked_confirmed : inputs.tracked_inliers;
   const bool c1a = inputs.frame_index >= inputs.last_keyframe_index + max_frames;
-  const bool c1b = inputs.frame_index >=
-                       inputs.last_keyframe_index + static_cast<uint64_t>(options.min_frames) &&
-                   inputs.mapping_accepts;
+  const bool min_frames_passed =
+      inputs.frame_index >= inputs.last_keyframe_index + static_cast<uint64_t>(options.min_frames);
+  const bool c1b = min_frames_passed && inputs.mapping_accepts;
   const bool c1c = !mono && (tracked < inputs.reference_tracked * options.weak_ratio || need_close);
   const bool c2 = (tracked < inputs.reference_tracked * ref_ratio || need_close) &&
                   inputs.tracked_inliers > options.min_inliers;
+  // Due: a keyframe would be made if the mapper were idle (c1b without its idle condition).
+  decision.due = (c1a || min_frames_passed || c1c) && c2;
   if (!((c1a || c1b || c1c) && c2)) return decision;
   if (inputs.mapping_accepts) {
     decision.insert = true;
@@ -49,6 +52,13 @@ KeyFrameDecision DecideKeyFrame(const KeyFramePolicyOptions& options,
   decision.interrupt_ba = true;
   decision.insert = !mono && inputs.mapping_queue < static_cast<size_t>(options.max_queue);
   return decision;
+}
+
+double WaitForIdleMapper(const KeyFramePolicyOptions& options, const LocalMapper& mapper) {
+  if (!(options.busy_mapper_wait_ms > 0.0)) return 0.0;
+  const Timer timer;
+  mapper.WaitUntilAcceptsKeyFrames(options.busy_mapper_wait_ms / 1000.0);
+  return timer.ElapsedSeconds();
 }
 
 int CountConfirmedInliers(const Frame& frame, int min_observations) {

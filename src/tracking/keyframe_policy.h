@@ -41,12 +41,21 @@ struct KeyFrameInputs {
 };
 
 struct KeyFrameDecision {
+  // A keyframe would be made if local mapping were idle: (c1a or min_frames passed or c1c) and
+  // c2. due && !insert = refused because the mapper is busy (KeyFrameCounters::refused_busy).
+  bool due = false;
   bool insert = false;
   bool interrupt_ba = false;  // ask local mapping to abort its BA (busy mapper, conditions met)
 };
 
 // ORB-SLAM2 NeedNewKeyFrame on the gathered counts.
 KeyFrameDecision DecideKeyFrame(const KeyFramePolicyOptions& options, const KeyFrameInputs& inputs);
+
+// After a keyframe was due but refused because the mapper was busy, the tracker calls this
+// before its next frame (outside Map::update_mutex(), which the mapper's BA write-back needs):
+// waits up to options.busy_mapper_wait_ms for `mapper` to accept keyframes. Returns the seconds
+// waited (0 when the option is 0, or in deterministic mode).
+double WaitForIdleMapper(const KeyFramePolicyOptions& options, const LocalMapper& mapper);
 
 // nMinObs of ORB-SLAM2: points of the reference keyframe count when observed this often.
 int ReferenceMinObservations(int keyframes_in_map);

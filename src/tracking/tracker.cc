@@ -2,6 +2,7 @@
 // monocular initialiser) around the stateless steps of this directory.
 #include "dfslam/tracking/tracker.h"
 
+#include <algorithm>
 #include <atomic>
 #include <mutex>
 #include <utility>
@@ -38,6 +39,12 @@ struct Tracker::Impl {
   bool visual_odometry = false;    // ORB-SLAM2 mbVO: few map points tracked in localization mode
   bool relocalized = false;        // the last Track call relocalized (and ended in kOk)
   std::atomic<int> num_relocalizations{0};
+  mutable std::mutex counters_mutex;  // guards keyframe_counters (read from any thread)
+  KeyFrameCounters keyframe_counters;
+  // The last frame's keyframe decision was due (inserted or refused); this frame waited for the
+  // mapper (KeyFramePolicyOptions::busy_mapper_wait_ms).
+  bool wait_before_next = false;
+  bool waited_for_mapper = false;
   std::vector<FrameRecord> records;
   tracking::MonoInitializerState mono;
   // Multi-map store: timestamp of the first frame of the current loss, and whether the map was
@@ -69,6 +76,8 @@ struct Tracker::Impl {
   void StartTracking(const std::shared_ptr<KeyFrame>& keyframe, Frame* frame);
   void DropTemporaries(Frame* frame);
   void MaybeInsertKeyFrame(int inliers, Frame* frame);
+  void AddKeyFrameCounters(const KeyFrameCounters& delta);
+  void WaitForMapperIfDue();
   int MinInliers(uint64_t frame_index) const;
   void Record(const Frame& frame);
 };
@@ -102,6 +111,7 @@ std::optional<Rigid3d> Tracker::Track(Frame frame) {
   s.reset_requested = false;
   s.relocalized = false;
   if (s.state == TrackingState::kNoImagesYet) s.state = TrackingState::kNotInitialized;
+  s.WaitForMapperIfDue();  // outside the map lock: the mapper's BA write-back needs it
   {
     std::lock_guard<std::mutex> lock(s.map->update_mutex());
     if (s.state == TrackingState::kNotInitialized && s.awaiting_new_map) {
@@ -452,9 +462,20 @@ void Tracker::Impl::MaybeInsertKeyFrame(int inliers, Frame* frame) {
           << " close " << inputs.tracked_close << "/" << inputs.untracked_close << " keyframes "
           << inputs.keyframes_in_map << " accepts " << inputs.mapping_accepts << " -> "
           << decision.insert;
-  if (decision.interrupt_ba) mapper->InterruptBA();
-  if (!decision.insert) return;
-  if (!mapper->SetNotStop(true)) return;
+  KeyFrameCounters counters;
+  if (decision.interrupt_ba) {
+    mapper->InterruptBA();
+    counters.ba_interrupts = 1;
+  }
+  if (decision.due && !decision.insert) counters.refused_busy = 1;
+  const bool inserted = decision.insert && mapper->SetNotStop(true);
+  // The next frame waits for the mapper (busy_mapper_wait_ms): after a refusal, and after an
+  // insertion, whose keyframe the next decision needs processed (its reference point count).
+  wait_before_next = decision.due;
+  counters.inserted = inserted ? 1 : 0;
+  counters.inserted_after_wait = inserted && waited_for_mapper ? 1 : 0;
+  AddKeyFrameCounters(counters);
+  if (!inserted) return;
   std::shared_ptr<KeyFrame> keyframe =
       tracking::CreateKeyFrame(options, *vocabulary, map, frame, nullptr);
   HandOver(keyframe);
@@ -462,6 +483,28 @@ void Tracker::Impl::MaybeInsertKeyFrame(int inliers, Frame* frame) {
   reference = keyframe;
   frame->SetReferenceKeyFrame(keyframe);
   last_keyframe_index = frame->index();
+}
+
+void Tracker::Impl::WaitForMapperIfDue() {
+  waited_for_mapper = false;
+  if (!wait_before_next || localization_mode) return;
+  wait_before_next = false;
+  KeyFrameCounters delta;
+  delta.wait_seconds = tracking::WaitForIdleMapper(options.keyframes, *mapper);
+  delta.max_wait_seconds = delta.wait_seconds;
+  waited_for_mapper = delta.wait_seconds > 0.0;
+  AddKeyFrameCounters(delta);
+}
+
+void Tracker::Impl::AddKeyFrameCounters(const KeyFrameCounters& delta) {
+  std::lock_guard<std::mutex> lock(counters_mutex);
+  KeyFrameCounters& c = keyframe_counters;
+  c.inserted += delta.inserted;
+  c.refused_busy += delta.refused_busy;
+  c.inserted_after_wait += delta.inserted_after_wait;
+  c.ba_interrupts += delta.ba_interrupts;
+  c.wait_seconds += delta.wait_seconds;
+  c.max_wait_seconds = std::max(c.max_wait_seconds, delta.max_wait_seconds);
 }
 
 int Tracker::Impl::MinInliers(uint64_t frame_index) const {
@@ -508,6 +551,8 @@ void Tracker::Reset() {
   s.init_diagnosis.clear();
   s.temporaries = tracking::VisualOdometryPoints();
   s.scratch_map.Clear();
+  s.wait_before_next = false;
+  s.waited_for_mapper = false;
 }
 
 void Tracker::SetLocalizationMode(bool on) {
@@ -524,6 +569,11 @@ bool Tracker::relocalized() const { return impl_->relocalized; }
 std::string Tracker::InitializationDiagnosis() const { return impl_->init_diagnosis; }
 
 int Tracker::num_relocalizations() const { return impl_->num_relocalizations.load(); }
+
+KeyFrameCounters Tracker::keyframe_counters() const {
+  std::lock_guard<std::mutex> lock(impl_->counters_mutex);
+  return impl_->keyframe_counters;
+}
 
 void Tracker::StartLostOnLoadedMap() {
   Reset();

@@ -80,6 +80,9 @@ bool KeyFramePolicyOptions::Check(std::string* why) const {
   if (close_untracked_min < 0) return Fail(why, "close_untracked_min", "must be >= 0");
   if (max_queue < 1) return Fail(why, "max_queue", "must be >= 1");
   if (min_new_points < 0) return Fail(why, "min_new_points", "must be >= 0");
+  if (!(busy_mapper_wait_ms >= 0.0 && busy_mapper_wait_ms <= 60000.0)) {
+    return Fail(why, "busy_mapper_wait_ms", "must be in [0, 60000]");
+  }
   return true;
 }
 

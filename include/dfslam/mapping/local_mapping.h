@@ -86,6 +86,11 @@ class LocalMapper {
   size_t KeyFramesInQueue() const;
   bool AcceptKeyFrames() const;  // false while busy (ORB-SLAM2 mbAcceptKeyFrames)
   void InterruptBA();            // abort the running local BA (it keeps its best estimate)
+  // Blocks until the mapper accepts keyframes (idle), is stopped or asked to stop, or finishes,
+  // or until `timeout_seconds` have passed. Returns AcceptKeyFrames() && !StopRequested() at
+  // the end. Without a running Run() (deterministic mode) it returns at once. Used by the
+  // tracker's optional wait for a busy mapper (KeyFramePolicyOptions::busy_mapper_wait_ms).
+  bool WaitUntilAcceptsKeyFrames(double timeout_seconds) const;
 
   // Deterministic mode: processes every queued keyframe in the caller's thread (steps 1-6 above,
   // with the "queue empty" conditions evaluated as usual). Returns the number processed.
@@ -125,6 +130,13 @@ class LocalMapper {
     int points_culled = 0;
     int local_ba_runs = 0;
     double local_ba_seconds = 0.0;
+    // Keyframes processed while another one was waiting in the queue: their fusion, local BA and
+    // keyframe culling were skipped (ORB-SLAM2 does the same; a sign of a starved mapper).
+    int keyframes_rushed = 0;
+    // Local BAs that an abort request (a new keyframe, InterruptBA, stop, reset) cut short.
+    int local_ba_interrupted = 0;
+    // Queued keyframes thrown away unprocessed by Release (after a stop) or a reset.
+    int keyframes_dropped = 0;
   };
   Stats stats() const;
 

@@ -85,6 +85,27 @@ struct SystemStats {
   int maps_created = 0;
   int map_merges = 0;
   int active_map = 0;
+  // Keyframe flow between tracking and local mapping (docs/mapping.md, "Keyframes under a busy
+  // mapper"), since construction. Tracker: keyframes made by the keyframe decision (the
+  // initialisation's are not counted), keyframes that were due but refused because the mapper
+  // was busy (ORB-SLAM2: monocular while it is not idle, stereo / RGB-D with 3 queued), of the
+  // inserted ones those made after waiting for the mapper (Tracking.busyMapperWaitMs), BA
+  // interrupts asked, and the time the tracker spent waiting. Mapper: keyframes processed and
+  // culled, processed with another one waiting (fusion, local BA and culling skipped), local BAs
+  // cut short, and queued keyframes dropped by a stop release or a reset.
+  int keyframes_inserted = 0;
+  int keyframes_refused_busy = 0;
+  int keyframes_after_wait = 0;
+  int ba_interrupts = 0;
+  double tracker_wait_seconds = 0.0;
+  double tracker_max_wait_seconds = 0.0;
+  int keyframes_processed = 0;
+  int keyframes_culled = 0;
+  int keyframes_rushed = 0;
+  int local_ba_runs = 0;
+  int local_ba_interrupted = 0;
+  double local_ba_seconds = 0.0;
+  int keyframes_dropped = 0;
 };
 
 class System {

@@ -119,7 +119,24 @@ struct KeyFramePolicyOptions {
   // which counts every mapped inlier there; docs/tracking.md "Keyframe decision"). false:
   // ORB-SLAM2's rule.
   bool ratio_counts_confirmed = true;
+  // A keyframe is due but local mapping is busy (ORB-SLAM2 then interrupts the BA and, for
+  // monocular or with a full queue, makes no keyframe): wait up to this long (milliseconds) for
+  // the mapper to become idle, then decide again. 0 = ORB-SLAM2 (never wait). Only threaded mode
+  // can wait; in deterministic mode the mapper is idle between frames. Measured in
+  // docs/mapping.md, "Keyframes under a busy mapper".
+  double busy_mapper_wait_ms = 0.0;
   bool Check(std::string* why) const;
+};
+
+// What the keyframe decision did, counted since the Tracker was made (System::stats, the
+// examples' run summaries). A starved mapper shows as refused_busy and wait time.
+struct KeyFrameCounters {
+  int inserted = 0;             // keyframes handed to local mapping
+  int refused_busy = 0;         // due if the mapper were idle (c2 met) but refused: it was busy
+  int inserted_after_wait = 0;  // ... of `inserted`, made after waiting for a busy mapper
+  int ba_interrupts = 0;        // InterruptBA requests (due while the mapper was busy)
+  double wait_seconds = 0.0;      // total time the tracker waited for the mapper
+  double max_wait_seconds = 0.0;  // longest single wait
 };
 
 // SearchForInitialization over every pyramid level (max_level large enough for any pyramid).
@@ -241,6 +258,8 @@ class Tracker {
   std::string InitializationDiagnosis() const;
   // Successful relocalizations since construction or Reset.
   int num_relocalizations() const;
+  // Keyframe decision counters since construction (not cleared by Reset); any thread.
+  KeyFrameCounters keyframe_counters() const;
   // Map persistence (System::LoadMap): after a saved map was loaded into the (empty) map,
   // forgets every earlier frame (as Reset) and starts lost, so the next frames relocalize
   // against the loaded map instead of initialising a new one.
