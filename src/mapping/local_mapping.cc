@@ -200,11 +200,11 @@ bool LocalMapper::WaitUntilAcceptsKeyFrames(double timeout_seconds) const {
   std::unique_lock<std::mutex> lock(m.mutex);
   if (m.running && timeout_seconds > 0.0) {
     m.cv.wait_for(lock, std::chrono::duration<double>(timeout_seconds), [&m] {
-      return m.accept_keyframes || m.stop_requested || m.stopped || m.finish_requested ||
-             !m.running;
+      return (m.accept_keyframes && m.queue.empty()) || m.stop_requested || m.stopped ||
+             m.finish_requested || !m.running;
     });
   }
-  return m.accept_keyframes && !m.stop_requested;
+  return m.accept_keyframes && m.queue.empty() && !m.stop_requested;
 }
 
 int LocalMapper::ProcessQueue() {

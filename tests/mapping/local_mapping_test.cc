@@ -151,6 +151,11 @@ TEST(LocalMapperTest, DeterministicProcessQueueGivesIdenticalMaps) {
       "%zu points, %zu keyframes\n",
       a.stats.points_created, a.stats.points_culled, a.stats.keyframes_culled,
       a.stats.local_ba_runs, a.dump.points.size(), a.dump.keyframes.size());
+  // Keyframe flow: the initial pair is processed together, so the first of them is rushed
+  // (fusion, BA and culling skipped); nothing interrupts a BA or drops a keyframe here.
+  EXPECT_EQ(a.stats.keyframes_rushed, 1);
+  EXPECT_EQ(a.stats.local_ba_interrupted, 0);
+  EXPECT_EQ(a.stats.keyframes_dropped, 0);
   EXPECT_GT(a.stats.points_created, 50);  // points entering view are triangulated (70 measured)
   EXPECT_GE(a.stats.local_ba_runs, 3);    // from the third keyframe on
   EXPECT_GT(a.dump.points.size(), 250u);  // 304 measured
@@ -175,6 +180,7 @@ TEST(LocalMapperTest, DeterministicModeHandshake) {
   mapper.Release();  // drops the queue, as ORB-SLAM2
   EXPECT_FALSE(mapper.IsStopped());
   EXPECT_EQ(mapper.KeyFramesInQueue(), 0u);
+  EXPECT_EQ(mapper.stats().keyframes_dropped, 2);
 
   // A stop is held off while the tracker forbids it.
   EXPECT_TRUE(mapper.SetNotStop(true));
@@ -187,6 +193,13 @@ TEST(LocalMapperTest, DeterministicModeHandshake) {
   mapper.InsertKeyFrame(sequence.Next(2));
   mapper.RequestReset();  // immediate without a thread
   EXPECT_EQ(mapper.KeyFramesInQueue(), 0u);
+  EXPECT_EQ(mapper.stats().keyframes_dropped, 3);
+  // Without a running thread nothing can become idle later: the wait returns at once.
+  {
+    const auto start = std::chrono::steady_clock::now();
+    EXPECT_TRUE(mapper.WaitUntilAcceptsKeyFrames(2.0));
+    EXPECT_LT(std::chrono::steady_clock::now() - start, 100ms);
+  }
   mapper.InsertKeyFrame(sequence.Next(3));
   EXPECT_EQ(mapper.ProcessQueue(), 1);
   EXPECT_TRUE(mapper.AcceptKeyFrames());
@@ -210,6 +223,29 @@ template <class Call>
 bool ReturnsWithin(Call call, std::chrono::milliseconds timeout = 5000ms) {
   auto future = std::async(std::launch::async, call);
   return future.wait_for(timeout) == std::future_status::ready;
+}
+
+// The tracker's wait for an idle mapper (Tracking.busyMapperWaitMs): after each insertion the
+// wait returns once that keyframe is processed, and at once on a stop request.
+TEST(LocalMapperTest, WaitUntilAcceptsKeyFramesReturnsWhenTheQueueIsProcessed) {
+  Map map;
+  Sequence sequence(&map);
+  LocalMapper mapper(&map, sequence.vocabulary(), nullptr, TestOptions());
+  std::thread mapping([&mapper] { mapper.Run(); });
+  for (int k = 0; k < Sequence::kNumKeyFrames; ++k) {
+    mapper.InsertKeyFrame(sequence.Next(k));
+    if (k == 0) continue;  // the initial pair goes in together
+    EXPECT_TRUE(mapper.WaitUntilAcceptsKeyFrames(10.0)) << "keyframe " << k;
+    EXPECT_EQ(mapper.KeyFramesInQueue(), 0u);
+    EXPECT_EQ(mapper.stats().keyframes_processed, k + 1);
+  }
+  EXPECT_LE(mapper.stats().keyframes_rushed, 1);
+  mapper.RequestStop();
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_FALSE(mapper.WaitUntilAcceptsKeyFrames(10.0));
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 2000ms);
+  mapper.RequestFinish();
+  mapping.join();
 }
 
 TEST(LocalMapperTest, ThreadedRunHandshakeWithoutDeadlock) {

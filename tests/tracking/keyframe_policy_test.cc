@@ -112,6 +112,52 @@ TEST(KeyFramePolicyTest, BusyMapper) {
   EXPECT_FALSE(DecideKeyFrame({}, in).interrupt_ba);
 }
 
+// `due`: the keyframe would be made by an idle mapper; due && !insert is what the run summary
+// counts as refused (mapper busy) and what makes the next frame wait (busyMapperWaitMs).
+TEST(KeyFramePolicyTest, DueCountsKeyFramesRefusedByABusyMapper) {
+  KeyFrameInputs in = Base();
+  in.sensor = SensorType::kMonocular;
+  in.tracked_inliers = 359;  // c2: < 0.9 * 400
+  KeyFrameDecision d = DecideKeyFrame({}, in);
+  EXPECT_TRUE(d.due);
+  EXPECT_TRUE(d.insert);
+  in.mapping_accepts = false;  // busy, 10 of 30 frames: c1b fails, no c1a: refused silently
+  d = DecideKeyFrame({}, in);
+  EXPECT_TRUE(d.due);
+  EXPECT_FALSE(d.insert);
+  EXPECT_FALSE(d.interrupt_ba);  // ORB-SLAM2 interrupts only when c1a / c1c hold
+  in.tracked_inliers = 360;  // c2 fails: not due
+  EXPECT_FALSE(DecideKeyFrame({}, in).due);
+  in.tracked_inliers = 359;
+  KeyFramePolicyOptions options;
+  options.min_frames = 20;  // min_frames not passed, no c1a: not due even with an idle mapper
+  in.mapping_accepts = true;
+  EXPECT_FALSE(DecideKeyFrame(options, in).due);
+  in.mapping_stopped = true;  // stopped (loop correction): never due
+  EXPECT_FALSE(DecideKeyFrame({}, in).due);
+  // RGB-D, busy with a short queue and weak tracking: due and inserted.
+  in = Base();
+  in.mapping_accepts = false;
+  in.tracked_inliers = 99;
+  in.mapping_queue = 2;
+  d = DecideKeyFrame({}, in);
+  EXPECT_TRUE(d.due && d.insert);
+}
+
+TEST(KeyFramePolicyTest, WaitForIdleMapperWaitsOnlyWhenAskedAndARunningMapperIsBusy) {
+  Map map;
+  LocalMapper mapper(&map, nullptr, nullptr, LocalMappingOptions());
+  KeyFramePolicyOptions options;
+  EXPECT_EQ(tracking::WaitForIdleMapper(options, mapper), 0.0);  // default 0: ORB-SLAM2
+  options.busy_mapper_wait_ms = 500.0;
+  // No Run() (deterministic mode): returns at once.
+  EXPECT_LT(tracking::WaitForIdleMapper(options, mapper), 0.1);
+  std::string why;
+  options.busy_mapper_wait_ms = -1.0;
+  EXPECT_FALSE(options.Check(&why));
+  EXPECT_NE(why.find("busy_mapper_wait_ms"), std::string::npos) << why;
+}
+
 TEST(KeyFramePolicyTest, StoppedMapperAndRecentRelocalization) {
   KeyFrameInputs in = Base();
   in.mapping_stopped = true;

@@ -86,9 +86,9 @@ class LocalMapper {
   size_t KeyFramesInQueue() const;
   bool AcceptKeyFrames() const;  // false while busy (ORB-SLAM2 mbAcceptKeyFrames)
   void InterruptBA();            // abort the running local BA (it keeps its best estimate)
-  // Blocks until the mapper accepts keyframes (idle), is stopped or asked to stop, or finishes,
-  // or until `timeout_seconds` have passed. Returns AcceptKeyFrames() && !StopRequested() at
-  // the end. Without a running Run() (deterministic mode) it returns at once. Used by the
+  // Blocks until the mapper is idle (accepts keyframes, none queued), is stopped or asked to
+  // stop, or finishes, or until `timeout_seconds` have passed. Returns whether it is idle and
+  // not asked to stop at the end. Without a running Run() (deterministic mode) it returns at once. Used by the
   // tracker's optional wait for a busy mapper (KeyFramePolicyOptions::busy_mapper_wait_ms).
   bool WaitUntilAcceptsKeyFrames(double timeout_seconds) const;
 
