@@ -321,7 +321,7 @@ void ReadDescriptor(const KeyReader& keys, Settings* s) {
   s->lost_seconds_before_new_map =
       keys.Real("Tracking.lostSecondsBeforeNewMap", 1.0, Range{0.0, 3600.0, true, true});
   s->busy_mapper_wait_ms =
-      keys.Real("Tracking.busyMapperWaitMs", 0.0, Range{0.0, 60000.0, true, true});
+      keys.Real("Tracking.busyMapperWaitMs", 0.0, Range{0.0, 60000.0});
 }
 
 RectificationSide ReadSide(const KeyReader& keys, const std::string& side) {
