@@ -136,6 +136,19 @@ TEST(SystemSequenceTest, DeterministicRgbdTracksAccuratelyAndReproducibly) {
   EXPECT_EQ(a.keyframe_poses, a.stats.num_keyframes);
   EXPECT_LT(a.max_returned_vs_saved, 0.02);
 
+  // Keyframe flow (docs/system.md): inline local mapping is idle before every frame, so nothing
+  // is refused, waited for or dropped; the mapper processed the initial keyframe plus every
+  // inserted one, and the map holds those it did not cull.
+  EXPECT_EQ(a.stats.keyframes_refused_busy, 0);
+  EXPECT_EQ(a.stats.keyframes_after_wait, 0);
+  EXPECT_EQ(a.stats.tracker_wait_seconds, 0.0);
+  EXPECT_EQ(a.stats.keyframes_dropped, 0);
+  EXPECT_EQ(a.stats.local_ba_interrupted, 0);
+  EXPECT_EQ(a.stats.keyframes_processed, a.stats.keyframes_inserted + 1);
+  EXPECT_EQ(a.stats.num_keyframes, a.stats.keyframes_processed - a.stats.keyframes_culled);
+  EXPECT_GE(a.stats.local_ba_runs, a.stats.keyframes_processed - 3);
+  EXPECT_EQ(a.stats.keyframes_inserted, b.stats.keyframes_inserted);
+
   // Byte-identical trajectories from two deterministic runs.
   EXPECT_EQ(a.file, b.file);
   EXPECT_EQ(a.stats.num_keyframes, b.stats.num_keyframes);
@@ -161,6 +174,11 @@ TEST(SystemSequenceTest, ThreadedRgbdTracks) {
   EXPECT_GE(r.stats.frames_tracked, 0.95 * kFrames);
   EXPECT_EQ(static_cast<int>(r.trajectory.size()), r.stats.frames_tracked);
   EXPECT_EQ(DataLines(r.file), r.stats.frames_tracked);
+  // Every keyframe handed over was processed or dropped by the end (Shutdown drains the
+  // queue); the default Tracking.busyMapperWaitMs 0 never waits.
+  EXPECT_EQ(r.stats.keyframes_processed + r.stats.keyframes_dropped, r.stats.keyframes_inserted + 1);
+  EXPECT_EQ(r.stats.tracker_wait_seconds, 0.0);
+  EXPECT_EQ(r.stats.keyframes_after_wait, 0);
   const eval::AteResult ate = Ate(r.trajectory);
   EXPECT_LT(ate.errors.rmse, 0.01) << "ATE rmse (m)";
   std::printf("threaded RGB-D: %d/%d tracked, %d keyframes, ATE rmse %.2f mm\n",
