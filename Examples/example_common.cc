@@ -296,7 +296,8 @@ std::string SummaryJson(const ExampleInfo& info, const ExampleArgs& args, const 
     << ", \"rushed\": " << s.keyframes_rushed << ", \"local_ba_runs\": " << s.local_ba_runs
     << ", \"local_ba_interrupted\": " << s.local_ba_interrupted
     << ", \"local_ba_seconds\": " << s.local_ba_seconds
-    << ", \"dropped\": " << s.keyframes_dropped << "},\n"
+    << ", \"dropped\": " << s.keyframes_dropped
+    << ", \"bad_point_links\": " << s.bad_point_links << "},\n"
     << "  \"total_seconds\": " << s.total_seconds << ",\n"
     << "  \"output\": " << JsonString(args.output) << ",\n"
     << "  \"output_format\": \"" << TrajectoryFormatName(format) << "\"\n}\n";
@@ -314,11 +315,11 @@ void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFo
   std::printf(
       "  keyframe flow: inserted %d, refused (mapper busy) %d, after wait %d, tracker waited "
       "%.2f s (max %.3f s); mapper processed %d, culled %d, rushed %d, local BA %d (%d cut "
-      "short), dropped %d\n",
+      "short), dropped %d, bad point links %d\n",
       s.keyframes_inserted, s.keyframes_refused_busy, s.keyframes_after_wait,
       s.tracker_wait_seconds, s.tracker_max_wait_seconds, s.keyframes_processed,
       s.keyframes_culled, s.keyframes_rushed, s.local_ba_runs, s.local_ba_interrupted,
-      s.keyframes_dropped);
+      s.keyframes_dropped, s.bad_point_links);
   std::printf("  maps %d, merges %d, poses per map:", s.maps, s.map_merges);
   for (const auto& [id, count] : s.frames_per_map) std::printf(" %d:%d", id, count);
   std::printf("\n");
@@ -420,6 +421,7 @@ void FillSummary(const System& slam, RunSummary* s) {
   s->local_ba_interrupted = st.local_ba_interrupted;
   s->local_ba_seconds = st.local_ba_seconds;
   s->keyframes_dropped = st.keyframes_dropped;
+  s->bad_point_links = st.bad_point_links;
   s->descriptor = slam.descriptor_description();
   const std::vector<int> map_ids = slam.FrameTrajectoryMapIds();
   s->trajectory_poses = static_cast<int>(map_ids.size());

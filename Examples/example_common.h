@@ -113,7 +113,7 @@ struct RunSummary {
   int ba_interrupts = 0;
   double tracker_wait_seconds = 0.0, tracker_max_wait_seconds = 0.0;
   int keyframes_processed = 0, keyframes_culled = 0, keyframes_rushed = 0;
-  int local_ba_runs = 0, local_ba_interrupted = 0, keyframes_dropped = 0;
+  int local_ba_runs = 0, local_ba_interrupted = 0, keyframes_dropped = 0, bad_point_links = 0;
   double local_ba_seconds = 0.0;
 };
 

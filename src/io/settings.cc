@@ -83,6 +83,7 @@ const std::set<std::string>& KnownKeys() {
                                              "Tracking.multiMap",
                                              "Tracking.lostSecondsBeforeNewMap",
                                              "Tracking.busyMapperWaitMs",
+                                             "LocalMapping.clearBadPointLinks",
                                              "LEFT.height",
                                              "LEFT.width",
                                              "LEFT.K",
@@ -322,6 +323,7 @@ void ReadDescriptor(const KeyReader& keys, Settings* s) {
       keys.Real("Tracking.lostSecondsBeforeNewMap", 1.0, Range{0.0, 3600.0, true, true});
   s->busy_mapper_wait_ms =
       keys.Real("Tracking.busyMapperWaitMs", 0.0, Range{0.0, 60000.0});
+  s->clear_bad_point_links = keys.Integer("LocalMapping.clearBadPointLinks", 1, 0, 1) == 1;
 }
 
 RectificationSide ReadSide(const KeyReader& keys, const std::string& side) {

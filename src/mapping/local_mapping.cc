@@ -110,7 +110,9 @@ struct LocalMapper::Impl {
 
 void LocalMapper::Impl::ProcessKeyFrame(const std::shared_ptr<KeyFrame>& keyframe) {
   Stats delta;
-  ProcessNewKeyFrame(keyframe, vocabulary, map, &recent);
+  delta.bad_point_links =
+      ProcessNewKeyFrame(keyframe, vocabulary, map, &recent, options.clear_bad_point_links)
+          .bad_points_dropped;
   delta.points_culled = CullRecentMapPoints(*keyframe, options, map, &recent);
   delta.points_created =
       CreateNewMapPoints(keyframe, options, map, &recent, [this] { return HasQueued(); });
@@ -149,6 +151,7 @@ void LocalMapper::Impl::ProcessKeyFrame(const std::shared_ptr<KeyFrame>& keyfram
     stats.local_ba_seconds += delta.local_ba_seconds;
     stats.keyframes_rushed += delta.keyframes_rushed;
     stats.local_ba_interrupted += delta.local_ba_interrupted;
+    stats.bad_point_links += delta.bad_point_links;
   }
   VLOG(1) << "local mapping: keyframe " << keyframe->id() << " +" << delta.points_created
           << " points, -" << delta.points_culled << " points, -" << delta.keyframes_culled

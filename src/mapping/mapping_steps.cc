@@ -38,7 +38,7 @@ bool IsOriginKeyFrame(const KeyFrame& keyframe, const Map& map) {
 
 ProcessNewKeyFrameResult ProcessNewKeyFrame(const std::shared_ptr<KeyFrame>& keyframe,
                                             const Vocabulary* vocabulary, Map* map,
-                                            RecentMapPoints* recent) {
+                                            RecentMapPoints* recent, bool clear_bad_links) {
   CHECK(keyframe != nullptr && map != nullptr);
   ProcessNewKeyFrameResult result;
   if (vocabulary != nullptr) keyframe->ComputeBow(*vocabulary);
@@ -48,7 +48,7 @@ ProcessNewKeyFrameResult ProcessNewKeyFrame(const std::shared_ptr<KeyFrame>& key
     if (point == nullptr) continue;
     if (point->IsBad()) {
       // Culled or fused since the tracker matched it: free the keypoint for triangulation.
-      keyframe->EraseMapPointMatch(i);
+      if (clear_bad_links) keyframe->EraseMapPointMatch(i);
       ++result.bad_points_dropped;
       continue;
     }

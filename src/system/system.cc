@@ -413,6 +413,7 @@ SystemStats System::stats() const {
   stats.local_ba_interrupted = mapping.local_ba_interrupted;
   stats.local_ba_seconds = mapping.local_ba_seconds;
   stats.keyframes_dropped = mapping.keyframes_dropped;
+  stats.bad_point_links = mapping.bad_point_links;
   if (impl_->loop_closer != nullptr) {
     const LoopCloser::Stats loop = impl_->loop_closer->stats();
     stats.loops_detected = loop.loops_detected;

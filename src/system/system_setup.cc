@@ -120,6 +120,7 @@ LocalMappingOptions LocalMappingOptionsFromSettings(const Settings& settings, Se
   options.sensor = sensor;
   options.thresholds = SearchThresholdsFromSettings(settings);
   options.close_point_depth = sensor == SensorType::kMonocular ? 0.0 : settings.ClosePointDepth();
+  options.clear_bad_point_links = settings.clear_bad_point_links;
   return options;
 }
 

@@ -99,6 +99,7 @@ TEST_F(SettingsTest, ReadsOrbSlam2FileUnchanged) {
   EXPECT_DOUBLE_EQ(s.matcher_tfeat.ratio, 0.8);
   EXPECT_FALSE(s.deterministic);
   EXPECT_EQ(s.busy_mapper_wait_ms, 0.0);  // ORB-SLAM2: the tracker never waits
+  EXPECT_TRUE(s.clear_bad_point_links);
   EXPECT_FALSE(s.rectification.has_value());
   EXPECT_DOUBLE_EQ(s.camera.bf, 0.0);
   EXPECT_DOUBLE_EQ(s.camera.depth_map_factor, 1.0);
@@ -228,6 +229,7 @@ TEST_F(SettingsTest, OutOfRangeValues) {
       {"Matcher.orb.ratio", "Matcher.orb.ratio: 0", "(0, 1]"},
       {"System.deterministic", "System.deterministic: 3", "[0, 1]"},
       {"Tracking.busyMapperWaitMs", "Tracking.busyMapperWaitMs: -1", "[0, 60000]"},
+      {"LocalMapping.clearBadPointLinks", "LocalMapping.clearBadPointLinks: 2", "[0, 1]"},
       {"Camera.type", "Camera.type: \"KannalaBrandt8\"", "PinHole"},
   };
   const std::string path = dir_.File("settings.yaml");
@@ -440,6 +442,7 @@ void ExpectSameSettings(const Settings& a, const Settings& b) {
   }
   EXPECT_EQ(a.deterministic, b.deterministic);
   EXPECT_EQ(a.busy_mapper_wait_ms, b.busy_mapper_wait_ms);
+  EXPECT_EQ(a.clear_bad_point_links, b.clear_bad_point_links);
   ASSERT_EQ(a.rectification.has_value(), b.rectification.has_value());
   if (a.rectification) {
     for (const auto& [sa, sb] : {std::pair{a.rectification->left, b.rectification->left},
@@ -470,6 +473,7 @@ TEST_F(SettingsTest, WriteThenLoadRoundTrips) {
   s.matcher_tfeat = {0.3333333333333333, 1.7, 0.9};
   s.deterministic = true;
   s.busy_mapper_wait_ms = 37.5;
+  s.clear_bad_point_links = false;
   const std::string out = dir_.File("written.yaml");
   WriteSettings(out, s);
   ExpectSameSettings(LoadSettings(out, SensorType::kStereo), s);

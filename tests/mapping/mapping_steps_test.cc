@@ -62,6 +62,32 @@ TEST(ProcessNewKeyFrameTest, AssociatesTrackedPointsAndConnects) {
   EXPECT_EQ(kf2.keyframe->parent(), kf0.keyframe);  // ties: the smaller id
 }
 
+// LocalMapping.clearBadPointLinks 0 (ORB-SLAM2): the link to a point culled after tracking stays.
+TEST(ProcessNewKeyFrameTest, KeepsBadPointLinksWhenAsked) {
+  SyntheticWorld world(4);
+  Map map;
+  const std::vector<int> ids = world.AddPoints(20, kBoxLo, kBoxHi);
+  const BuiltKeyFrame kf0 =
+      MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0, 0, 0}), ids), 0);
+  const BuiltKeyFrame kf1 =
+      MakeSceneKeyFrame(&map, &world, View(CamFromWorldAt({0.3, 0, 0}), ids), 1, false);
+  std::vector<std::shared_ptr<MapPoint>> points;
+  for (int id : ids) points.push_back(AddObservedPoint(&map, world, id, {&kf0}));
+  for (size_t k = 0; k < ids.size(); ++k) {
+    kf1.keyframe->AddMapPoint(kf1.index_of.at(ids[k]), points[k]);
+  }
+  points[0]->SetBadFlag();
+  map.EraseMapPoint(points[0]->id());
+  const auto vocabulary = world.TrainVocabulary();
+  RecentMapPoints recent;
+  const ProcessNewKeyFrameResult result = ProcessNewKeyFrame(
+      kf1.keyframe, vocabulary.get(), &map, &recent, /*clear_bad_links=*/false);
+  EXPECT_EQ(result.bad_points_dropped, 1);
+  EXPECT_EQ(result.observations_added, 19);
+  EXPECT_EQ(kf1.keyframe->GetMapPoint(kf1.index_of.at(ids[0])), points[0]);  // kept
+  EXPECT_EQ(points[1]->NumObservations(), 2);
+}
+
 TEST(CullRecentMapPointsTest, RemovesLowFoundRatioAndUnderObservedPoints) {
   SyntheticWorld world(5);
   Map map;

@@ -104,6 +104,8 @@ struct Settings {
   // Tracking.busyMapperWaitMs: how long the tracker waits for a busy local mapper when a keyframe
   // is due (KeyFramePolicyOptions::busy_mapper_wait_ms; 0 = ORB-SLAM2, never).
   double busy_mapper_wait_ms = 0.0;
+  // LocalMapping.clearBadPointLinks: LocalMappingOptions::clear_bad_point_links (0 = ORB-SLAM2).
+  bool clear_bad_point_links = true;
 
   std::optional<StereoRectification> rectification;  // LEFT.* / RIGHT.* when present
 

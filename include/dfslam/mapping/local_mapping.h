@@ -63,6 +63,9 @@ struct LocalMappingOptions {
   // Stereo/RGB-D: points deeper than this (metres) do not count for keyframe culling
   // (Settings::ClosePointDepth(); <= 0 counts all).
   double close_point_depth = 0.0;
+  // ProcessNewKeyFrame clears the keyframe's links to points that went bad between tracking and
+  // mapping, so the keypoints can be triangulated again; false: ORB-SLAM2 (links kept).
+  bool clear_bad_point_links = true;
   BundleAdjustmentOptions local_ba = LocalBundleAdjustmentOptions();
   bool Check(std::string* why) const;
 };
@@ -137,6 +140,9 @@ class LocalMapper {
     int local_ba_interrupted = 0;
     // Queued keyframes thrown away unprocessed by Release (after a stop) or a reset.
     int keyframes_dropped = 0;
+    // Links of processed keyframes to points that went bad between tracking and mapping
+    // (cleared with clear_bad_point_links, else kept as ORB-SLAM2).
+    int bad_point_links = 0;
   };
   Stats stats() const;
 

@@ -56,18 +56,20 @@ bool IsOriginKeyFrame(const KeyFrame& keyframe, const Map& map);
 struct ProcessNewKeyFrameResult {
   int observations_added = 0;   // tracked points that got this keyframe as a new observer
   int recent_points_added = 0;  // points already observed here (made by the tracker) -> recent
-  int bad_points_dropped = 0;   // associations to points that went bad meanwhile, cleared
+  int bad_points_dropped = 0;   // associations to points that went bad meanwhile (cleared
+                                // unless clear_bad_links is false)
 };
 
 // Computes the keyframe's BoW (if `vocabulary` is not null and it has none), adds this keyframe
 // as an observer of every non-bad point the tracker associated with it (then refreshes the
 // point's normal, depth range and descriptor) and clears associations to points that went bad
-// since the tracker matched them (ORB-SLAM2 leaves them); points that already list this keyframe as
-// an observer were created by the tracker (stereo / RGB-D) and go to `recent`. Then
+// since the tracker matched them (ORB-SLAM2 leaves them: clear_bad_links = false, and the
+// keypoint stays blocked for triangulation); points that already list this keyframe as an
+// observer were created by the tracker (stereo / RGB-D) and go to `recent`. Then
 // UpdateConnections and Map::AddKeyFrame (a no-op if already added).
 ProcessNewKeyFrameResult ProcessNewKeyFrame(const std::shared_ptr<KeyFrame>& keyframe,
                                             const Vocabulary* vocabulary, Map* map,
-                                            RecentMapPoints* recent);
+                                            RecentMapPoints* recent, bool clear_bad_links = true);
 
 // ---- 2. CullRecentMapPoints -------------------------------------------------------------------
 

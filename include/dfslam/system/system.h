@@ -106,6 +106,9 @@ struct SystemStats {
   int local_ba_interrupted = 0;
   double local_ba_seconds = 0.0;
   int keyframes_dropped = 0;
+  // Links of processed keyframes to points culled or fused between tracking and mapping
+  // (LocalMapping.clearBadPointLinks).
+  int bad_point_links = 0;
 };
 
 class System {
