@@ -288,15 +288,13 @@ std::string SummaryJson(const ExampleInfo& info, const ExampleArgs& args, const 
     << ", \"mean\": " << s.extraction_ms_mean << "},\n"
     << "  \"keyframe_flow\": {\"inserted\": " << s.keyframes_inserted
     << ", \"refused_busy\": " << s.keyframes_refused_busy
-    << ", \"after_wait\": " << s.keyframes_after_wait
-    << ", \"ba_interrupts\": " << s.ba_interrupts
+    << ", \"after_wait\": " << s.keyframes_after_wait << ", \"ba_interrupts\": " << s.ba_interrupts
     << ", \"tracker_wait_seconds\": " << s.tracker_wait_seconds
     << ", \"tracker_max_wait_seconds\": " << s.tracker_max_wait_seconds
     << ", \"processed\": " << s.keyframes_processed << ", \"culled\": " << s.keyframes_culled
     << ", \"rushed\": " << s.keyframes_rushed << ", \"local_ba_runs\": " << s.local_ba_runs
     << ", \"local_ba_interrupted\": " << s.local_ba_interrupted
-    << ", \"local_ba_seconds\": " << s.local_ba_seconds
-    << ", \"dropped\": " << s.keyframes_dropped
+    << ", \"local_ba_seconds\": " << s.local_ba_seconds << ", \"dropped\": " << s.keyframes_dropped
     << ", \"bad_point_links\": " << s.bad_point_links << "},\n"
     << "  \"total_seconds\": " << s.total_seconds << ",\n"
     << "  \"output\": " << JsonString(args.output) << ",\n"
@@ -317,9 +315,9 @@ void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFo
       "%.2f s (max %.3f s); mapper processed %d, culled %d, rushed %d, local BA %d (%d cut "
       "short), dropped %d, bad point links %d\n",
       s.keyframes_inserted, s.keyframes_refused_busy, s.keyframes_after_wait,
-      s.tracker_wait_seconds, s.tracker_max_wait_seconds, s.keyframes_processed,
-      s.keyframes_culled, s.keyframes_rushed, s.local_ba_runs, s.local_ba_interrupted,
-      s.keyframes_dropped, s.bad_point_links);
+      s.tracker_wait_seconds, s.tracker_max_wait_seconds, s.keyframes_processed, s.keyframes_culled,
+      s.keyframes_rushed, s.local_ba_runs, s.local_ba_interrupted, s.keyframes_dropped,
+      s.bad_point_links);
   std::printf("  maps %d, merges %d, poses per map:", s.maps, s.map_merges);
   for (const auto& [id, count] : s.frames_per_map) std::printf(" %d:%d", id, count);
   std::printf("\n");

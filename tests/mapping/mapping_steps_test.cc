@@ -80,8 +80,8 @@ TEST(ProcessNewKeyFrameTest, KeepsBadPointLinksWhenAsked) {
   map.EraseMapPoint(points[0]->id());
   const auto vocabulary = world.TrainVocabulary();
   RecentMapPoints recent;
-  const ProcessNewKeyFrameResult result = ProcessNewKeyFrame(
-      kf1.keyframe, vocabulary.get(), &map, &recent, /*clear_bad_links=*/false);
+  const ProcessNewKeyFrameResult result =
+      ProcessNewKeyFrame(kf1.keyframe, vocabulary.get(), &map, &recent, /*clear_bad_links=*/false);
   EXPECT_EQ(result.bad_points_dropped, 1);
   EXPECT_EQ(result.observations_added, 19);
   EXPECT_EQ(kf1.keyframe->GetMapPoint(kf1.index_of.at(ids[0])), points[0]);  // kept

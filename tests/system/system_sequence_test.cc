@@ -176,7 +176,8 @@ TEST(SystemSequenceTest, ThreadedRgbdTracks) {
   EXPECT_EQ(DataLines(r.file), r.stats.frames_tracked);
   // Every keyframe handed over was processed or dropped by the end (Shutdown drains the
   // queue); the default Tracking.busyMapperWaitMs 0 never waits.
-  EXPECT_EQ(r.stats.keyframes_processed + r.stats.keyframes_dropped, r.stats.keyframes_inserted + 1);
+  EXPECT_EQ(r.stats.keyframes_processed + r.stats.keyframes_dropped,
+            r.stats.keyframes_inserted + 1);
   EXPECT_EQ(r.stats.tracker_wait_seconds, 0.0);
   EXPECT_EQ(r.stats.keyframes_after_wait, 0);
   const eval::AteResult ate = Ate(r.trajectory);

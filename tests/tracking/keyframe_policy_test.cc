@@ -126,7 +126,7 @@ TEST(KeyFramePolicyTest, DueCountsKeyFramesRefusedByABusyMapper) {
   EXPECT_TRUE(d.due);
   EXPECT_FALSE(d.insert);
   EXPECT_FALSE(d.interrupt_ba);  // ORB-SLAM2 interrupts only when c1a / c1c hold
-  in.tracked_inliers = 360;  // c2 fails: not due
+  in.tracked_inliers = 360;      // c2 fails: not due
   EXPECT_FALSE(DecideKeyFrame({}, in).due);
   in.tracked_inliers = 359;
   KeyFramePolicyOptions options;

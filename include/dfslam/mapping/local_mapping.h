@@ -91,8 +91,9 @@ class LocalMapper {
   void InterruptBA();            // abort the running local BA (it keeps its best estimate)
   // Blocks until the mapper is idle (accepts keyframes, none queued), is stopped or asked to
   // stop, or finishes, or until `timeout_seconds` have passed. Returns whether it is idle and
-  // not asked to stop at the end. Without a running Run() (deterministic mode) it returns at once. Used by the
-  // tracker's optional wait for a busy mapper (KeyFramePolicyOptions::busy_mapper_wait_ms).
+  // not asked to stop at the end. Without a running Run() (deterministic mode) it returns at once.
+  // Used by the tracker's optional wait for a busy mapper
+  // (KeyFramePolicyOptions::busy_mapper_wait_ms).
   bool WaitUntilAcceptsKeyFrames(double timeout_seconds) const;
 
   // Deterministic mode: processes every queued keyframe in the caller's thread (steps 1-6 above,

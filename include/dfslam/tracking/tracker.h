@@ -131,10 +131,10 @@ struct KeyFramePolicyOptions {
 // What the keyframe decision did, counted since the Tracker was made (System::stats, the
 // examples' run summaries). A starved mapper shows as refused_busy and wait time.
 struct KeyFrameCounters {
-  int inserted = 0;             // keyframes handed to local mapping
-  int refused_busy = 0;         // due if the mapper were idle (c2 met) but refused: it was busy
-  int inserted_after_wait = 0;  // ... of `inserted`, made after waiting for a busy mapper
-  int ba_interrupts = 0;        // InterruptBA requests (due while the mapper was busy)
+  int inserted = 0;               // keyframes handed to local mapping
+  int refused_busy = 0;           // due if the mapper were idle (c2 met) but refused: it was busy
+  int inserted_after_wait = 0;    // ... of `inserted`, made after waiting for a busy mapper
+  int ba_interrupts = 0;          // InterruptBA requests (due while the mapper was busy)
   double wait_seconds = 0.0;      // total time the tracker waited for the mapper
   double max_wait_seconds = 0.0;  // longest single wait
 };
