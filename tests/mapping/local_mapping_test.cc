@@ -232,9 +232,13 @@ TEST(LocalMapperTest, WaitUntilAcceptsKeyFramesReturnsWhenTheQueueIsProcessed) {
   Sequence sequence(&map);
   LocalMapper mapper(&map, sequence.vocabulary(), nullptr, TestOptions());
   std::thread mapping([&mapper] { mapper.Run(); });
-  for (int k = 0; k < Sequence::kNumKeyFrames; ++k) {
-    mapper.InsertKeyFrame(sequence.Next(k));
-    if (k == 0) continue;  // the initial pair goes in together
+  // The initial pair goes in together; once the thread has taken it, Run() is executing (before
+  // that the wait would return at once, as in deterministic mode).
+  mapper.InsertKeyFrame(sequence.Next(0));
+  mapper.InsertKeyFrame(sequence.Next(1));
+  ASSERT_TRUE(WaitFor([&] { return mapper.KeyFramesInQueue() == 0; }));
+  for (int k = 1; k < Sequence::kNumKeyFrames; ++k) {
+    if (k > 1) mapper.InsertKeyFrame(sequence.Next(k));
     EXPECT_TRUE(mapper.WaitUntilAcceptsKeyFrames(10.0)) << "keyframe " << k;
     EXPECT_EQ(mapper.KeyFramesInQueue(), 0u);
     EXPECT_EQ(mapper.stats().keyframes_processed, k + 1);
