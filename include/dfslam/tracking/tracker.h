@@ -119,11 +119,12 @@ struct KeyFramePolicyOptions {
   // which counts every mapped inlier there; docs/tracking.md "Keyframe decision"). false:
   // ORB-SLAM2's rule.
   bool ratio_counts_confirmed = true;
-  // A keyframe is due but local mapping is busy (ORB-SLAM2 then interrupts the BA and, for
-  // monocular or with a full queue, makes no keyframe): wait up to this long (milliseconds) for
-  // the mapper to become idle, then decide again. 0 = ORB-SLAM2 (never wait). Only threaded mode
-  // can wait; in deterministic mode the mapper is idle between frames. Measured in
-  // docs/mapping.md, "Keyframes under a busy mapper".
+  // After a frame whose keyframe decision was due (a keyframe made, or refused because local
+  // mapping was busy: ORB-SLAM2 then makes none for monocular or with a full queue), the next
+  // Track call first waits up to this long (milliseconds), outside Map::update_mutex(), for the
+  // mapper to be idle with nothing queued. 0 = ORB-SLAM2 (never wait). Only threaded mode can
+  // wait; in deterministic mode the mapper is idle between frames. Measured in docs/mapping.md,
+  // "Keyframes under a busy mapper".
   double busy_mapper_wait_ms = 0.0;
   bool Check(std::string* why) const;
 };
