@@ -63,6 +63,9 @@ struct LocalMappingOptions {
   // Stereo/RGB-D: points deeper than this (metres) do not count for keyframe culling
   // (Settings::ClosePointDepth(); <= 0 counts all).
   double close_point_depth = 0.0;
+  // ProcessNewKeyFrame clears the keyframe's links to points that went bad between tracking and
+  // mapping, so the keypoints can be triangulated again; false: ORB-SLAM2 (links kept).
+  bool clear_bad_point_links = true;
   BundleAdjustmentOptions local_ba = LocalBundleAdjustmentOptions();
   bool Check(std::string* why) const;
 };
@@ -86,6 +89,12 @@ class LocalMapper {
   size_t KeyFramesInQueue() const;
   bool AcceptKeyFrames() const;  // false while busy (ORB-SLAM2 mbAcceptKeyFrames)
   void InterruptBA();            // abort the running local BA (it keeps its best estimate)
+  // Blocks until the mapper is idle (accepts keyframes, none queued), is stopped or asked to
+  // stop, or finishes, or until `timeout_seconds` have passed. Returns whether it is idle and
+  // not asked to stop at the end. Without a running Run() (deterministic mode) it returns at once.
+  // Used by the tracker's optional wait for a busy mapper
+  // (KeyFramePolicyOptions::busy_mapper_wait_ms).
+  bool WaitUntilAcceptsKeyFrames(double timeout_seconds) const;
 
   // Deterministic mode: processes every queued keyframe in the caller's thread (steps 1-6 above,
   // with the "queue empty" conditions evaluated as usual). Returns the number processed.
@@ -125,6 +134,16 @@ class LocalMapper {
     int points_culled = 0;
     int local_ba_runs = 0;
     double local_ba_seconds = 0.0;
+    // Keyframes processed while another one was waiting in the queue: their fusion, local BA and
+    // keyframe culling were skipped (ORB-SLAM2 does the same; a sign of a starved mapper).
+    int keyframes_rushed = 0;
+    // Local BAs that an abort request (a new keyframe, InterruptBA, stop, reset) cut short.
+    int local_ba_interrupted = 0;
+    // Queued keyframes thrown away unprocessed by Release (after a stop) or a reset.
+    int keyframes_dropped = 0;
+    // Links of processed keyframes to points that went bad between tracking and mapping
+    // (cleared with clear_bad_point_links, else kept as ORB-SLAM2).
+    int bad_point_links = 0;
   };
   Stats stats() const;
 
