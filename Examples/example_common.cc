@@ -5,7 +5,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cinttypes>
 #include <cstdio>
 #include <cstdlib>
@@ -15,6 +17,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -54,6 +57,13 @@ constexpr char kOptionsHelp[] = R"(options:
   --summary PATH           also write the run summary as JSON (PATH is replaced)
   --max-frames N           process only the first N frames (default: all)
   --progress N             a progress line every N frames on stderr (default 100; 0 = none)
+  --realtime[=wait|drop]   feed the frames at the dataset's timestamps, as a live camera would:
+                           sleep until a frame's time (from the first frame's) before passing
+                           it (wait, the default of --realtime), as ORB-SLAM2's examples do.
+                           A frame the tracker takes up only after the next frame's time has
+                           come is late (it could not keep up); with drop, late frames are
+                           dropped without being read, as a live system loses them. Late and
+                           dropped frames and the largest lag are printed and in the summary
   --load-map PATH          start from a map saved by --save-map (same vocabulary, descriptor,
                            camera and sensor, else an error): tracking starts lost and
                            relocalizes against it, then maps on from there
@@ -283,10 +293,17 @@ std::string SummaryJson(const ExampleInfo& info, const ExampleArgs& args, const 
     << "  \"frames_per_map\": {" << FramesPerMapJson(s) << "},\n"
     << "  \"no_map_reason\": " << JsonString(s.no_map_reason) << ",\n"
     << "  \"tracking_ms\": {\"median\": " << s.tracking_ms_median
-    << ", \"mean\": " << s.tracking_ms_mean << ", \"max\": " << s.tracking_ms_max << "},\n"
+    << ", \"mean\": " << s.tracking_ms_mean << ", \"p90\": " << s.tracking_ms_p90
+    << ", \"max\": " << s.tracking_ms_max << "},\n"
     << "  \"extraction_ms\": {\"median\": " << s.extraction_ms_median
     << ", \"mean\": " << s.extraction_ms_mean << "},\n"
     << "  \"total_seconds\": " << s.total_seconds << ",\n"
+    << "  \"final_state\": \"" << s.final_state << "\",\n"
+    << "  \"frames_in_sequence\": " << s.frames_in_sequence << ",\n"
+    << "  \"realtime\": \"" << RealtimeModeName(args.realtime) << "\",\n"
+    << "  \"frames_late\": " << s.frames_late << ",\n"
+    << "  \"frames_dropped\": " << s.frames_dropped << ",\n"
+    << "  \"max_lag_ms\": " << s.max_lag_ms << ",\n"
     << "  \"output\": " << JsonString(args.output) << ",\n"
     << "  \"output_format\": \"" << TrajectoryFormatName(format) << "\"\n}\n";
   return o.str();
@@ -315,6 +332,12 @@ void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFo
       "median %.2f)\n",
       s.tracking_ms_median, s.tracking_ms_mean, s.tracking_ms_max, s.extraction_ms_median);
   std::printf("  frame loop %.1f s (image reading included)\n", s.total_seconds);
+  if (args.realtime != RealtimeMode::kOff) {
+    std::printf("  real time (%s): %d of %d frames late (the tracker could not keep up), %d dropped, "
+                "max lag %.1f ms\n",
+                RealtimeModeName(args.realtime), s.frames_late, s.frames_in_sequence,
+                s.frames_dropped, s.max_lag_ms);
+  }
   std::printf("  descriptor: %s\n", s.descriptor.c_str());
   std::printf("  trajectory: %d poses, %s format, written to %s\n", s.trajectory_poses,
               TrajectoryFormatName(format), args.output.c_str());
@@ -342,14 +365,80 @@ void PrintProgress(size_t i, size_t n, const System& slam, int skipped) {
                st.tracking_ms.median);
 }
 
+const char* RealtimeModeName(RealtimeMode mode) {
+  switch (mode) {
+    case RealtimeMode::kOff:
+      return "off";
+    case RealtimeMode::kWait:
+      return "wait";
+    case RealtimeMode::kDrop:
+      return "drop";
+  }
+  return "off";
+}
+
+// --realtime: a live camera's clock over the dataset's timestamps. Frame i is due at
+// start + (t_i - t_0), start being the moment frame 0 is taken up. A frame is late when the
+// tracker takes it up after the next frame was due (for the last frame: one period after its
+// own time), i.e. a live camera would already have delivered a newer frame.
+class FramePacer {
+ public:
+  FramePacer(RealtimeMode mode, const DatasetReader& reader, size_t n)
+      : mode_(mode), reader_(reader), n_(n) {}
+
+  // Before reading frame i: counts it late if it is; true when it is to be dropped.
+  bool TakeUp(size_t i, RunSummary* s) {
+    if (mode_ == RealtimeMode::kOff) return false;
+    if (i == 0) {
+      start_ = Clock::now();
+      t0_ = reader_.timestamp(0);
+      return false;
+    }
+    const double next_due = i + 1 < n_ ? reader_.timestamp(i + 1) - t0_
+                                       : 2 * reader_.timestamp(i) - reader_.timestamp(i - 1) - t0_;
+    if (SecondsSinceStart() <= next_due) return false;
+    ++s->frames_late;
+    if (mode_ != RealtimeMode::kDrop) return false;
+    ++s->frames_dropped;
+    return true;
+  }
+
+  // After reading frame i, before tracking it: sleeps until its time; records the lag.
+  void WaitUntilDue(size_t i, RunSummary* s) {
+    if (mode_ == RealtimeMode::kOff) return;
+    const double due = reader_.timestamp(i) - t0_;
+    const double early = due - SecondsSinceStart();
+    if (early > 0) {
+      std::this_thread::sleep_for(std::chrono::duration<double>(early));
+    } else {
+      s->max_lag_ms = std::max(s->max_lag_ms, -1e3 * early);
+    }
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  double SecondsSinceStart() const {
+    return std::chrono::duration<double>(Clock::now() - start_).count();
+  }
+
+  RealtimeMode mode_;
+  const DatasetReader& reader_;
+  size_t n_;
+  Clock::time_point start_;
+  double t0_ = 0.0;
+};
+
 // The frame loop. A bad frame is skipped with a warning (or rethrown with --on-bad-frame stop).
 // A sequence whose every frame is bad is an error (naming the first), not an empty run.
 void RunFrames(const ExampleInfo& info, const ExampleArgs& args, const DatasetReader& reader,
                size_t n, System& slam, RunSummary* s) {
   std::string first_bad;
+  FramePacer pacer(args.realtime, reader, n);
   for (size_t i = 0; i < n; ++i) {
     try {
+      if (pacer.TakeUp(i, s)) continue;
       const DatasetFrame frame = reader.Read(i);
+      pacer.WaitUntilDue(i, s);
       TrackFrameNamingFiles(slam, info.sensor, frame);
     } catch (const Error& e) {
       if (args.stop_on_bad_frame || !IsBadFrameError(e)) throw;
@@ -386,9 +475,11 @@ void FillSummary(const System& slam, RunSummary* s) {
   s->tracking_ms_median = st.tracking_ms.median;
   s->tracking_ms_mean = st.tracking_ms.mean;
   s->tracking_ms_max = st.tracking_ms.max;
+  s->tracking_ms_p90 = st.tracking_ms.p90;
   s->extraction_ms_median = st.extraction_ms.median;
   s->extraction_ms_mean = st.extraction_ms.mean;
   s->descriptor = slam.descriptor_description();
+  s->final_state = TrackingStateName(slam.state());
   const std::vector<int> map_ids = slam.FrameTrajectoryMapIds();
   s->trajectory_poses = static_cast<int>(map_ids.size());
   std::map<int, int> per_map;
@@ -504,6 +595,11 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
       if (v != "skip" && v != "stop")
         throw InvalidArgument("--on-bad-frame: expected skip or stop, got '" + v + "'");
       args.stop_on_bad_frame = v == "stop";
+    } else if (a == "--realtime") {
+      const std::string v = inline_value.value_or("wait");
+      if (v != "wait" && v != "drop")
+        throw InvalidArgument("--realtime: expected --realtime, --realtime=wait or --realtime=drop, got '" + v + "'");
+      args.realtime = v == "drop" ? RealtimeMode::kDrop : RealtimeMode::kWait;
     } else if (a == "--map-ids") {
       args.map_ids_output = value();
       if (args.map_ids_output.empty()) throw InvalidArgument("--map-ids: empty path");
@@ -569,13 +665,17 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
                  info.program, args.model.c_str(), DescriptorTypeName(slam.descriptor_type()));
   }
   const bool deterministic = args.deterministic || slam.settings().deterministic;
-  std::printf("%s: %zu frames (of %zu), %s, descriptor %s, vocabulary %s, deterministic %s%s\n",
+  std::printf("%s: %zu frames (of %zu), %s, descriptor %s, vocabulary %s, deterministic %s%s%s\n",
               info.program, n, reader.size(), SensorTypeName(info.sensor),
               slam.descriptor_description().c_str(), args.vocabulary.c_str(), YesNo(deterministic),
-              args.localization ? ", localization only" : "");
+              args.localization ? ", localization only" : "",
+              args.realtime == RealtimeMode::kOff
+                  ? ""
+                  : args.realtime == RealtimeMode::kWait ? ", real time" : ", real time (drop)");
   std::fflush(stdout);
 
   RunSummary s;
+  s.frames_in_sequence = static_cast<int>(n);
   Timer total;
   try {
     RunFrames(info, args, reader, n, slam, &s);

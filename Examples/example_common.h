@@ -46,6 +46,13 @@ struct ExampleInfo {
   const char* default_output = "CameraTrajectory.txt";       // file name when --output is absent
 };
 
+// --realtime: how frames are fed to the System.
+enum class RealtimeMode {
+  kOff,   // as fast as the System takes them (default)
+  kWait,  // at the dataset's timestamps: sleep until a frame's time; late frames still run
+  kDrop,  // the same, and a frame whose successor's time has already come is dropped
+};
+
 // The parsed command line.
 struct ExampleArgs {
   std::vector<std::string> positional;       // all positional arguments, VOCAB first
@@ -71,6 +78,7 @@ struct ExampleArgs {
   // ends the run (stop; the outputs up to that frame are still written, marked partial).
   bool stop_on_bad_frame = false;
   std::string map_ids_output;  // --map-ids: the map id of every trajectory pose ("" = not written)
+  RealtimeMode realtime = RealtimeMode::kOff;  // --realtime[=wait|drop]
   ViewerArgs viewer;                         // --viewer, --viewer-bind, --viewer-wait
 };
 
@@ -104,7 +112,16 @@ struct RunSummary {
   // SystemStats::tracking_ms: the whole Track* call (extraction, tracking and, in deterministic
   // mode, the inline local mapping).
   double tracking_ms_median = 0.0, tracking_ms_mean = 0.0, tracking_ms_max = 0.0;
+  double tracking_ms_p90 = 0.0;
   double extraction_ms_median = 0.0, extraction_ms_mean = 0.0;  // feature extraction part
+  std::string final_state;  // TrackingStateName of the last frame's state ("ok": tracking at the end)
+  int frames_in_sequence = 0;  // frames of the dataset considered (up to --max-frames)
+  // --realtime: frames the tracker could not keep up with (taken up only after the next frame's
+  // time had come), frames of those dropped (--realtime=drop), and the largest delay between a
+  // frame's time and the moment it was passed to the System.
+  int frames_late = 0;
+  int frames_dropped = 0;
+  double max_lag_ms = 0.0;
   double total_seconds = 0.0;  // whole frame loop, image reading included
   std::string descriptor;      // System::descriptor_description() (executor, precision)
 };

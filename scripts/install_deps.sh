@@ -16,6 +16,9 @@ packages=(
   opencv-doc   # real image pairs with ground-truth homographies (graf1/graf3) for dfslam_descbench
   # Live viewer and dfslam_report (docs/viewer.md); the browser test drives Chromium.
   libcpp-httplib-dev libjs-three chromium chromium-driver python3-selenium
+  # scripts/benchmark_suite.sh runs its jobs with GNU parallel (one host or several); its plots
+  # and merge use Debian's python3 with matplotlib.
+  parallel python3-matplotlib
 )
 training_packages=(python3 python3-numpy python3-torch python3-onnx python3-opencv)
 sanitizer_packages=(clang-14 libclang-rt-14-dev libfuzzer-14-dev lld ccache)

@@ -59,3 +59,16 @@ endif()
 if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/regression/CMakeLists.txt")
   add_subdirectory(regression)
 endif()
+
+# The benchmark suite's merge does not depend on job scheduling: a small deterministic suite run
+# sequentially and through GNU parallel's multi-host path gives byte-identical reports
+# (tests/benchmark/suite_merge_test.sh, docs/benchmarks.md "Scale-out"). Skipped (77) without
+# GNU parallel, except under CI=true.
+if(TARGET rgbd_tum AND TARGET stereo_euroc AND TARGET stereo_kitti AND TARGET dfslam_synth_cli
+   AND TARGET dfslam_eval_cli)
+  add_test(NAME benchmark.suite_merge
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/benchmark/suite_merge_test.sh
+            --build-dir ${PROJECT_BINARY_DIR} --work ${PROJECT_BINARY_DIR}/suite_merge_test)
+  set_tests_properties(benchmark.suite_merge PROPERTIES LABELS benchmark TIMEOUT 600
+                       SKIP_RETURN_CODE 77)
+endif()

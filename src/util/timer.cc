@@ -15,6 +15,8 @@ SampleStats Summarize(std::vector<double> values) {
   stats.mean = std::accumulate(values.begin(), values.end(), 0.0) / values.size();
   const size_t mid = values.size() / 2;
   stats.median = values.size() % 2 == 1 ? values[mid] : 0.5 * (values[mid - 1] + values[mid]);
+  const size_t rank = (9 * values.size() + 9) / 10;  // ceil(0.9 n), 1-based
+  stats.p90 = values[rank - 1];
   return stats;
 }
 

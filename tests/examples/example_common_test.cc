@@ -5,11 +5,13 @@
 #include <sys/types.h>
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gmock/gmock.h>
@@ -341,6 +343,77 @@ TEST(ExampleNoMapTest, ARunWithoutAMapSaysWhy) {
   EXPECT_EQ(s.init_frame, -1);
   EXPECT_THAT(s.no_map_reason, HasSubstr("keypoints"));
   EXPECT_THAT(s.no_map_reason, HasSubstr("ORBextractor.nFeatures"));
+}
+
+TEST(ExampleRealtimeTest, RealtimeValuesAreChecked) {
+  EXPECT_EQ(Parse({"a", "b", "c"}).realtime, RealtimeMode::kOff);
+  EXPECT_EQ(Parse({"a", "b", "c", "--realtime"}).realtime, RealtimeMode::kWait);
+  EXPECT_EQ(Parse({"a", "b", "c", "--realtime=wait"}).realtime, RealtimeMode::kWait);
+  EXPECT_EQ(Parse({"a", "b", "c", "--realtime=drop"}).realtime, RealtimeMode::kDrop);
+  EXPECT_THROW(Parse({"a", "b", "c", "--realtime=fast"}), InvalidArgument);
+  EXPECT_THROW(Parse({"a", "b", "c", "--realtime="}), InvalidArgument);
+}
+
+// Black monocular frames `step` seconds apart whose reading takes `read_delay` (a slow camera
+// pipeline), so that a paced run falls behind the clock when read_delay > step.
+class PacedReader final : public DatasetReader {
+ public:
+  PacedReader(size_t count, double step, double read_delay)
+      : count_(count), step_(step), read_delay_(read_delay) {}
+  SensorType sensor() const override { return SensorType::kMonocular; }
+  size_t size() const override { return count_; }
+  double timestamp(size_t i) const override { return 10.0 + step_ * static_cast<double>(i); }
+  DatasetFrame Read(size_t i) const override {
+    std::this_thread::sleep_for(std::chrono::duration<double>(read_delay_));
+    DatasetFrame frame;
+    frame.index = i;
+    frame.timestamp = timestamp(i);
+    frame.image = cv::Mat(480, 640, CV_8UC1, cv::Scalar(0));
+    return frame;
+  }
+
+ private:
+  size_t count_;
+  double step_, read_delay_;
+};
+
+RunSummary RunPaced(const PacedReader& reader, const std::string& realtime) {
+  testing::TempDir dir;
+  std::vector<std::string> words = {Vocabulary(), Settings(), dir.path(), "--output",
+                                    dir.File("o.txt"), "--progress", "0", "--deterministic",
+                                    "--summary", dir.File("s.json")};
+  if (!realtime.empty()) words.push_back(realtime);
+  const RunSummary s = RunExample(kMonoInfo, Parse(words), reader);
+  const std::string json = ReadText(dir.File("s.json"));
+  EXPECT_THAT(json, HasSubstr("\"frames_late\": " + std::to_string(s.frames_late)));
+  EXPECT_THAT(json, HasSubstr("\"frames_dropped\": " + std::to_string(s.frames_dropped)));
+  return s;
+}
+
+TEST(ExampleRealtimeTest, FramesAreFedAtTheirTimestamps) {
+  const PacedReader reader(6, 0.1, 0.0);  // 0.5 s from the first frame to the last
+  const RunSummary paced = RunPaced(reader, "--realtime");
+  EXPECT_GE(paced.total_seconds, 0.5);
+  EXPECT_EQ(paced.frames, 6);
+  EXPECT_EQ(paced.frames_in_sequence, 6);
+  EXPECT_EQ(paced.frames_dropped, 0);
+  const RunSummary free_running = RunPaced(reader, "");
+  EXPECT_LT(free_running.total_seconds, 0.5);
+  EXPECT_EQ(free_running.frames_late, 0);
+}
+
+TEST(ExampleRealtimeTest, LateFramesAreCountedAndDroppedWithDrop) {
+  // Frames 5 ms apart, 40 ms to read one: the run cannot keep up.
+  const PacedReader reader(10, 0.005, 0.04);
+  const RunSummary wait = RunPaced(reader, "--realtime=wait");
+  EXPECT_EQ(wait.frames, 10);  // every frame still runs, late
+  EXPECT_GE(wait.frames_late, 8);
+  EXPECT_EQ(wait.frames_dropped, 0);
+  EXPECT_GT(wait.max_lag_ms, 100.0);
+  const RunSummary drop = RunPaced(reader, "--realtime=drop");
+  EXPECT_GE(drop.frames_dropped, 5);
+  EXPECT_EQ(drop.frames_late, drop.frames_dropped);
+  EXPECT_EQ(drop.frames + drop.frames_dropped, 10);  // a dropped frame is not passed on
 }
 
 }  // namespace

@@ -22,11 +22,12 @@ class Timer {
   Clock::time_point start_;
 };
 
-// Summary of a sample: count, mean, median, min, max (all 0 for an empty sample).
+// Summary of a sample: count, mean, median, 90th percentile, min, max (all 0 for an empty sample).
 struct SampleStats {
   size_t count = 0;
   double mean = 0.0;
   double median = 0.0;
+  double p90 = 0.0;  // nearest rank: the smallest value with at least 90% of the sample <= it
   double min = 0.0;
   double max = 0.0;
 };
