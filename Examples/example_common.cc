@@ -119,8 +119,7 @@ int ParseIntCount(const std::string& option, const std::string& text) {
   int v = 0;
   if (!ParseInt(text, &v) || v < 0) {
     throw InvalidArgument(option + ": expected an integer from 0 to " +
-                          std::to_string(std::numeric_limits<int>::max()) + ", got '" + text +
-                          "'");
+                          std::to_string(std::numeric_limits<int>::max()) + ", got '" + text + "'");
   }
   return v;
 }
@@ -135,6 +134,18 @@ std::string JoinCounts(const std::vector<size_t>& counts) {
 }
 
 const char* YesNo(bool b) { return b ? "yes" : "no"; }
+
+const char* RealtimeModeName(RealtimeMode mode) {
+  switch (mode) {
+    case RealtimeMode::kOff:
+      return "off";
+    case RealtimeMode::kWait:
+      return "wait";
+    case RealtimeMode::kDrop:
+      return "drop";
+  }
+  return "off";
+}
 
 // A JSON string literal of `text` (quotes, backslashes and control characters escaped).
 std::string JsonString(const std::string& text) {
@@ -179,9 +190,8 @@ void RequireWritableFolder(const std::string& path, const std::string& option) {
   const std::string probe = JoinPath(dir, ".dfslam_write_probe." + std::to_string(::getpid()));
   const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
   if (fd < 0) {
-    throw FileError(DescribeProblem(path, option,
-                                    "cannot create a file in its folder '" + dir +
-                                        "': " + std::strerror(errno)));
+    throw FileError(DescribeProblem(
+        path, option, "cannot create a file in its folder '" + dir + "': " + std::strerror(errno)));
   }
   ::close(fd);
   ::unlink(probe.c_str());
@@ -218,7 +228,9 @@ void CheckOutputs(const ExampleInfo& info, const ExampleArgs& args) {
       {"--map-ids", &args.map_ids_output}};
   std::vector<std::pair<std::string, std::string>> inputs;
   for (size_t i = 0; i < args.positional.size(); ++i) {
-    inputs.emplace_back(i == 0 ? "VOCAB" : i == 1 ? "SETTINGS" : "dataset argument",
+    inputs.emplace_back(i == 0   ? "VOCAB"
+                        : i == 1 ? "SETTINGS"
+                                 : "dataset argument",
                         args.positional[i]);
   }
   if (!args.model.empty()) inputs.emplace_back("--model", args.model);
@@ -239,16 +251,17 @@ void CheckOutputs(const ExampleInfo& info, const ExampleArgs& args) {
     for (const auto& [what, in_path] : inputs) {
       if (SameFile(path, in_path)) {
         throw FileError(DescribeProblem(path, option,
-                                        "is the " + what + " input of this run; refusing to "
-                                        "replace it (name another output file)"));
+                                        "is the " + what +
+                                            " input of this run; refusing to "
+                                            "replace it (name another output file)"));
       }
     }
     for (size_t j = i + 1; j < outputs.size(); ++j) {
       const std::string& other = *outputs[j].second;
       if (!other.empty() && SameFile(other, path)) {
-        throw FileError(DescribeProblem(path, option,
-                                        std::string("is also named by ") + outputs[j].first +
-                                            "; one file cannot hold both"));
+        throw FileError(DescribeProblem(
+            path, option,
+            std::string("is also named by ") + outputs[j].first + "; one file cannot hold both"));
       }
     }
     RequireWritableFolder(path, option);
@@ -323,9 +336,9 @@ void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFo
   if (s.frames_skipped > 0) std::printf("  bad frames skipped: %d\n", s.frames_skipped);
   if (s.partial) std::printf("  PARTIAL RUN: stopped early: %s\n", s.stop_reason.c_str());
   if (s.init_frame < 0) {
-    std::printf("  NO MAP: the system never initialised: %s\n",
-                s.no_map_reason.empty() ? "no frame reached the initialiser"
-                                        : s.no_map_reason.c_str());
+    std::printf(
+        "  NO MAP: the system never initialised: %s\n",
+        s.no_map_reason.empty() ? "no frame reached the initialiser" : s.no_map_reason.c_str());
   }
   std::printf(
       "  tracking time per frame [ms]: median %.2f, mean %.2f, max %.2f (feature extraction: "
@@ -333,10 +346,11 @@ void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFo
       s.tracking_ms_median, s.tracking_ms_mean, s.tracking_ms_max, s.extraction_ms_median);
   std::printf("  frame loop %.1f s (image reading included)\n", s.total_seconds);
   if (args.realtime != RealtimeMode::kOff) {
-    std::printf("  real time (%s): %d of %d frames late (the tracker could not keep up), %d dropped, "
-                "max lag %.1f ms\n",
-                RealtimeModeName(args.realtime), s.frames_late, s.frames_in_sequence,
-                s.frames_dropped, s.max_lag_ms);
+    std::printf(
+        "  real time (%s): %d of %d frames late (the tracker could not keep up), %d dropped, "
+        "max lag %.1f ms\n",
+        RealtimeModeName(args.realtime), s.frames_late, s.frames_in_sequence, s.frames_dropped,
+        s.max_lag_ms);
   }
   std::printf("  descriptor: %s\n", s.descriptor.c_str());
   std::printf("  trajectory: %d poses, %s format, written to %s\n", s.trajectory_poses,
@@ -363,18 +377,6 @@ void PrintProgress(size_t i, size_t n, const System& slam, int skipped) {
                i + 1, n, TrackingStateName(slam.state()), st.frames_tracked, st.frames_lost,
                st.num_keyframes, st.num_map_points, st.maps_created, skipped,
                st.tracking_ms.median);
-}
-
-const char* RealtimeModeName(RealtimeMode mode) {
-  switch (mode) {
-    case RealtimeMode::kOff:
-      return "off";
-    case RealtimeMode::kWait:
-      return "wait";
-    case RealtimeMode::kDrop:
-      return "drop";
-  }
-  return "off";
 }
 
 // --realtime: a live camera's clock over the dataset's timestamps. Frame i is due at
@@ -446,8 +448,8 @@ void RunFrames(const ExampleInfo& info, const ExampleArgs& args, const DatasetRe
       if (first_bad.empty()) first_bad = e.what();
       std::fprintf(stderr, "%s: warning: frame %zu skipped: %s\n", info.program, i, e.what());
       if (static_cast<size_t>(s->frames_skipped) == n) {
-        throw DatasetError("every frame (" + std::to_string(n) + ") was skipped as bad; the first: " +
-                           first_bad);
+        throw DatasetError("every frame (" + std::to_string(n) +
+                           ") was skipped as bad; the first: " + first_bad);
       }
     }
     if (s->init_frame < 0 && slam.state() == TrackingState::kOk) {
@@ -598,7 +600,8 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
     } else if (a == "--realtime") {
       const std::string v = inline_value.value_or("wait");
       if (v != "wait" && v != "drop")
-        throw InvalidArgument("--realtime: expected --realtime, --realtime=wait or --realtime=drop, got '" + v + "'");
+        throw InvalidArgument(
+            "--realtime: expected --realtime, --realtime=wait or --realtime=drop, got '" + v + "'");
       args.realtime = v == "drop" ? RealtimeMode::kDrop : RealtimeMode::kWait;
     } else if (a == "--map-ids") {
       args.map_ids_output = value();
@@ -619,8 +622,8 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
   }
   for (size_t i = 0; i < args.positional.size(); ++i) {
     if (args.positional[i].empty()) {
-      throw InvalidArgument("positional argument " + std::to_string(i + 1) + " (" +
-                            info.synopsis + ") is empty (try --help)");
+      throw InvalidArgument("positional argument " + std::to_string(i + 1) + " (" + info.synopsis +
+                            ") is empty (try --help)");
     }
   }
   args.vocabulary = args.positional[0];
@@ -669,9 +672,9 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
               info.program, n, reader.size(), SensorTypeName(info.sensor),
               slam.descriptor_description().c_str(), args.vocabulary.c_str(), YesNo(deterministic),
               args.localization ? ", localization only" : "",
-              args.realtime == RealtimeMode::kOff
-                  ? ""
-                  : args.realtime == RealtimeMode::kWait ? ", real time" : ", real time (drop)");
+              args.realtime == RealtimeMode::kOff    ? ""
+              : args.realtime == RealtimeMode::kWait ? ", real time"
+                                                     : ", real time (drop)");
   std::fflush(stdout);
 
   RunSummary s;
@@ -750,8 +753,8 @@ TimesFileReader::TimesFileReader(const std::string& left_folder, const std::stri
       const std::string path = JoinPath(*folder, name);
       if (!PathExists(path)) {
         throw DatasetError(DescribeProblem(
-            path, "", "does not exist (listed by " + times_file + ", frame " + std::to_string(i) +
-                          ")"));
+            path, "",
+            "does not exist (listed by " + times_file + ", frame " + std::to_string(i) + ")"));
       }
     }
   }

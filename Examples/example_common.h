@@ -79,7 +79,7 @@ struct ExampleArgs {
   bool stop_on_bad_frame = false;
   std::string map_ids_output;  // --map-ids: the map id of every trajectory pose ("" = not written)
   RealtimeMode realtime = RealtimeMode::kOff;  // --realtime[=wait|drop]
-  ViewerArgs viewer;                         // --viewer, --viewer-bind, --viewer-wait
+  ViewerArgs viewer;                           // --viewer, --viewer-bind, --viewer-wait
 };
 
 // The --help text of an example (every option documented).
@@ -108,13 +108,14 @@ struct RunSummary {
   int maps = 0;              // maps made during the run (the first included; merged ones too)
   int map_merges = 0;        // maps merged into another one on recognising a place
   std::vector<std::pair<int, int>> frames_per_map;  // (map id, trajectory poses) at the end
-  std::string no_map_reason;  // why no map was made, when init_frame is -1
+  std::string no_map_reason;                        // why no map was made, when init_frame is -1
   // SystemStats::tracking_ms: the whole Track* call (extraction, tracking and, in deterministic
   // mode, the inline local mapping).
   double tracking_ms_median = 0.0, tracking_ms_mean = 0.0, tracking_ms_max = 0.0;
   double tracking_ms_p90 = 0.0;
   double extraction_ms_median = 0.0, extraction_ms_mean = 0.0;  // feature extraction part
-  std::string final_state;  // TrackingStateName of the last frame's state ("ok": tracking at the end)
+  // TrackingStateName of the state after the last frame ("ok": still tracking at the end).
+  std::string final_state;
   int frames_in_sequence = 0;  // frames of the dataset considered (up to --max-frames)
   // --realtime: frames the tracker could not keep up with (taken up only after the next frame's
   // time had come), frames of those dropped (--realtime=drop), and the largest delay between a

@@ -9,6 +9,11 @@
 // reproduced with the rgbd_tum example (docs/benchmarks.md "Regression test").
 //
 // The TFeat part needs Vocabulary/tfeat.dfvoc; without it that part is skipped with a message.
+//
+// SystemRegressionReal: the same check on real images, the 51 stereo frames of KITTI 06 and 01 in
+// ../shared/data/kitti_snippets with the shipped settings (Examples/Stereo/KITTI04-12.yaml,
+// KITTI00-02.yaml), deterministic, against poses.txt; skipped with a message without that folder
+// (a fresh checkout has none).
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -21,6 +26,8 @@
 #include <vector>
 
 #include "dfslam/eval/ate.h"
+#include "dfslam/io/datasets.h"
+#include "dfslam/io/trajectory_io.h"
 #include "dfslam/synth/sequence.h"
 #include "dfslam/synth/writer.h"
 #include "dfslam/system/system.h"
@@ -153,13 +160,10 @@ RunResult RunRgbd(const RenderedSequence& sequence, DescriptorType descriptor) {
   return result;
 }
 
-// Runs one descriptor on the sequence and checks it against its baseline entry.
-RunResult RunAndCheck(const RenderedSequence& sequence, DescriptorType descriptor,
-                      const std::map<std::string, BaselineEntry>& baseline,
-                      BaselineEntry* entry_out) {
-  const std::string key = sequence.name() + " " + DescriptorTypeName(descriptor);
-  const RunResult r = RunRgbd(sequence, descriptor);
-  const int n = static_cast<int>(sequence.frames().size());
+// Checks a run of `n` frames against the baseline entry `key` ("sequence descriptor").
+void CheckAgainstBaseline(const std::string& key, const RunResult& r, int n,
+                          const std::map<std::string, BaselineEntry>& baseline,
+                          BaselineEntry* entry_out) {
   EXPECT_EQ(r.frames, n);
   EXPECT_GE(r.tracked, kMinTrackedRatio * n) << key << ": tracked " << r.tracked << " of " << n;
   EXPECT_GE(r.init_frame, 0) << key << ": never initialised";
@@ -168,7 +172,7 @@ RunResult RunAndCheck(const RenderedSequence& sequence, DescriptorType descripto
   if (it == baseline.end()) {
     ADD_FAILURE() << key << ": no entry in " << BaselinePath() << " (measured ATE " << r.ate
                   << " m over " << n << " frames)";
-    return r;
+    return;
   }
   *entry_out = it->second;
   EXPECT_EQ(it->second.frames, n) << key << ": the baseline was measured on another frame count";
@@ -179,6 +183,15 @@ RunResult RunAndCheck(const RenderedSequence& sequence, DescriptorType descripto
     std::printf("NOTE: %s: ATE %.6f m is well below the baseline %.6f m; consider updating %s\n",
                 key.c_str(), r.ate, it->second.ate, BaselinePath().c_str());
   }
+}
+
+// Runs one descriptor on the sequence and checks it against its baseline entry.
+RunResult RunAndCheck(const RenderedSequence& sequence, DescriptorType descriptor,
+                      const std::map<std::string, BaselineEntry>& baseline,
+                      BaselineEntry* entry_out) {
+  const RunResult r = RunRgbd(sequence, descriptor);
+  CheckAgainstBaseline(sequence.name() + " " + DescriptorTypeName(descriptor), r,
+                       static_cast<int>(sequence.frames().size()), baseline, entry_out);
   return r;
 }
 
@@ -209,6 +222,69 @@ TEST(SystemRegression, TumHandheldRgbd) { RunSequence("tum_handheld", kHandheldF
 TEST(SystemRegression, TumIlluminationRgbdTFeatNotWorseThanOrb) {
   RunSequence("tum_illumination", kIlluminationFrames, true);
 }
+
+// A real KITTI stereo snippet (../shared/data/kitti_snippets/<seq>) with the shipped settings,
+// deterministic; ATE with SE3 alignment against poses.txt at the times of times.txt.
+RunResult RunKittiStereo(const std::string& name, const std::string& dir,
+                         const std::string& settings, DescriptorType descriptor) {
+  SystemOptions options;
+  options.settings_path = testing::SourceDir() + "/Examples/Stereo/" + settings;
+  options.vocabulary_path = VocabularyPath(descriptor);
+  options.sensor = SensorType::kStereo;
+  options.descriptor = descriptor;
+  options.descriptor_model = testing::SourceDir() + "/models/tfeat.onnx";
+  options.deterministic = true;
+  const KittiReader reader(dir, /*stereo=*/true);
+  System slam(options);
+  RunResult result;
+  for (size_t i = 0; i < reader.size(); ++i) {
+    const DatasetFrame frame = reader.Read(i);
+    slam.TrackStereo(frame.image, frame.second, frame.timestamp);
+    if (result.init_frame < 0 && slam.state() == TrackingState::kOk)
+      result.init_frame = static_cast<int>(i);
+  }
+  slam.Shutdown();
+  const SystemStats stats = slam.stats();
+  result.frames = stats.frames;
+  result.tracked = stats.frames_tracked;
+  result.keyframes = stats.num_keyframes;
+  result.median_ms = stats.tracking_ms.median;
+  const Trajectory ground_truth = ReadKittiTrajectory(dir + "/poses.txt", dir + "/times.txt");
+  eval::AteOptions ate_options;
+  ate_options.alignment = eval::AlignmentType::kSE3;
+  result.ate = eval::ComputeAte(ground_truth, slam.FrameTrajectory(), ate_options).errors.rmse;
+  std::printf(
+      "REGRESSION %s %s frames %d ate %.6f tracked %d init %d keyframes %d median_ms %.1f\n",
+      name.c_str(), DescriptorTypeName(descriptor), result.frames, result.ate, result.tracked,
+      result.init_frame, result.keyframes, result.median_ms);
+  std::fflush(stdout);
+  return result;
+}
+
+void RunRealKitti(const std::string& sequence, const std::string& settings) {
+  const std::optional<std::string> shared = testing::SharedDataDir();
+  const std::string dir = shared ? *shared + "/kitti_snippets/" + sequence : "";
+  if (!shared || !FileExists(dir + "/poses.txt")) {
+    GTEST_SKIP() << "real KITTI " << sequence << " not checked: no "
+                 << (shared ? dir : "../shared/data")
+                 << " (set DFSLAM_SHARED_DATA or place the validation data beside the checkout)";
+  }
+  const std::map<std::string, BaselineEntry> baseline = ReadBaseline();
+  const std::string name = "kitti_" + sequence + "_stereo";
+  for (const DescriptorType d : {DescriptorType::kOrb, DescriptorType::kTFeat}) {
+    if (d == DescriptorType::kTFeat && !FileExists(VocabularyPath(d))) {
+      GTEST_SKIP() << "ORB part checked; TFeat part skipped: " << VocabularyPath(d) << " is absent";
+    }
+    const RunResult r = RunKittiStereo(name, dir, settings, d);
+    BaselineEntry entry;
+    CheckAgainstBaseline(name + " " + DescriptorTypeName(d), r, r.frames, baseline, &entry);
+    EXPECT_EQ(r.frames, 51) << name << ": the snippet has 51 frames";
+  }
+}
+
+TEST(SystemRegressionReal, Kitti06Stereo) { RunRealKitti("06", "KITTI04-12.yaml"); }
+
+TEST(SystemRegressionReal, Kitti01Stereo) { RunRealKitti("01", "KITTI00-02.yaml"); }
 
 }  // namespace
 }  // namespace dfslam
