@@ -30,12 +30,12 @@ if ! command -v parallel >/dev/null 2>&1; then
   echo "SKIPPED: GNU parallel is not installed (scripts/install_deps.sh)"; exit 77
 fi
 rm -rf "$work"; mkdir -p "$work"
-printf '2/:\n' > "$work/hosts"
+printf '2/:\n' > "$work/sshlogins.txt"
 common=(--no-build --build-dir "$build" --sequences tum_handheld --frames 20 --sensors rgbd,stereo
         --descriptors orb,tfeat --runs 0 --real euroc_v1_01_micro,kitti_06
         --render-dir "$work/render" --no-times --quiet)
 bash "$root/scripts/benchmark_suite.sh" "${common[@]}" --jobs 1 --out "$work/sequential.md"
-bash "$root/scripts/benchmark_suite.sh" "${common[@]}" --sshloginfile "$work/hosts" \
+bash "$root/scripts/benchmark_suite.sh" "${common[@]}" --sshloginfile "$work/sshlogins.txt" \
   --job-order reverse --out "$work/hosts.md"
 
 # Job ids in the order the jobs finished (GNU parallel appends a joblog line as each one ends).
