@@ -42,6 +42,8 @@
 #   --no-times           leave the date, load, wall time and every timing out of the report, so
 #                        that suites of deterministic jobs give byte-identical reports
 #   --quiet              no report on stdout at the end
+#   --merge-only WORK    only merge the job results already in WORK (an earlier, interrupted or
+#                        still running suite; jobs without a result are listed as missing)
 #   -h, --help           this text
 #
 # Shows "[done/total elapsed, ~left] JOB <id> <key>: <status>, ATE, poses, ..." per finished job.

@@ -49,6 +49,7 @@ def parse_args(argv, usage):
                  "--realtime", "--sweep-features", "--sweep-runs", "--jobs", "--sshloginfile",
                  "--out", "--work", "--render-dir", "--build-dir", "--job-order"):
         p.add_argument(flag)
+    p.add_argument("--merge-only")
     for flag in ("--no-real", "--real-only", "--sweep-only", "--no-deterministic", "--no-times",
                  "--quiet", "-h", "--help"):
         p.add_argument(flag, action="store_true")
@@ -131,6 +132,8 @@ def main(argv):
             break
         usage.append(line[2:] if line.startswith("# ") else line[1:])
     usage = "\n".join(usage)
+    if "--merge-only" in [a.split("=", 1)[0] for a in argv]:
+        return merge_only(argv, usage)
     try:
         opt = parse_args(argv, usage)
         synth = os.path.join(opt.build_dir, "tools/dfslam_synth")
@@ -172,6 +175,9 @@ def main(argv):
     total = len(render_jobs) + len(run_jobs)
     start = time.time()
     load_start = os.getloadavg()
+    with open(os.path.join(opt.work, "suite_meta.json"), "w") as f:
+        json.dump({"command": what_runs(argv), "commit": os.environ.get("DFSLAM_SUITE_COMMIT", "unknown"),
+                   "notes": notes, "load_start": load_start, "start": start, "out": opt.out}, f)
     done = [0]
 
     def progress(line):
@@ -204,9 +210,30 @@ def main(argv):
     return 0
 
 
+def merge_only(argv, usage):
+    """--merge-only WORK [--out FILE.md] [--no-times]: the report of the jobs of an earlier
+    (or still running, or interrupted) suite from their files; jobs without results are listed
+    as missing."""
+    try:
+        opt = parse_args(argv, usage)
+        meta = json.load(open(os.path.join(opt.merge_only, "suite_meta.json")))
+    except (UsageError, OSError, ValueError) as e:
+        print("benchmark_suite.sh: error: %s (try --help)" % e, file=sys.stderr)
+        return 2
+    out = opt.out if "--out" in " ".join(argv) else meta["out"]
+    meta.update({"wall_seconds": time.time() - meta["start"], "load_end": os.getloadavg(),
+                 "where": "(merged with --merge-only; wall time = since the start)",
+                 "no_times": opt.no_times})
+    md = suite_report.write_report(os.path.join(opt.merge_only, "jobs.jsonl"), out, meta)
+    if not opt.quiet:
+        print(md)
+    print("benchmark_suite: written: %s and %s" % (out, os.path.splitext(out)[0] + ".json"))
+    return 0
+
+
 # Options that say how or where the suite runs, not what: left out of the report's command line,
 # so that the same suite run sequentially or spread over hosts gives the same report.
-HOW_OPTIONS = {"--jobs": 1, "--sshloginfile": 1, "--out": 1, "--work": 1, "--render-dir": 1,
+HOW_OPTIONS = {"--merge-only": 1, "--jobs": 1, "--sshloginfile": 1, "--out": 1, "--work": 1, "--render-dir": 1,
                "--build-dir": 1, "--job-order": 1, "--quiet": 0, "--no-build": 0}
 
 

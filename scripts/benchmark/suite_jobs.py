@@ -101,6 +101,7 @@ def settings_with_features(settings, features, out_dir):
             found += 1
     if found != 1:
         raise ValueError("%s: expected one ORBextractor.nFeatures line, found %d" % (settings, found))
+    os.makedirs(out_dir, exist_ok=True)
     base = os.path.splitext(os.path.basename(settings))[0]
     sub = os.path.basename(os.path.dirname(settings))
     out = os.path.join(out_dir, "%s_%s_nFeatures%d.yaml" % (sub, base, features))

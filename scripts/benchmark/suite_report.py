@@ -65,7 +65,8 @@ def stats_of(results):
     mean, std = mean_std(ates)
     out = {
         "runs": n, "ok": len(ok),
-        "failed": sum(1 for r in results if r["status"] not in ("ok", "no_map")),
+        "failed": sum(1 for r in results if r["status"] in ("run_failed", "eval_failed")),
+        "missing": sum(1 for r in results if r["status"] == "missing"),
         "no_map": sum(1 for r in results if r["status"] == "no_map"),
         "lost_at_end": sum(1 for s in sums if s["init_frame"] >= 0 and s.get("final_state") != "ok"),
         "ate_mean": mean, "ate_std": std, "ate_min": min(ates) if ates else None,
@@ -138,6 +139,8 @@ def detail_rows(groups, part, no_times):
                 cells += [fmt(st["median_ms"], ".1f"), fmt(st["p90_ms"], ".1f")]
             if st["failed"]:
                 cells[5] += " (%d failed)" % st["failed"]
+            if st["missing"]:
+                cells[5] += " (%d without a result)" % st["missing"]
             lines.append("| " + " | ".join(cells) + " |")
     return lines
 
@@ -296,7 +299,11 @@ def write_report(jobs_file, report, meta):
                 md.append("![%s](%s)" % (key, os.path.basename(plots[key])))
         md.append("")
         md += ["Per configuration:", ""] + detail_rows(groups, "sweep", no_times) + [""]
-    failed = [(j, r) for j, r in runs if r["status"] in ("run_failed", "eval_failed", "missing")]
+    failed = [(j, r) for j, r in runs if r["status"] in ("run_failed", "eval_failed")]
+    missing = [j["key"] for j, r in runs if r["status"] == "missing"]
+    if missing:
+        md += ["## Jobs without a result", "", "%d jobs (not run yet, interrupted, or their job "
+               "script failed): %s" % (len(missing), ", ".join(missing)), ""]
     if failed:
         md += ["## Failed jobs", ""] + ["- %s: %s %s" % (j["key"], r["status"], r.get("message", ""))
                                         for j, r in failed] + [""]

@@ -10,7 +10,8 @@
 //
 // The TFeat part needs Vocabulary/tfeat.dfvoc; without it that part is skipped with a message.
 //
-// SystemRegressionReal: the same check on real images, the 51 stereo frames of KITTI 06 and 01 in
+// SystemRegressionReal: the same check on real images, the 51 stereo frames of KITTI 06 (ORB and
+// TFeat) and 01 (ORB) in
 // ../shared/data/kitti_snippets with the shipped settings (Examples/Stereo/KITTI04-12.yaml,
 // KITTI00-02.yaml), deterministic, against poses.txt; skipped with a message without that folder
 // (a fresh checkout has none).
@@ -261,7 +262,8 @@ RunResult RunKittiStereo(const std::string& name, const std::string& dir,
   return result;
 }
 
-void RunRealKitti(const std::string& sequence, const std::string& settings) {
+void RunRealKitti(const std::string& sequence, const std::string& settings,
+                  const std::vector<DescriptorType>& descriptors) {
   const std::optional<std::string> shared = testing::SharedDataDir();
   const std::string dir = shared ? *shared + "/kitti_snippets/" + sequence : "";
   if (!shared || !FileExists(dir + "/poses.txt")) {
@@ -271,7 +273,7 @@ void RunRealKitti(const std::string& sequence, const std::string& settings) {
   }
   const std::map<std::string, BaselineEntry> baseline = ReadBaseline();
   const std::string name = "kitti_" + sequence + "_stereo";
-  for (const DescriptorType d : {DescriptorType::kOrb, DescriptorType::kTFeat}) {
+  for (const DescriptorType d : descriptors) {
     if (d == DescriptorType::kTFeat && !FileExists(VocabularyPath(d))) {
       GTEST_SKIP() << "ORB part checked; TFeat part skipped: " << VocabularyPath(d) << " is absent";
     }
@@ -282,9 +284,15 @@ void RunRealKitti(const std::string& sequence, const std::string& settings) {
   }
 }
 
-TEST(SystemRegressionReal, Kitti06Stereo) { RunRealKitti("06", "KITTI04-12.yaml"); }
+TEST(SystemRegressionReal, Kitti06Stereo) {
+  RunRealKitti("06", "KITTI04-12.yaml", {DescriptorType::kOrb, DescriptorType::kTFeat});
+}
 
-TEST(SystemRegressionReal, Kitti01Stereo) { RunRealKitti("01", "KITTI00-02.yaml"); }
+// ORB only: every frame of the highway snippet becomes a keyframe, so a TFeat run would double
+// the test's time (about 20 s of CPU per run on this project's 2-core machine).
+TEST(SystemRegressionReal, Kitti01StereoOrb) {
+  RunRealKitti("01", "KITTI00-02.yaml", {DescriptorType::kOrb});
+}
 
 }  // namespace
 }  // namespace dfslam
