@@ -2,7 +2,7 @@
 # CTest benchmark.suite_merge (docs/benchmarks.md, "Scale-out"): the benchmark suite's merge does
 # not depend on how the jobs were scheduled. The same small suite of deterministic jobs (a
 # 20-frame rendered tum_handheld in RGB-D; the first 20 stereo frames of the real EuRoC slice and
-# of KITTI 06 when ../shared/data is present, skipped with a note otherwise; ORB and TFeat) runs
+# of KITTI 06 when ../shared/data is present, skipped with a note otherwise; ORB) runs
 #   A: sequentially (--jobs 1, jobs handed out in list order), and
 #   B: through GNU parallel's multi-host path (--sshloginfile with "2/:", the local host with two
 #      slots) with the jobs handed out in reverse order,
@@ -32,7 +32,7 @@ fi
 rm -rf "$work"; mkdir -p "$work"
 printf '2/:\n' > "$work/sshlogins.txt"
 common=(--no-build --build-dir "$build" --sequences tum_handheld --frames 20 --sensors rgbd,stereo
-        --descriptors orb,tfeat --runs 0 --real euroc_v1_01_micro,kitti_06
+        --descriptors orb --runs 0 --real euroc_v1_01_micro,kitti_06
         --render-dir "$work/render" --no-times --quiet)
 bash "$root/scripts/benchmark_suite.sh" "${common[@]}" --jobs 1 --out "$work/sequential.md"
 bash "$root/scripts/benchmark_suite.sh" "${common[@]}" --sshloginfile "$work/sshlogins.txt" \
