@@ -159,7 +159,6 @@ def build_jobs(opt, root, shared, work, notes):
         for c in found:
             if c[0] in opt.sensors:
                 configs.append(("real", name) + c + (opt.frames or 0,))
-    budgets = [None] if not opt.sweep_only else []
     sweep = [("sweep", b) for b in opt.sweep_features]
     for dataset, name, sensor, example, settings, args, gt, align, extrinsic, cap in configs:
         plan = [("main", None)] if not opt.sweep_only else []

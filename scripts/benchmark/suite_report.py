@@ -195,9 +195,9 @@ def sweep_section(groups, out_base, no_times):
         return [], {}
     series = {}  # (sequence, sensor) -> descriptor -> [(budget, ate, median_ms, pose_ratio)]
     for key, g in sweep:
-        results = [g["det"]] if g["det"] else []
-        results = results + g["threaded"] if not results else results
-        st = stats_of(g["threaded"]) if g["threaded"] else stats_of(results)
+        # A sweep point: its threaded runs when there are any (--sweep-runs), else the
+        # deterministic run.
+        st = stats_of(g["threaded"] if g["threaded"] else [g["det"]])
         series.setdefault((key[2], key[3]), {}).setdefault(key[4], []).append(
             (key[5], st["ate_mean"], st["median_ms"], st["pose_ratio"], st))
     head = ["sequence", "sensor", "nFeatures"]
@@ -243,7 +243,13 @@ def plot_sweep(series, out_base, no_times):
             for d, pts in sorted(by_d.items()):
                 pts = sorted(p for p in pts if p[index] is not None)
                 ax.plot([p[0] for p in pts], [p[index] for p in pts], marker="o", label=d)
-            ax.set_title("%s %s" % (seq, sensor), fontsize=9)
+                if name == "ate":  # an ATE over a few frames says little: label the share posed
+                    for p in pts:
+                        if p[3] is not None:
+                            ax.annotate("%.0f%%" % (100 * p[3]), (p[0], p[index]), fontsize=6,
+                                        textcoords="offset points", xytext=(3, 3))
+            ax.set_title("%s %s%s" % (seq, sensor, " (labels: frames with a pose)"
+                                      if name == "ate" else ""), fontsize=9)
             ax.set_xlabel("ORBextractor.nFeatures")
             ax.set_ylabel(label)
             ax.grid(True, alpha=0.3)
