@@ -119,7 +119,8 @@ int ParseIntCount(const std::string& option, const std::string& text) {
   int v = 0;
   if (!ParseInt(text, &v) || v < 0) {
     throw InvalidArgument(option + ": expected an integer from 0 to " +
-                          std::to_string(std::numeric_limits<int>::max()) + ", got '" + text + "'");
+                          std::to_string(std::numeric_limits<int>::max()) + ", got '" + text +
+                          "'");
   }
   return v;
 }
@@ -190,8 +191,9 @@ void RequireWritableFolder(const std::string& path, const std::string& option) {
   const std::string probe = JoinPath(dir, ".dfslam_write_probe." + std::to_string(::getpid()));
   const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
   if (fd < 0) {
-    throw FileError(DescribeProblem(
-        path, option, "cannot create a file in its folder '" + dir + "': " + std::strerror(errno)));
+    throw FileError(DescribeProblem(path, option,
+                                    "cannot create a file in its folder '" + dir +
+                                        "': " + std::strerror(errno)));
   }
   ::close(fd);
   ::unlink(probe.c_str());
@@ -228,9 +230,7 @@ void CheckOutputs(const ExampleInfo& info, const ExampleArgs& args) {
       {"--map-ids", &args.map_ids_output}};
   std::vector<std::pair<std::string, std::string>> inputs;
   for (size_t i = 0; i < args.positional.size(); ++i) {
-    inputs.emplace_back(i == 0   ? "VOCAB"
-                        : i == 1 ? "SETTINGS"
-                                 : "dataset argument",
+    inputs.emplace_back(i == 0 ? "VOCAB" : i == 1 ? "SETTINGS" : "dataset argument",
                         args.positional[i]);
   }
   if (!args.model.empty()) inputs.emplace_back("--model", args.model);
@@ -251,17 +251,16 @@ void CheckOutputs(const ExampleInfo& info, const ExampleArgs& args) {
     for (const auto& [what, in_path] : inputs) {
       if (SameFile(path, in_path)) {
         throw FileError(DescribeProblem(path, option,
-                                        "is the " + what +
-                                            " input of this run; refusing to "
-                                            "replace it (name another output file)"));
+                                        "is the " + what + " input of this run; refusing to "
+                                        "replace it (name another output file)"));
       }
     }
     for (size_t j = i + 1; j < outputs.size(); ++j) {
       const std::string& other = *outputs[j].second;
       if (!other.empty() && SameFile(other, path)) {
-        throw FileError(DescribeProblem(
-            path, option,
-            std::string("is also named by ") + outputs[j].first + "; one file cannot hold both"));
+        throw FileError(DescribeProblem(path, option,
+                                        std::string("is also named by ") + outputs[j].first +
+                                            "; one file cannot hold both"));
       }
     }
     RequireWritableFolder(path, option);
@@ -336,9 +335,9 @@ void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFo
   if (s.frames_skipped > 0) std::printf("  bad frames skipped: %d\n", s.frames_skipped);
   if (s.partial) std::printf("  PARTIAL RUN: stopped early: %s\n", s.stop_reason.c_str());
   if (s.init_frame < 0) {
-    std::printf(
-        "  NO MAP: the system never initialised: %s\n",
-        s.no_map_reason.empty() ? "no frame reached the initialiser" : s.no_map_reason.c_str());
+    std::printf("  NO MAP: the system never initialised: %s\n",
+                s.no_map_reason.empty() ? "no frame reached the initialiser"
+                                        : s.no_map_reason.c_str());
   }
   std::printf(
       "  tracking time per frame [ms]: median %.2f, mean %.2f, max %.2f (feature extraction: "
@@ -448,8 +447,8 @@ void RunFrames(const ExampleInfo& info, const ExampleArgs& args, const DatasetRe
       if (first_bad.empty()) first_bad = e.what();
       std::fprintf(stderr, "%s: warning: frame %zu skipped: %s\n", info.program, i, e.what());
       if (static_cast<size_t>(s->frames_skipped) == n) {
-        throw DatasetError("every frame (" + std::to_string(n) +
-                           ") was skipped as bad; the first: " + first_bad);
+        throw DatasetError("every frame (" + std::to_string(n) + ") was skipped as bad; the first: " +
+                           first_bad);
       }
     }
     if (s->init_frame < 0 && slam.state() == TrackingState::kOk) {
@@ -622,8 +621,8 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
   }
   for (size_t i = 0; i < args.positional.size(); ++i) {
     if (args.positional[i].empty()) {
-      throw InvalidArgument("positional argument " + std::to_string(i + 1) + " (" + info.synopsis +
-                            ") is empty (try --help)");
+      throw InvalidArgument("positional argument " + std::to_string(i + 1) + " (" +
+                            info.synopsis + ") is empty (try --help)");
     }
   }
   args.vocabulary = args.positional[0];
@@ -753,8 +752,8 @@ TimesFileReader::TimesFileReader(const std::string& left_folder, const std::stri
       const std::string path = JoinPath(*folder, name);
       if (!PathExists(path)) {
         throw DatasetError(DescribeProblem(
-            path, "",
-            "does not exist (listed by " + times_file + ", frame " + std::to_string(i) + ")"));
+            path, "", "does not exist (listed by " + times_file + ", frame " + std::to_string(i) +
+                          ")"));
       }
     }
   }

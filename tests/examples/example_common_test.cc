@@ -1,6 +1,10 @@
 // Bad-input behaviour of the shared driver of the example binaries (Examples/example_common.h):
 // outputs refused before the run (inputs, folders, duplicates, unwritable folders), errors on a
 // frame naming its image file, an empty frame list naming the file that lists the frames.
+#include "example_common.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <sys/types.h>
 
@@ -8,17 +12,13 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <memory>
+#include <opencv2/core.hpp>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-#include <opencv2/core.hpp>
-
-#include "example_common.h"
 #include "dfslam/io/map_id_io.h"
 #include "dfslam/io/trajectory_io.h"
 #include "dfslam/util/error.h"
@@ -379,9 +379,9 @@ class PacedReader final : public DatasetReader {
 
 RunSummary RunPaced(const PacedReader& reader, const std::string& realtime) {
   testing::TempDir dir;
-  std::vector<std::string> words = {Vocabulary(), Settings(), dir.path(), "--output",
-                                    dir.File("o.txt"), "--progress", "0", "--deterministic",
-                                    "--summary", dir.File("s.json")};
+  std::vector<std::string> words = {
+      Vocabulary(), Settings(), dir.path(),        "--output",  dir.File("o.txt"),
+      "--progress", "0",        "--deterministic", "--summary", dir.File("s.json")};
   if (!realtime.empty()) words.push_back(realtime);
   const RunSummary s = RunExample(kMonoInfo, Parse(words), reader);
   const std::string json = ReadText(dir.File("s.json"));

@@ -22,7 +22,7 @@ TEST(SummarizeTest, MedianOfOddAndEven) {
 
 TEST(SummarizeTest, P90IsTheNearestRank) {
   EXPECT_DOUBLE_EQ(Summarize({5}).p90, 5.0);
-  EXPECT_DOUBLE_EQ(Summarize({10, 9, 8, 7, 6, 5, 4, 3, 2, 1}).p90, 9.0);  // 9 of 10 are <= 9
+  EXPECT_DOUBLE_EQ(Summarize({10, 9, 8, 7, 6, 5, 4, 3, 2, 1}).p90, 9.0);       // 9 of 10 are <= 9
   EXPECT_DOUBLE_EQ(Summarize({1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11}).p90, 10.0);  // ceil(9.9) = 10
   EXPECT_DOUBLE_EQ(Summarize({}).p90, 0.0);
 }
