@@ -42,6 +42,11 @@
 #   --no-times           leave the date, load, wall time and every timing out of the report, so
 #                        that suites of deterministic jobs give byte-identical reports
 #   --quiet              no report on stdout at the end
+#   --resume             run only the jobs of WORK that have no result yet (an interrupted suite:
+#                        same options), then merge them all
+#   --job-order ORDER    order the jobs are handed out in: list (default), reverse, interleave
+#                        (every deterministic run, then run 1 of every configuration, ...); the
+#                        report's order does not depend on it
 #   --merge-only WORK    only merge the job results already in WORK (an earlier, interrupted or
 #                        still running suite; jobs without a result are listed as missing)
 #   -h, --help           this text

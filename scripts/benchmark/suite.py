@@ -51,6 +51,7 @@ def parse_args(argv, usage):
         p.add_argument(flag)
     p.add_argument("--merge-only")
     for flag in ("--no-real", "--real-only", "--sweep-only", "--no-deterministic", "--no-times",
+                 "--resume",
                  "--quiet", "-h", "--help"):
         p.add_argument(flag, action="store_true")
     a, rest = p.parse_known_args(argv)
@@ -79,8 +80,8 @@ def parse_args(argv, usage):
     if a.sshloginfile and not os.path.isfile(a.sshloginfile):
         raise UsageError("--sshloginfile: no file '%s'" % a.sshloginfile)
     a.job_order = a.job_order or "list"
-    if a.job_order not in ("list", "reverse"):
-        raise UsageError("--job-order: expected list or reverse, got '%s'" % a.job_order)
+    if a.job_order not in ("list", "reverse", "interleave"):
+        raise UsageError("--job-order: expected list, reverse or interleave, got '%s'" % a.job_order)
     a.deterministic = not a.no_deterministic
     a.out = os.path.abspath(a.out or os.path.join(ROOT, "results/benchmark_suite.md"))
     a.work = os.path.abspath(a.work or os.path.splitext(a.out)[0])
@@ -99,14 +100,26 @@ def check_build(build, opt):
             raise UsageError("%s is not built (build the project, or set --build-dir)" % path)
 
 
+def hand_out_order(opt, jobs):
+    """The order in which the jobs are given to GNU parallel (the report's order is the list's,
+    whatever this is): list; reverse; interleave: every deterministic run first, then run 1 of
+    every configuration, run 2, ... (a suite cut short then has every configuration)."""
+    if opt.job_order == "reverse":
+        return list(reversed(jobs))
+    if opt.job_order == "interleave":
+        return sorted(jobs, key=lambda j: (j.get("run", 0), j["id"]))
+    return jobs
+
+
 def run_parallel(opt, jobs_file, ids, progress):
-    """Runs the jobs `ids` through GNU parallel; calls progress(line) for every summary line."""
+    """Runs the jobs `ids` (in that order) through GNU parallel; calls progress(line) for every
+    summary line."""
     if not ids:
         return
     if shutil.which("parallel") is None:
         raise UsageError("GNU parallel is not installed (scripts/install_deps.sh, or "
                          "apt-get install parallel)")
-    order = ids if opt.job_order == "list" else list(reversed(ids))
+    order = ids
     cmd = ["parallel", "--will-cite", "--line-buffer", "--joblog", "+" + os.path.join(opt.work, "joblog.tsv")]
     if opt.sshloginfile:
         # Hosts share the checkout path: every job is run there by absolute path, writes below
@@ -166,16 +179,29 @@ def main(argv):
               "sensors / descriptors); notes: %s" % " ".join(notes or ["none"]), file=sys.stderr)
         return 2
     jobs_file = os.path.join(opt.work, "jobs.jsonl")
-    with open(jobs_file, "w") as f:
-        for j in render_jobs + run_jobs:
-            f.write(json.dumps(j, sort_keys=True) + "\n")
-    joblog = os.path.join(opt.work, "joblog.tsv")
-    if os.path.exists(joblog):
-        os.remove(joblog)
+    listed = "".join(json.dumps(j, sort_keys=True) + "\n" for j in render_jobs + run_jobs)
+    if opt.resume:
+        # Only the run jobs without a result; the list must be the one of the interrupted suite.
+        if not os.path.isfile(jobs_file) or open(jobs_file).read() != listed:
+            print("benchmark_suite.sh: error: --resume: %s is not the job list these options make "
+                  "(run the suite with the same options and --work)" % jobs_file, file=sys.stderr)
+            return 2
+        run_jobs = [j for j in run_jobs if not os.path.isfile(os.path.join(j["out"], "job.json"))]
+    else:
+        with open(jobs_file, "w") as f:
+            f.write(listed)
+        joblog = os.path.join(opt.work, "joblog.tsv")
+        if os.path.exists(joblog):
+            os.remove(joblog)
     total = len(render_jobs) + len(run_jobs)
     start = time.time()
     load_start = os.getloadavg()
-    with open(os.path.join(opt.work, "suite_meta.json"), "w") as f:
+    meta_path = os.path.join(opt.work, "suite_meta.json")
+    if opt.resume and os.path.isfile(meta_path):
+        resumed = json.load(open(meta_path))
+        start, load_start = resumed["start"], resumed["load_start"]  # the first part's start
+        notes.append("Resumed (--resume) after an interruption: the wall time includes the pause.")
+    with open(meta_path, "w") as f:
         json.dump({"command": what_runs(argv), "commit": os.environ.get("DFSLAM_SUITE_COMMIT", "unknown"),
                    "notes": notes, "load_start": load_start, "start": start, "out": opt.out}, f)
     done = [0]
@@ -194,8 +220,8 @@ def main(argv):
     where = ("hosts of %s" % opt.sshloginfile) if opt.sshloginfile else "%d job slot(s)" % opt.jobs
     print("benchmark_suite: %d jobs (%d render, %d run) on %s; per-job files in %s" % (
         total, len(render_jobs), len(run_jobs), where, opt.work), flush=True)
-    run_parallel(opt, jobs_file, [j["id"] for j in render_jobs], progress)
-    run_parallel(opt, jobs_file, [j["id"] for j in run_jobs], progress)
+    run_parallel(opt, jobs_file, [j["id"] for j in hand_out_order(opt, render_jobs)], progress)
+    run_parallel(opt, jobs_file, [j["id"] for j in hand_out_order(opt, run_jobs)], progress)
     wall = time.time() - start
     meta = {"command": what_runs(argv),
             "commit": os.environ.get("DFSLAM_SUITE_COMMIT", "unknown"), "notes": notes,
@@ -233,7 +259,7 @@ def merge_only(argv, usage):
 
 # Options that say how or where the suite runs, not what: left out of the report's command line,
 # so that the same suite run sequentially or spread over hosts gives the same report.
-HOW_OPTIONS = {"--merge-only": 1, "--jobs": 1, "--sshloginfile": 1, "--out": 1, "--work": 1, "--render-dir": 1,
+HOW_OPTIONS = {"--merge-only": 1, "--resume": 0, "--jobs": 1, "--sshloginfile": 1, "--out": 1, "--work": 1, "--render-dir": 1,
                "--build-dir": 1, "--job-order": 1, "--quiet": 0, "--no-build": 0}
 
 
