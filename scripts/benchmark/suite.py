@@ -194,7 +194,7 @@ def main(argv):
         if os.path.exists(joblog):
             os.remove(joblog)
     total = len(render_jobs) + len(run_jobs)
-    start = time.time()
+    start = launched = time.time()
     load_start = os.getloadavg()
     meta_path = os.path.join(opt.work, "suite_meta.json")
     if opt.resume and os.path.isfile(meta_path):
@@ -213,7 +213,8 @@ def main(argv):
             return
         done[0] += 1
         elapsed = time.time() - start
-        eta = elapsed / done[0] * (total - done[0])
+        # The estimate from this invocation's pace (a resumed suite's start is the first part's).
+        eta = (time.time() - launched) / done[0] * (total - done[0])
         print("[%d/%d %s elapsed, ~%s left] %s" % (done[0], total, clock(elapsed), clock(eta),
                                                   line[4:]), flush=True)
 
