@@ -56,7 +56,8 @@ def mean_std(values):
 
 def stats_of(results):
     """The numbers of a set of runs of one configuration."""
-    n = len(results)
+    missing = sum(1 for r in results if r["status"] == "missing")
+    n = len(results) - missing  # runs with a result
     ok = [r for r in results if r["status"] == "ok"]
     ates = [r["ate_rmse"] for r in ok]
     pooled = [r["ate_per_map_rmse"] for r in ok if r.get("ate_per_map_rmse") is not None]
@@ -66,7 +67,7 @@ def stats_of(results):
     out = {
         "runs": n, "ok": len(ok),
         "failed": sum(1 for r in results if r["status"] in ("run_failed", "eval_failed")),
-        "missing": sum(1 for r in results if r["status"] == "missing"),
+        "missing": missing,
         "no_map": sum(1 for r in results if r["status"] == "no_map"),
         "lost_at_end": sum(1 for s in sums if s["init_frame"] >= 0 and s.get("final_state") != "ok"),
         "ate_mean": mean, "ate_std": std, "ate_min": min(ates) if ates else None,
