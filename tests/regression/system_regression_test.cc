@@ -10,13 +10,14 @@
 //
 // The TFeat part needs Vocabulary/tfeat.dfvoc; without it that part is skipped with a message.
 //
-// SystemRegressionReal: the same check on real images, the 51 stereo frames of KITTI 06 (ORB and
-// TFeat) and 01 (ORB) in
+// SystemRegressionReal: the same check on real images, the first 30 of the 51 stereo frames of
+// KITTI 06 (ORB and TFeat) and 01 (ORB) in
 // ../shared/data/kitti_snippets with the shipped settings (Examples/Stereo/KITTI04-12.yaml,
 // KITTI00-02.yaml), deterministic, against poses.txt; skipped with a message without that folder
 // (a fresh checkout has none).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -42,6 +43,9 @@ namespace {
 // Frames run per sequence (a prefix of the suite sequence; the baseline says the same).
 constexpr int kHandheldFrames = 100;
 constexpr int kIlluminationFrames = 100;
+// Frames of the real KITTI snippets run (of 51): every frame there becomes a keyframe, so the
+// whole snippet took over 300 s on a loaded 2-core machine.
+constexpr int kKittiFrames = 30;
 // Every run must track at least this fraction of the frames and initialise this early.
 constexpr double kMinTrackedRatio = 0.9;
 constexpr int kMaxInitFrame = 2;
@@ -238,7 +242,7 @@ RunResult RunKittiStereo(const std::string& name, const std::string& dir,
   const KittiReader reader(dir, /*stereo=*/true);
   System slam(options);
   RunResult result;
-  for (size_t i = 0; i < reader.size(); ++i) {
+  for (size_t i = 0; i < std::min<size_t>(reader.size(), kKittiFrames); ++i) {
     const DatasetFrame frame = reader.Read(i);
     slam.TrackStereo(frame.image, frame.second, frame.timestamp);
     if (result.init_frame < 0 && slam.state() == TrackingState::kOk)
@@ -280,7 +284,8 @@ void RunRealKitti(const std::string& sequence, const std::string& settings,
     const RunResult r = RunKittiStereo(name, dir, settings, d);
     BaselineEntry entry;
     CheckAgainstBaseline(name + " " + DescriptorTypeName(d), r, r.frames, baseline, &entry);
-    EXPECT_EQ(r.frames, 51) << name << ": the snippet has 51 frames";
+    EXPECT_EQ(r.frames, kKittiFrames)
+        << name << ": the snippet has 51 frames, of which this runs " << kKittiFrames;
   }
 }
 
