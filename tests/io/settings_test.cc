@@ -229,6 +229,7 @@ TEST_F(SettingsTest, OutOfRangeValues) {
       {"Matcher.orb.ratio", "Matcher.orb.ratio: 0", "(0, 1]"},
       {"System.deterministic", "System.deterministic: 3", "[0, 1]"},
       {"Tracking.busyMapperWaitMs", "Tracking.busyMapperWaitMs: -1", "[0, 60000]"},
+      {"Tracking.lostSecondsBeforeNewMap", "Tracking.lostSecondsBeforeNewMap: -1", "[0, 3600]"},
       {"LocalMapping.clearBadPointLinks", "LocalMapping.clearBadPointLinks: 2", "[0, 1]"},
       {"Camera.type", "Camera.type: \"KannalaBrandt8\"", "PinHole"},
   };
@@ -530,6 +531,12 @@ TEST(ShippedSettingsTest, AllExamplesLoad) {
     EXPECT_EQ(s.extractor.num_features, e.features);
     EXPECT_TRUE(s.unknown_keys.empty());
     EXPECT_EQ(s.descriptor, DescriptorType::kOrb);
+    // The TFeat thresholds measured with the shipped model (the defaults, docs/settings.md): the
+    // files carried 0.7 / 1.0 placeholders long after the measurement.
+    const Settings defaults;
+    EXPECT_DOUBLE_EQ(s.matcher_tfeat.strict, defaults.matcher_tfeat.strict);
+    EXPECT_DOUBLE_EQ(s.matcher_tfeat.loose, defaults.matcher_tfeat.loose);
+    EXPECT_DOUBLE_EQ(s.matcher_tfeat.ratio, defaults.matcher_tfeat.ratio);
     EXPECT_EQ(
         s.descriptor_model,
         fs::absolute(testing::SourceDir() + "/models/tfeat.onnx").lexically_normal().string());
