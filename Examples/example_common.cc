@@ -30,9 +30,11 @@ namespace dfslam::examples {
 namespace {
 
 constexpr char kOptionsHelp[] = R"(options:
-  --descriptor orb|tfeat   local descriptor, overrides Descriptor.type of SETTINGS. VOCAB must
-                           be a vocabulary of the same descriptor (Vocabulary/orb.dfvoc,
-                           Vocabulary/tfeat.dfvoc); a mismatch is refused with an error
+  --descriptor orb|tfeat|onnx  local descriptor, overrides Descriptor.type of SETTINGS. VOCAB
+                           must be a vocabulary of the same descriptor (Vocabulary/orb.dfvoc,
+                           Vocabulary/tfeat.dfvoc) and, for tfeat / onnx, of the same model;
+                           a mismatch is refused with an error. onnx: a generic patch network
+                           described by the Descriptor.* keys of SETTINGS (docs/settings.md)
   --model FILE             TFeat network (ONNX), overrides Descriptor.model of SETTINGS (whose
                            default, when SETTINGS names none, is models/tfeat.onnx relative to
                            the current folder)
@@ -461,7 +463,7 @@ std::optional<ExampleArgs> ParseExampleArgs(const ExampleInfo& info, int argc, c
       const std::string v = value();
       args.descriptor = ParseDescriptorType(v);
       if (!args.descriptor)
-        throw InvalidArgument("--descriptor: expected orb or tfeat, got '" + v + "'");
+        throw InvalidArgument("--descriptor: expected orb, tfeat or onnx, got '" + v + "'");
     } else if (a == "--model") {
       args.model = value();
     } else if (a == "--deterministic") {
@@ -564,7 +566,7 @@ RunSummary RunExample(const ExampleInfo& info, const ExampleArgs& args,
   if (live != nullptr) slam.SetObserver(live.get());
   if (!args.load_map.empty()) slam.LoadMap(args.load_map);
   if (args.localization) slam.ActivateLocalizationMode();
-  if (!args.model.empty() && slam.descriptor_type() != DescriptorType::kTFeat) {
+  if (!args.model.empty() && IsBinaryDescriptor(slam.descriptor_type())) {
     std::fprintf(stderr, "%s: warning: --model %s is not used: the descriptor is %s\n",
                  info.program, args.model.c_str(), DescriptorTypeName(slam.descriptor_type()));
   }

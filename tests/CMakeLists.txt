@@ -43,6 +43,18 @@ if(TARGET dfslam_make_patches AND TARGET dfslam_check_tfeat)
     LABELS training TIMEOUT 600 SKIP_RETURN_CODE 77)
 endif()
 
+# The generic ONNX descriptor end to end (issue 20): a random network of an architecture dfslam
+# does not ship, its thresholds and vocabulary made by the tools, a rendered sequence through
+# rgbd_tum, and the errors of mismatching settings. Skipped (77) without numpy / onnx.
+if(TARGET rgbd_tum AND TARGET dfslam_synth_cli AND TARGET dfslam_train_vocabulary AND
+   TARGET dfslam_descriptor_distances AND TARGET dfslam_eval)
+  add_test(NAME feature.onnx_descriptor_end_to_end
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/feature/onnx_descriptor_end_to_end.py
+            --bin-dir ${PROJECT_BINARY_DIR} --source-dir ${PROJECT_SOURCE_DIR})
+  set_tests_properties(feature.onnx_descriptor_end_to_end PROPERTIES
+    LABELS feature TIMEOUT 600 SKIP_RETURN_CODE 77)
+endif()
+
 # The live viewer and the offline report in headless Chromium (tests/viewer/browser_test.py,
 # docs/viewer.md). Skipped (77) without Chromium / chromium-driver / Selenium, except under CI=true.
 if(TARGET dfslam_report AND TARGET rgbd_tum AND TARGET dfslam_synth_cli)

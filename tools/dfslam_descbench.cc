@@ -23,11 +23,14 @@
 #include <vector>
 
 #include "dfslam/feature/detector.h"
+#include "dfslam/feature/onnx_descriptor.h"
 #include "dfslam/feature/orb.h"
 #include "dfslam/feature/patch.h"
 #include "dfslam/feature/pyramid.h"
 #include "dfslam/feature/tfeat.h"
 #include "dfslam/io/parse_number.h"
+#include "dfslam/io/settings.h"
+#include "dfslam/system/settings_options.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
 #include "dfslam/util/logging.h"
@@ -58,7 +61,12 @@ data (at least one, unless --speed):
 descriptors (ORB and every TFeat model run on the SAME keypoints of dfslam's FAST/quadtree
 detector; SIFT uses OpenCV's own detector):
   --model [LABEL=]FILE  a TFeat ONNX model; repeat to compare models (LABEL defaults to the file
-                        name without .onnx). Default: models/tfeat.onnx if it exists.
+                        name without .onnx). Default: models/tfeat.onnx if it exists and no
+                        --model is given. A FILE ending in .yaml or .yml is a settings file
+                        (docs/settings.md) whose Descriptor.* keys describe the model, e.g. a
+                        generic Descriptor.type onnx one: it runs as "<type> LABEL" (OpenCV DNN
+                        unless its graph is of TFeat's shape; --executor, --threads apply,
+                        --precision does not)
   --features N          keypoints per image for the detector and for SIFT (default 1000)
   --executor E          native | opencv: TFeat executor (default native, self-checked at load)
   --threads N           TFeat threads, 0 = all cores (default 0)
@@ -258,9 +266,38 @@ class Bench {
   void AddMethods() {
     if (args_.orb) methods_.push_back({"ORB", "dfslam ORB, 256 bits", CreateOrbDescriptor(), {}});
     for (const ModelArg& m : args_.models) {
+      if (IsSettingsFile(m.path)) {
+        AddFromSettings(m);
+        continue;
+      }
       for (TFeatPrecision precision : args_.precisions) AddTFeat(m, precision);
     }
     if (args_.sift) methods_.push_back({"SIFT", "OpenCV SIFT, own detector", nullptr, {}});
+  }
+
+  static bool IsSettingsFile(const std::string& path) {
+    const std::string ext = std::filesystem::path(path).extension().string();
+    return ext == ".yaml" || ext == ".yml";
+  }
+
+  // The descriptor of a settings file (its Descriptor.* keys; ORBextractor.* are not used: the
+  // bench's detector is shared by every method).
+  void AddFromSettings(const ModelArg& m) {
+    FeatureExtractorOptions options = ExtractorOptionsFromSettings(LoadSettings(m.path));
+    options.onnx.executor = options.tfeat.executor = args_.executor;
+    options.onnx.num_threads = options.tfeat.num_threads = args_.threads;
+    std::unique_ptr<DescriptorComputer> computer;
+    if (options.descriptor == DescriptorType::kOnnx) {
+      computer = CreateOnnxDescriptor(options.onnx);
+    } else if (options.descriptor == DescriptorType::kTFeat) {
+      computer = CreateTFeatDescriptor(options.tfeat);
+    } else {
+      computer = CreateOrbDescriptor();
+    }
+    const std::string name = std::string(DescriptorTypeName(options.descriptor)) + " " + m.label;
+    const std::string detail = m.path + ", " + computer->Describe();
+    std::cerr << name << ": " << detail << "\n";
+    methods_.push_back({name, detail, std::move(computer), {}});
   }
 
   void AddTFeat(const ModelArg& m, TFeatPrecision precision) {
@@ -327,7 +364,7 @@ class Bench {
     const Detection& d = Detect(gray);
     out.keypoints = d.keypoints;
     out.descriptors = m.computer->Compute(d.pyramid, d.keypoints).data;
-    out.norm = m.computer->type() == DescriptorType::kOrb ? cv::NORM_HAMMING : cv::NORM_L2;
+    out.norm = IsBinaryDescriptor(m.computer->type()) ? cv::NORM_HAMMING : cv::NORM_L2;
     return out;
   }
 

@@ -2,4 +2,4 @@
 # executor speed benchmark (--speed). See docs/features.md.
 dfslam_add_tool(dfslam_descbench
   SRCS dfslam_descbench.cc
-  DEPS dfslam::feature dfslam::io dfslam::util ${OpenCV_LIBS})
+  DEPS dfslam::system dfslam::feature dfslam::io dfslam::util ${OpenCV_LIBS})

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
@@ -20,10 +21,14 @@
 #include <vector>
 
 #include "dfslam/feature/detector.h"
+#include "dfslam/feature/onnx_descriptor.h"
 #include "dfslam/feature/orb.h"
 #include "dfslam/feature/pyramid.h"
 #include "dfslam/feature/tfeat.h"
 #include "dfslam/io/parse_number.h"
+#include "dfslam/io/settings.h"
+#include "dfslam/system/settings_options.h"
+#include "dfslam/util/file.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
@@ -38,6 +43,7 @@ constexpr const char* kUsage =
 
 usage:
   dfslam_descriptor_distances [--images DIR] [--model [LABEL=]FILE ...] [options]
+  dfslam_descriptor_distances --settings FILE [--write-settings OUT] [options]
 
 Every image of DIR (*.png, *.jpg; default $HOME/.cache/dfslam/training_images, the training
 photographs of scripts/training_images.txt; never use evaluation data here) is reduced to at most
@@ -50,6 +56,13 @@ pattern) and each TFeat model describe the same dfslam FAST keypoints of both im
 options:
   --images DIR          folder of photographs (see above)
   --model [LABEL=]FILE  a TFeat ONNX model; repeatable. Default: models/tfeat.onnx if it exists
+                        and neither --model nor --settings is given
+  --settings FILE       also measure the descriptor of a settings file (its Descriptor.*
+                        keys: any Descriptor.type, e.g. a generic onnx model)
+  --write-settings OUT  write the suggested thresholds of --settings' descriptor as a settings
+                        snippet to OUT (Matcher.<type>.strict / loose / ratio, no %YAML line,
+                        so it can be appended to a settings file); loose is raised to strict
+                        if it falls below it, and ratio is 0.6 if no listed r reaches 95%
   --features N          keypoints per image (default 1000)
   --pairs-per-image N   random warps per photograph (default 2)
   --max-size N          longest image side after reduction (default 640)
@@ -89,6 +102,8 @@ struct Args {
   uint64_t seed = 1;
   bool opencv_orb = true;
   double true_px = kTrueMatchPx;
+  std::string settings;        // --settings
+  std::string write_settings;  // --write-settings
 };
 
 int ParseInt(const std::string& flag, const std::string& value, int min_value) {
@@ -131,13 +146,20 @@ Args ParseArgs(int argc, char** argv) {
       if (!dfslam::ParseDouble(v, &a.true_px) || !(a.true_px > 0)) {
         throw InvalidArgument("--true-px: expected a positive number, got '" + v + "'");
       }
+    } else if (flag == "--settings") {
+      a.settings = value();
+    } else if (flag == "--write-settings") {
+      a.write_settings = value();
     } else if (flag == "--no-opencv-orb") {
       a.opencv_orb = false;
     } else {
       throw InvalidArgument("unknown option '" + flag + "' (see --help)");
     }
   }
-  if (a.models.empty() && std::filesystem::exists("models/tfeat.onnx")) {
+  if (!a.write_settings.empty() && a.settings.empty()) {
+    throw InvalidArgument("--write-settings needs --settings FILE (the descriptor to measure)");
+  }
+  if (a.models.empty() && a.settings.empty() && std::filesystem::exists("models/tfeat.onnx")) {
     a.models.push_back({"tfeat", "models/tfeat.onnx"});
   }
   return a;
@@ -215,7 +237,12 @@ std::string Num(double v, int digits) {
   return s.str();
 }
 
-void PrintMethod(const Method& m) {
+// The thresholds the rules of docs/features.md suggest.
+struct Suggestion {
+  double strict = NAN, loose = NAN, ratio = NAN;
+};
+
+Suggestion PrintMethod(const Method& m) {
   const DistanceSamples& s = m.samples;
   const bool orb = m.norm == cv::NORM_HAMMING;
   const int digits = orb ? 0 : 3;
@@ -274,6 +301,37 @@ void PrintMethod(const Method& m) {
             << Num(Percentile(s.random_false, 15), digits)
             << "; ratio = largest r above with precision >= 95% = " << Num(suggested_ratio, 2)
             << "\n\n";
+  return {Percentile(s.correct_nn, 85), Percentile(s.random_false, 15), suggested_ratio};
+}
+
+// The Matcher.<type>.* snippet of --write-settings.
+void WriteThresholds(const Args& args, const Settings& settings, const Suggestion& raw,
+                     size_t images) {
+  if (!std::isfinite(raw.strict) || !std::isfinite(raw.loose)) {
+    throw DatasetError(DescribeProblem(args.images, "",
+                                       "too few correspondences to measure thresholds"));
+  }
+  const bool binary = IsBinaryDescriptor(settings.descriptor);
+  const double top = binary ? 256.0 : 2.0;
+  Suggestion t = raw;
+  t.strict = std::clamp(t.strict, 0.0, top);
+  t.loose = std::clamp(std::max(t.loose, t.strict), 0.0, top);
+  t.ratio = std::isfinite(t.ratio) ? t.ratio : 0.6;
+  const std::string prefix = std::string("Matcher.") + DescriptorTypeName(settings.descriptor) + ".";
+  std::ostringstream out;
+  out << "# Matcher thresholds of " << settings.descriptor_model << " ("
+      << DescriptorTypeName(settings.descriptor) << ", settings " << args.settings << "),\n"
+      << "# measured by dfslam_descriptor_distances on " << images << " images of " << args.images
+      << ", " << args.pairs_per_image << " warps each, seed " << args.seed << ", --true-px "
+      << args.true_px << ":\n"
+      << "# strict = p85 of correct-NN distances (" << Num(raw.strict, 3)
+      << "), loose = p15 of arbitrary non-match distances (" << Num(raw.loose, 3)
+      << "), ratio = largest r with >= 95% correct kept (" << Num(raw.ratio, 2) << ")\n"
+      << prefix << "strict: " << Num(t.strict, binary ? 0 : 3) << "\n"
+      << prefix << "loose: " << Num(t.loose, binary ? 0 : 3) << "\n"
+      << prefix << "ratio: " << Num(t.ratio, 2) << "\n";
+  WriteFileAtomically(args.write_settings, out.str());
+  std::cout << "wrote " << args.write_settings << "\n";
 }
 
 int Main(int argc, char** argv) {
@@ -289,6 +347,22 @@ int Main(int argc, char** argv) {
   methods.push_back({"ORB (dfslam pattern)", CreateOrbDescriptor(), cv::NORM_HAMMING, {}});
   if (args.opencv_orb)
     methods.push_back({"ORB (OpenCV, same keypoints)", nullptr, cv::NORM_HAMMING, {}});
+  std::optional<Settings> settings;
+  if (!args.settings.empty()) {
+    settings = LoadSettings(args.settings);
+    FeatureExtractorOptions options = ExtractorOptionsFromSettings(*settings);
+    std::unique_ptr<DescriptorComputer> computer;
+    if (options.descriptor == DescriptorType::kOnnx) {
+      computer = CreateOnnxDescriptor(options.onnx);
+    } else if (options.descriptor == DescriptorType::kTFeat) {
+      computer = CreateTFeatDescriptor(options.tfeat);
+    } else {
+      computer = CreateOrbDescriptor();
+    }
+    const int norm = IsBinaryDescriptor(options.descriptor) ? cv::NORM_HAMMING : cv::NORM_L2;
+    methods.push_back({"settings " + args.settings + " (" + computer->Describe() + ")",
+                       std::move(computer), norm, {}});
+  }
   for (const ModelArg& m : args.models) {
     TFeatOptions options;
     options.model_path = m.path;
@@ -325,7 +399,14 @@ int Main(int argc, char** argv) {
             << ", " << args.pairs_per_image << " random warps each (seed " << args.seed
             << "), --true-px " << args.true_px << ", --features " << args.features
             << ", --max-size " << args.max_size << "\n\n";
-  for (const Method& m : methods) PrintMethod(m);
+  Suggestion from_settings;
+  for (const Method& m : methods) {
+    const Suggestion suggestion = PrintMethod(m);
+    if (m.name.rfind("settings ", 0) == 0) from_settings = suggestion;
+  }
+  if (!args.write_settings.empty()) {
+    WriteThresholds(args, *settings, from_settings, images.size());
+  }
   return 0;
 }
 

@@ -2,4 +2,4 @@
 # and TFeat on randomly warped training photographs (the Matcher.* defaults). docs/features.md.
 dfslam_add_tool(dfslam_descriptor_distances
   SRCS dfslam_descriptor_distances.cc
-  DEPS dfslam::feature dfslam::io dfslam::util ${OpenCV_LIBS})
+  DEPS dfslam::system dfslam::feature dfslam::io dfslam::util ${OpenCV_LIBS})

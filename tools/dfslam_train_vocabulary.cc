@@ -19,6 +19,9 @@
 #include <vector>
 
 #include "dfslam/feature/extractor.h"
+#include "dfslam/feature/onnx_descriptor.h"
+#include "dfslam/io/settings.h"
+#include "dfslam/system/settings_options.h"
 #include "dfslam/io/datasets.h"
 #include "dfslam/io/parse_number.h"
 #include "dfslam/io/trajectory_io.h"
@@ -53,8 +56,15 @@ inputs (any number, mixed; at least one):
   --max-images N        use a seeded random subset of at most N images (default 0: all)
 
 feature extraction (the runtime extractor, so words match what the SLAM sees):
-  --descriptor orb|tfeat   descriptor type (default orb)
+  --descriptor orb|tfeat|onnx   descriptor type (default orb)
   --model FILE          TFeat ONNX model (required for --descriptor tfeat)
+  --settings FILE       a settings file (docs/settings.md) that describes the descriptor and
+                        the detector: Descriptor.* and ORBextractor.* of FILE are used, and
+                        --model, --features, --levels, --scale-factor are ignored. Required
+                        for --descriptor onnx (its patch, input and output keys); its
+                        Descriptor.type must equal --descriptor. The vocabulary records the
+                        hash of the model file (docs/vocabulary.md), and a run or evaluation
+                        with another model refuses it
   --features N          features per image (default 1000)
   --levels N            pyramid levels (default 8)     --scale-factor F (default 1.2)
 
@@ -106,6 +116,7 @@ struct Args {
   size_t max_images = 0;
   std::string descriptor = "orb";
   std::string model;
+  std::string settings;  // --settings: the descriptor and detector of a settings file
   int features = 1000;
   int levels = 8;
   double scale_factor = 1.2;
@@ -203,6 +214,8 @@ bool ParseArgs(int argc, char** argv, Args* a) {
       a->descriptor = v;
     else if (flag == "--model")
       a->model = v;
+    else if (flag == "--settings")
+      a->settings = v;
     else if (flag == "--features")
       a->features = ParseIntOption(flag, v, 1);
     else if (flag == "--levels")
@@ -366,9 +379,32 @@ class ProgressBar {
   std::mutex mutex_;
 };
 
+// The descriptor model file of the options ("" for ORB): the settings' Descriptor.model with
+// --settings, else --model.
+std::string ModelPathOf(const Args& a) {
+  const auto type = ParseDescriptorType(a.descriptor);
+  if (!type || IsBinaryDescriptor(*type)) return "";
+  if (!a.settings.empty()) return LoadSettings(a.settings).descriptor_model;
+  return a.model;
+}
+
 FeatureExtractorOptions ExtractorOptions(const Args& a, int threads) {
   const auto type = ParseDescriptorType(a.descriptor);
-  if (!type) UsageError("--descriptor must be orb or tfeat, got '" + a.descriptor + "'");
+  if (!type) UsageError("--descriptor must be orb, tfeat or onnx, got '" + a.descriptor + "'");
+  if (!a.settings.empty()) {
+    const Settings settings = LoadSettings(a.settings);
+    if (settings.descriptor != *type) {
+      UsageError("--descriptor " + a.descriptor + " but " + a.settings +
+                 " has Descriptor.type " + DescriptorTypeName(settings.descriptor));
+    }
+    FeatureExtractorOptions options = ExtractorOptionsFromSettings(settings);
+    options.tfeat.num_threads = threads;
+    options.onnx.num_threads = threads;
+    return options;
+  }
+  if (*type == DescriptorType::kOnnx) {
+    UsageError("--descriptor onnx needs --settings FILE (the model's Descriptor.* keys)");
+  }
   FeatureExtractorOptions options;
   options.descriptor = *type;
   options.detector.num_features = a.features;
@@ -391,7 +427,7 @@ std::vector<Descriptors> ExtractAll(const std::vector<ImageTask>& tasks, const A
                           ? a.tree.num_threads
                           : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const FeatureExtractorOptions options = ExtractorOptions(a, threads);
-  const int workers = options.descriptor == DescriptorType::kTFeat ? 1 : threads;
+  const int workers = IsBinaryDescriptor(options.descriptor) ? threads : 1;
   std::vector<Descriptors> result(tasks.size());
   std::atomic<size_t> next{0}, done{0};
   std::mutex error_mutex;
@@ -527,8 +563,21 @@ int Train(const Args& a) {
   }
   std::vector<Args::Shape> shapes = {{a.tree.branching, a.tree.depth, a.output}};
   shapes.insert(shapes.end(), a.shapes.begin(), a.shapes.end());
+  // The vocabulary remembers the model that made its descriptors (float types).
+  const std::string model = ModelPathOf(a);
+  const uint64_t model_hash = model.empty() ? 0 : ModelFileHash(model);
+  const int model_dims = model.empty() ? 0
+                         : a.settings.empty() || images.front().type != DescriptorType::kOnnx
+                             ? kTFeatDescriptorDims
+                             : LoadSettings(a.settings).onnx.output_dims;
+  if (!model.empty()) {
+    std::printf("model: %s (hash %s, %d outputs)\n", model.c_str(), HashText(model_hash).c_str(),
+                model_dims);
+  }
   for (const Args::Shape& shape : shapes) {
     VocabularyTrainingOptions tree = a.tree;
+    tree.model_hash = model_hash;
+    tree.model_dims = model_dims;
     tree.branching = shape.branching;
     tree.depth = shape.depth;
     TrainOne(a, tree, shape.output, images, total, &bar);
@@ -609,6 +658,8 @@ void EvaluateVocabulary(const Args& a, const std::string& path, const Evaluation
   const DescriptorType type = *ParseDescriptorType(a.descriptor);
   Timer timer;
   const auto vocabulary = Vocabulary::Load(path, type);
+  const std::string model = ModelPathOf(a);
+  if (!model.empty()) CheckVocabularyModel(*vocabulary, path, ModelFileHash(model), model);
   std::printf("loaded %s in %.1f ms: k=%d L=%d, %zu words\n", path.c_str(), timer.ElapsedMs(),
               vocabulary->branching(), vocabulary->depth(), vocabulary->size());
   std::vector<BowVector> bows(f.images.size());
@@ -696,7 +747,7 @@ std::vector<Descriptors> ReadDescriptorCache(const std::string& path, size_t cou
     take(&t, 4);
     take(&rows, 4);
     take(&cols, 4);
-    d.type = t == 0 ? DescriptorType::kOrb : DescriptorType::kTFeat;
+    d.type = static_cast<DescriptorType>(t);
     if (d.type != type || (rows > 0 && static_cast<int>(cols) != DescriptorCols(type))) return {};
     d.data.create(static_cast<int>(rows), DescriptorCols(type), DescriptorMatType(type));
     take(d.data.data, d.data.total() * d.data.elemSize());

@@ -10,6 +10,7 @@
 
 // DFSLAM_HAVE_TFEAT is defined by src/feature/module.cmake once the TFeat sources are listed.
 #if defined(DFSLAM_HAVE_TFEAT) && DFSLAM_HAVE_TFEAT
+#include "dfslam/feature/onnx_descriptor.h"
 #include "dfslam/feature/tfeat.h"
 #define DFSLAM_WITH_TFEAT 1
 #else
@@ -79,6 +80,13 @@ std::unique_ptr<FeatureExtractor> FeatureExtractor::Create(const FeatureExtracto
       computer = CreateTFeatDescriptor(options.tfeat);
 #else
       throw SettingsError("descriptor: tfeat is not available in this build");
+#endif
+      break;
+    case DescriptorType::kOnnx:
+#if DFSLAM_WITH_TFEAT
+      computer = CreateOnnxDescriptor(options.onnx);
+#else
+      throw SettingsError("descriptor: onnx is not available in this build");
 #endif
       break;
   }

@@ -158,7 +158,7 @@ std::vector<KnnMatch2> Run(const Descriptors& query, const Descriptors& train,
       }
     }
   }
-  if (query.type == DescriptorType::kTFeat) {
+  if (!IsBinaryDescriptor(query.type)) {
     for (KnnMatch2& m : rows) {
       m.best_distance = std::sqrt(m.best_distance);
       m.second_distance = std::sqrt(m.second_distance);

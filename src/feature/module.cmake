@@ -33,6 +33,7 @@ set(DFSLAM_FEATURE_TFEAT_SRCS
   feature/tfeat_native.cc
   feature/tfeat_opencv.cc
   feature/tfeat.cc
+  feature/onnx_descriptor.cc
 )
 
 dfslam_add_library(feature

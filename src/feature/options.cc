@@ -1,8 +1,10 @@
 // Check() of the feature options: each failure names the field (relative to the struct; the
 // caller prefixes its own path, e.g. "detector.").
+#include <cmath>
 #include <sstream>
 #include <string>
 
+#include "dfslam/feature/descriptors.h"
 #include "dfslam/feature/extractor.h"
 #include "dfslam/feature/pyramid.h"
 
@@ -77,12 +79,45 @@ bool TFeatOptions::Check(std::string* why) const {
   return true;
 }
 
+bool OnnxDescriptorOptions::Check(std::string* why) const {
+  if (model_path.empty()) return Fail(why, "model_path", "must name an ONNX model file");
+  if (patch_size < 8 || patch_size > 128) {
+    return Fail(why, "patch_size", "must be in [8, 128]" + Got(patch_size));
+  }
+  if (!(patch_support > 0.0) || !(patch_support <= 256.0)) {
+    return Fail(why, "patch_support", "must be in (0, 256] level pixels" + Got(patch_support));
+  }
+  if (normalization != PatchNormalization::kPerPatch &&
+      normalization != PatchNormalization::kFixed) {
+    return Fail(why, "normalization", "unknown normalisation" + Got(static_cast<int>(normalization)));
+  }
+  if (!std::isfinite(input_scale) || input_scale == 0.0) {
+    return Fail(why, "input_scale", "must be finite and non-zero" + Got(input_scale));
+  }
+  if (!std::isfinite(input_offset)) {
+    return Fail(why, "input_offset", "must be finite" + Got(input_offset));
+  }
+  if (output_dims < 1 || output_dims > kFloatDescriptorDims) {
+    return Fail(why, "output_dims",
+                "must be in [1, " + std::to_string(kFloatDescriptorDims) + "]" + Got(output_dims));
+  }
+  if (executor != TFeatExecutor::kOpenCvDnn && executor != TFeatExecutor::kNative) {
+    return Fail(why, "executor", "unknown executor" + Got(static_cast<int>(executor)));
+  }
+  if (num_threads < 0 || num_threads > 256) {
+    return Fail(why, "num_threads", "must be in [0, 256] (0: all cores)" + Got(num_threads));
+  }
+  return true;
+}
+
 bool FeatureExtractorOptions::Check(std::string* why) const {
-  if (descriptor != DescriptorType::kOrb && descriptor != DescriptorType::kTFeat) {
+  if (descriptor != DescriptorType::kOrb && descriptor != DescriptorType::kTFeat &&
+      descriptor != DescriptorType::kOnnx) {
     return Fail(why, "descriptor", "unknown descriptor type" + Got(static_cast<int>(descriptor)));
   }
   if (!Nested(detector.Check(why), why, "detector")) return false;
   if (descriptor == DescriptorType::kTFeat) return Nested(tfeat.Check(why), why, "tfeat");
+  if (descriptor == DescriptorType::kOnnx) return Nested(onnx.Check(why), why, "onnx");
   return true;
 }
 

@@ -12,7 +12,6 @@ namespace dfslam {
 namespace {
 
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
-constexpr double kPatchCentre = 0.5 * (kPatchSize - 1);
 
 void RequireGray(const cv::Mat& gray, const char* what) {
   if (gray.empty() || gray.type() != CV_8UC1) {
@@ -85,7 +84,14 @@ inline uint8_t RoundToByte(double v) {
 
 void CutPatch(const cv::Mat& gray, double x, double y, double angle_deg, double step,
               uint8_t* out) {
+  CutPatchOfSize(gray, x, y, angle_deg, step, kPatchSize, out);
+}
+
+void CutPatchOfSize(const cv::Mat& gray, double x, double y, double angle_deg, double step,
+                    int size, uint8_t* out) {
   DCHECK(!gray.empty() && gray.type() == CV_8UC1);
+  DCHECK(size >= 1);
+  const double kPatchCentre = 0.5 * (size - 1);
   const double a = angle_deg < 0.0 ? 0.0 : angle_deg * kDegToRad;
   // Image displacement per patch column (du) and per patch row (dv).
   const double du_x = std::cos(a) * step, du_y = std::sin(a) * step;
@@ -94,7 +100,7 @@ void CutPatch(const cv::Mat& gray, double x, double y, double angle_deg, double 
   const double origin_y = y - kPatchCentre * (du_y + dv_y);
 
   // The sampled area is the parallelogram spanned by the four corner samples.
-  const double span = (kPatchSize - 1);
+  const double span = (size - 1);
   double min_x = origin_x, max_x = origin_x, min_y = origin_y, max_y = origin_y;
   for (const auto& [cx, cy] : {std::pair{span, 0.0}, {0.0, span}, {span, span}}) {
     const double px = origin_x + cx * du_x + cy * dv_x;
@@ -104,16 +110,16 @@ void CutPatch(const cv::Mat& gray, double x, double y, double angle_deg, double 
   }
   const bool inside =
       min_x >= 0.0 && min_y >= 0.0 && max_x < gray.cols - 1 && max_y < gray.rows - 1;
-  for (int i = 0; i < kPatchSize; ++i) {
+  for (int i = 0; i < size; ++i) {
     double px = origin_x + i * dv_x;
     double py = origin_y + i * dv_y;
-    uint8_t* row = out + static_cast<ptrdiff_t>(i) * kPatchSize;
+    uint8_t* row = out + static_cast<ptrdiff_t>(i) * size;
     if (inside) {
-      for (int j = 0; j < kPatchSize; ++j, px += du_x, py += du_y) {
+      for (int j = 0; j < size; ++j, px += du_x, py += du_y) {
         row[j] = RoundToByte(SampleInside(gray, px, py));
       }
     } else {
-      for (int j = 0; j < kPatchSize; ++j, px += du_x, py += du_y) {
+      for (int j = 0; j < size; ++j, px += du_x, py += du_y) {
         row[j] = RoundToByte(SampleClamped(gray, px, py));
       }
     }
@@ -138,6 +144,65 @@ cv::Mat CutPatches(const ImagePyramid& pyramid, const std::vector<cv::KeyPoint>&
              patches.ptr<uint8_t>(i));
   });
   return patches;
+}
+
+cv::Mat CutPatches(const ImagePyramid& pyramid, const std::vector<cv::KeyPoint>& keypoints,
+                   const PatchGeometry& geometry) {
+  if (geometry.size < 1 || !(geometry.support > 0.0)) {
+    throw InvalidArgument("CutPatches: patch size " + std::to_string(geometry.size) +
+                          " and support " + std::to_string(geometry.support) +
+                          " must be positive");
+  }
+  for (size_t i = 0; i < keypoints.size(); ++i) {
+    const int octave = keypoints[i].octave;
+    if (octave < 0 || octave >= pyramid.num_levels()) {
+      throw InvalidArgument("CutPatches: keypoint " + std::to_string(i) + " has octave " +
+                            std::to_string(octave) + ", the pyramid has " +
+                            std::to_string(pyramid.num_levels()) + " levels");
+    }
+  }
+  const int pixels = geometry.size * geometry.size;
+  cv::Mat patches(static_cast<int>(keypoints.size()), pixels, CV_8UC1);
+  const double step = geometry.support / geometry.size;
+  ForEachPatch(patches.rows, [&](int i) {
+    const cv::KeyPoint& kp = keypoints[i];
+    const double inv_scale = 1.0 / pyramid.ScaleOfLevel(kp.octave);
+    CutPatchOfSize(pyramid.level(kp.octave), kp.pt.x * inv_scale, kp.pt.y * inv_scale,
+                   geometry.rotate ? kp.angle : 0.0, step, geometry.size,
+                   patches.ptr<uint8_t>(i));
+  });
+  return patches;
+}
+
+cv::Mat NormalizePatchesFixed(const cv::Mat& patches, double scale, double offset) {
+  if (patches.type() != CV_8UC1) {
+    throw InvalidArgument("NormalizePatchesFixed: expected N x P CV_8UC1 patches");
+  }
+  cv::Mat input;
+  patches.convertTo(input, CV_32FC1, scale, offset);
+  return input;
+}
+
+cv::Mat NormalizePatchesPerPatch(const cv::Mat& patches) {
+  if (patches.type() != CV_8UC1) {
+    throw InvalidArgument("NormalizePatchesPerPatch: expected N x P CV_8UC1 patches");
+  }
+  const int n = patches.cols;
+  cv::Mat input(patches.rows, n, CV_32FC1);
+  ForEachPatch(patches.rows, [&](int i) {
+    const uint8_t* patch = patches.ptr<uint8_t>(i);
+    float* out = input.ptr<float>(i);
+    double sum = 0.0, sum_sq = 0.0;
+    for (int k = 0; k < n; ++k) {
+      sum += patch[k];
+      sum_sq += static_cast<double>(patch[k]) * patch[k];
+    }
+    const double mean = n > 0 ? sum / n : 0.0;
+    const double var = n > 0 ? std::max(0.0, sum_sq / n - mean * mean) : 0.0;
+    const double inv = 1.0 / (std::sqrt(var) + kPatchStdEpsilon);
+    for (int k = 0; k < n; ++k) out[k] = static_cast<float>((patch[k] - mean) * inv);
+  });
+  return input;
 }
 
 cv::Mat CutPatches(const cv::Mat& gray, const std::vector<PatchSpec>& specs) {

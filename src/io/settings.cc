@@ -72,6 +72,14 @@ const std::set<std::string>& KnownKeys() {
                                              "Descriptor.model",
                                              "Descriptor.executor",
                                              "Descriptor.precision",
+                                             "Descriptor.patchSize",
+                                             "Descriptor.patchSupport",
+                                             "Descriptor.rotate",
+                                             "Descriptor.normalization",
+                                             "Descriptor.inputScale",
+                                             "Descriptor.inputOffset",
+                                             "Descriptor.outputDims",
+                                             "Descriptor.l2Normalize",
                                              "Vocabulary.path",
                                              "Matcher.orb.strict",
                                              "Matcher.orb.loose",
@@ -79,6 +87,9 @@ const std::set<std::string>& KnownKeys() {
                                              "Matcher.tfeat.strict",
                                              "Matcher.tfeat.loose",
                                              "Matcher.tfeat.ratio",
+                                             "Matcher.onnx.strict",
+                                             "Matcher.onnx.loose",
+                                             "Matcher.onnx.ratio",
                                              "System.deterministic",
                                              "Tracking.multiMap",
                                              "Tracking.lostSecondsBeforeNewMap",
@@ -285,10 +296,40 @@ MatcherThresholds ReadMatcher(const KeyReader& keys, DescriptorType type) {
   return m;
 }
 
+void ReadOnnxDescriptor(const KeyReader& keys, OnnxDescriptorSettings* o) {
+  o->patch_size = keys.Integer("Descriptor.patchSize", 32, 8, 128);
+  o->patch_support =
+      keys.Real("Descriptor.patchSupport", 32.0, Range{0.0, 256.0, true, false});
+  o->rotate = keys.Integer("Descriptor.rotate", 1, 0, 1) == 1;
+  const std::string normalization = Lower(keys.Text("Descriptor.normalization", "patch"));
+  if (normalization == "patch") {
+    o->normalization = DescriptorNormalization::kPerPatch;
+  } else if (normalization == "fixed") {
+    o->normalization = DescriptorNormalization::kFixed;
+  } else {
+    keys.Fail("Descriptor.normalization",
+              "expected \"patch\" (per-patch mean / std) or \"fixed\" (inputScale, inputOffset), "
+              "got '" + normalization + "'");
+  }
+  o->input_scale = keys.Real("Descriptor.inputScale", 1.0, kAnyNumber);
+  if (o->input_scale == 0.0) keys.Fail("Descriptor.inputScale", "must not be 0");
+  o->input_offset = keys.Real("Descriptor.inputOffset", 0.0, kAnyNumber);
+  const bool fixed = o->normalization == DescriptorNormalization::kFixed;
+  for (const char* key : {"Descriptor.inputScale", "Descriptor.inputOffset"}) {
+    if (keys.Has(key) && !fixed) {
+      keys.Fail(key, "only applies with Descriptor.normalization \"fixed\"");
+    }
+  }
+  o->output_dims = keys.Integer("Descriptor.outputDims", 128, 1, 128);
+  o->l2_normalize = keys.Integer("Descriptor.l2Normalize", 1, 0, 1) == 1;
+}
+
 void ReadDescriptor(const KeyReader& keys, Settings* s) {
   const std::string type = keys.Text("Descriptor.type", "orb");
   const std::optional<DescriptorType> parsed = ParseDescriptorType(type);
-  if (!parsed) keys.Fail("Descriptor.type", "expected \"orb\" or \"tfeat\", got '" + type + "'");
+  if (!parsed) {
+    keys.Fail("Descriptor.type", "expected \"orb\", \"tfeat\" or \"onnx\", got '" + type + "'");
+  }
   s->descriptor = *parsed;
   if (keys.Has("Descriptor.model")) {
     const std::string model = keys.Text("Descriptor.model", "");
@@ -315,6 +356,20 @@ void ReadDescriptor(const KeyReader& keys, Settings* s) {
   if (!vocabulary.empty()) s->vocabulary_path = ResolvePath(keys.path(), vocabulary);
   s->matcher_orb = ReadMatcher(keys, DescriptorType::kOrb);
   s->matcher_tfeat = ReadMatcher(keys, DescriptorType::kTFeat);
+  s->matcher_onnx = ReadMatcher(keys, DescriptorType::kOnnx);
+  ReadOnnxDescriptor(keys, &s->onnx);
+  if (s->descriptor == DescriptorType::kOnnx) {
+    if (!keys.Has("Descriptor.model")) {
+      keys.Fail("Descriptor.model", "required with Descriptor.type \"onnx\" (the ONNX file)");
+    }
+    if (!keys.Has("Matcher.onnx.strict") || !keys.Has("Matcher.onnx.loose") ||
+        !keys.Has("Matcher.onnx.ratio")) {
+      LOG(WARNING) << keys.path()
+                   << ": Descriptor.type onnx without Matcher.onnx.strict / loose / ratio: using "
+                      "TFeat's thresholds; measure the model's own with "
+                      "dfslam_descriptor_distances --settings (docs/features.md)";
+    }
+  }
   s->deterministic = keys.Integer("System.deterministic", 0, 0, 1) == 1;
   s->multi_map = keys.Integer("Tracking.multiMap", 1, 0, 1) == 1;
   s->lost_seconds_before_new_map =
@@ -457,6 +512,10 @@ std::optional<DescriptorPrecision> ParseDescriptorPrecision(const std::string& n
   return std::nullopt;
 }
 
+const char* DescriptorNormalizationName(DescriptorNormalization normalization) {
+  return normalization == DescriptorNormalization::kFixed ? "fixed" : "patch";
+}
+
 MatcherThresholds DefaultMatcherThresholds(DescriptorType type) {
   switch (type) {
     // Measured with dfslam_descriptor_distances on warped training photographs (docs/features.md,
@@ -468,6 +527,8 @@ MatcherThresholds DefaultMatcherThresholds(DescriptorType type) {
     case DescriptorType::kTFeat:
       // Measured with the shipped models/tfeat.onnx (docs/settings.md, "TFeat defaults
       // re-measured with the trained model"): p85 correct-NN 0.575, p15 non-match 1.231.
+      return {0.6, 1.2, 0.8};
+    case DescriptorType::kOnnx:  // a placeholder: TFeat's, until the model's are measured
       return {0.6, 1.2, 0.8};
   }
   return {};

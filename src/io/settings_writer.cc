@@ -93,10 +93,23 @@ std::string FormatSettings(const Settings& s) {
       << "Descriptor.executor: " << Quoted(DescriptorExecutorName(s.descriptor_executor)) << "\n"
       << "Descriptor.precision: " << Quoted(DescriptorPrecisionName(s.descriptor_precision))
       << "\n";
+  const OnnxDescriptorSettings& o = s.onnx;
+  out << "Descriptor.patchSize: " << o.patch_size << "\n"
+      << "Descriptor.patchSupport: " << FormatDouble(o.patch_support) << "\n"
+      << "Descriptor.rotate: " << (o.rotate ? 1 : 0) << "\n"
+      << "Descriptor.normalization: " << Quoted(DescriptorNormalizationName(o.normalization))
+      << "\n";
+  if (o.normalization == DescriptorNormalization::kFixed) {
+    out << "Descriptor.inputScale: " << FormatDouble(o.input_scale) << "\n"
+        << "Descriptor.inputOffset: " << FormatDouble(o.input_offset) << "\n";
+  }
+  out << "Descriptor.outputDims: " << o.output_dims << "\n"
+      << "Descriptor.l2Normalize: " << (o.l2_normalize ? 1 : 0) << "\n";
   if (!s.vocabulary_path.empty())
     out << "Vocabulary.path: " << Quoted(AbsolutePath(s.vocabulary_path)) << "\n";
   WriteMatcher(out, "orb", s.matcher_orb);
   WriteMatcher(out, "tfeat", s.matcher_tfeat);
+  WriteMatcher(out, "onnx", s.matcher_onnx);
   out << "System.deterministic: " << (s.deterministic ? 1 : 0) << "\n";
   out << "Tracking.multiMap: " << (s.multi_map ? 1 : 0) << "\n";
   out << "Tracking.lostSecondsBeforeNewMap: " << s.lost_seconds_before_new_map << "\n";

@@ -244,6 +244,10 @@ std::string Serialize(const Map& map, const MapFileContext& context, MapFileSumm
   w.Put<int32_t>(map.active_map_id());
   w.Put<int32_t>(map.num_maps_created());
   for (const auto& kf : live.keyframes) w.Put<int32_t>(kf->map_id());
+  // Version 3: the descriptor model (docs/map_format.md).
+  w.Put<uint64_t>(context.model_hash);
+  w.Put<uint64_t>(context.model_path.size());
+  w.PutBytes(context.model_path.data(), context.model_path.size());
   w.PutAt<uint64_t>(kFileSizeOffset, w.size() + kChecksumBytes);
   w.Put<uint64_t>(Fnv1a64(w.bytes().data(), w.size()));
   if (summary != nullptr) {

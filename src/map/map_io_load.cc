@@ -132,7 +132,7 @@ Descriptors GetDescriptors(ByteReader* r, DescriptorType expected, const char* w
   }
   d.type = expected;
   const size_t row_bytes =
-      static_cast<size_t>(DescriptorCols(expected)) * (expected == DescriptorType::kOrb ? 1 : 4);
+      static_cast<size_t>(DescriptorCols(expected)) * (IsBinaryDescriptor(expected) ? 1 : 4);
   const uint64_t rows = r->GetCount(what, row_bytes);
   d.data.create(static_cast<int>(rows), DescriptorCols(expected), DescriptorMatType(expected));
   if (rows > 0) r->GetBytes(d.data.data, rows * row_bytes, what);
@@ -322,7 +322,7 @@ Header GetHeader(ByteReader* r, const MapFileContext* context) {
   for (int i = 0; i < 3; ++i) r->Get<uint64_t>("preamble");  // magic, version, size: checked
   Header h;
   const uint8_t descriptor = r->Get<uint8_t>("descriptor type");
-  if (descriptor > static_cast<uint8_t>(DescriptorType::kTFeat)) {
+  if (descriptor > static_cast<uint8_t>(DescriptorType::kOnnx)) {
     r->Fail("descriptor type", "unknown value " + std::to_string(descriptor));
   }
   h.descriptor = static_cast<DescriptorType>(descriptor);
@@ -382,7 +382,28 @@ struct ParsedMap {
   int active_map = 0;
   int maps_created = 1;
   std::vector<int> map_ids;  // one per keyframe record
+  // Descriptor model (version 3; 0 and "" in older files).
+  uint64_t model_hash = 0;
+  std::string model_path;
 };
+
+// Version 3's model section: the ONNX file hash and path of the run that saved the map.
+void GetModel(ByteReader* r, ParsedMap* m) {
+  m->model_hash = r->Get<uint64_t>("model hash");
+  const uint64_t length = r->GetCount("model path length", 1);
+  m->model_path.resize(length);
+  r->GetBytes(m->model_path.data(), length, "model path");
+}
+
+// A map that records a model must have been made by the run's model.
+void CheckModel(const std::string& path, const ParsedMap& m, const MapFileContext& context) {
+  if (m.model_hash == 0 || m.model_hash == context.model_hash) return;
+  throw ModelError(DescribeProblem(
+      path, "model",
+      "the map was built with the descriptors of model '" + m.model_path + "' (hash " +
+          Hex(m.model_hash) + "), the run uses model '" + context.model_path + "' (hash " +
+          Hex(context.model_hash) + ")"));
+}
 
 // Version 2's multi-map section: active map, maps created, one map id per keyframe record.
 void GetMaps(ByteReader* r, ParsedMap* m) {
@@ -467,10 +488,12 @@ ParsedMap Parse(const std::string& path, const std::string& bytes, const MapFile
   }
   m.origins = GetIds(&r, "keyframe origins");
   if (FileVersion(bytes) >= 2) GetMaps(&r, &m);
+  if (FileVersion(bytes) >= 3) GetModel(&r, &m);
   if (r.remaining() != 0) {
     r.Fail("end of data", std::to_string(r.remaining()) + " unexpected bytes before the checksum");
   }
   CheckReferences(path, m);
+  if (context != nullptr) CheckModel(path, m, *context);
   return m;
 }
 
@@ -558,6 +581,8 @@ MapFileInspection ReadMapFileForInspection(const std::string& path, Map* map) {
   MapFileInspection inspection;
   inspection.descriptor = parsed.header.descriptor;
   inspection.sensor = parsed.header.sensor;
+  inspection.model_hash = parsed.model_hash;
+  inspection.model_path = parsed.model_path;
   inspection.camera = parsed.header.camera;
   inspection.bytes = bytes.size();
   return inspection;

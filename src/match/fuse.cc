@@ -109,7 +109,7 @@ int FuseImpl(const std::shared_ptr<KeyFrame>& keyframe,
     FuseProjection proj;
     if (!ProjectForFuse(*point, cam_from_world, center, features, &proj)) continue;
     point_descriptor = point->descriptor();
-    if (point_descriptor.empty() || point_descriptor.type != D::kType) continue;
+    if (point_descriptor.empty() || !D::Accepts(point_descriptor.type)) continue;
     const double radius = options.radius * features.LevelScale(proj.level);
     const int index = BestKeypointForFuse<D>(features, proj, Row<D>(point_descriptor, 0), radius,
                                              thresholds.strict);

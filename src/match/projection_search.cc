@@ -42,7 +42,7 @@ int ClampLevel(int level, const FrameFeatures& features) {
 template <class D>
 const typename D::Element* PointDescriptor(const MapPoint& point, Descriptors* holder) {
   *holder = point.descriptor();
-  if (holder->empty() || holder->type != D::kType) return nullptr;
+  if (holder->empty() || !D::Accepts(holder->type)) return nullptr;
   return Row<D>(*holder, 0);
 }
 

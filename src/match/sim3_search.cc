@@ -95,7 +95,7 @@ std::vector<int> ProjectKeyFramePoints(const KeyFrame& from, const KeyFrame& to,
     Landing landing;
     if (!LandInImage(*point, in_to, in_to.norm(), features, &landing)) continue;
     descriptor = point->descriptor();
-    if (descriptor.empty() || descriptor.type != D::kType) continue;
+    if (descriptor.empty() || !D::Accepts(descriptor.type)) continue;
     const auto [index, distance] = BestInWindow<D>(features, landing, radius, Row<D>(descriptor, 0),
                                                    [](int) { return false; });
     if (index >= 0 && distance <= thresholds.loose) match[i] = index;
@@ -151,7 +151,7 @@ int SearchByProjectionImpl(const KeyFrame& keyframe, const Sim3d& cam_from_world
     Landing landing;
     if (!LandWorldPoint(*point, rigid, center, features, &landing)) continue;
     descriptor = point->descriptor();
-    if (descriptor.empty() || descriptor.type != D::kType) continue;
+    if (descriptor.empty() || !D::Accepts(descriptor.type)) continue;
     const auto [index, distance] =
         BestInWindow<D>(features, landing, options.radius, Row<D>(descriptor, 0),
                         [matches](int i) { return (*matches)[i] != nullptr; });
@@ -180,7 +180,7 @@ int FuseBySim3Impl(const std::shared_ptr<KeyFrame>& keyframe, const Sim3d& cam_f
     Landing landing;
     if (!LandWorldPoint(*point, rigid, center, features, &landing)) continue;
     descriptor = point->descriptor();
-    if (descriptor.empty() || descriptor.type != D::kType) continue;
+    if (descriptor.empty() || !D::Accepts(descriptor.type)) continue;
     const auto [index, distance] = BestInWindow<D>(
         features, landing, options.radius, Row<D>(descriptor, 0), [](int) { return false; });
     if (index < 0 || !(distance <= thresholds.strict)) continue;

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "dfslam/feature/extractor.h"
+#include "dfslam/feature/onnx_descriptor.h"
 #include "dfslam/feature/pyramid.h"
 #include "dfslam/io/stereo_rectifier.h"
 #include "dfslam/map/frame.h"
@@ -83,6 +84,9 @@ struct System::Impl {
 
   // Declaration order = construction order; destruction runs backwards (tracker first).
   std::unique_ptr<Vocabulary> vocabulary;
+  // FNV-1a 64 of the descriptor model's file (float descriptors; 0 for ORB): checked against the
+  // vocabulary's at start and written into / checked against saved maps.
+  uint64_t model_hash = 0;
   std::unique_ptr<FeatureExtractor> extractor;        // left / only image
   std::unique_ptr<FeatureExtractor> right_extractor;  // stereo only
   std::unique_ptr<Map> map;
@@ -117,6 +121,10 @@ System::Impl::Impl(const SystemOptions& opts)
       camera(settings.camera) {
   const std::string vocabulary_path = system_internal::ResolveVocabularyPath(options, settings);
   vocabulary = Vocabulary::Load(vocabulary_path, settings.descriptor);
+  if (!IsBinaryDescriptor(settings.descriptor)) {
+    model_hash = ModelFileHash(settings.descriptor_model);
+    CheckVocabularyModel(*vocabulary, vocabulary_path, model_hash, settings.descriptor_model);
+  }
 
   const FeatureExtractorOptions extractor_options =
       system_internal::ExtractorOptionsFromSettings(settings);
@@ -460,8 +468,10 @@ void System::SaveKeyFrameTrajectory(const std::string& path, TrajectoryFormat fo
 namespace {
 
 MapFileContext MapContextOf(const Settings& settings, SensorType sensor, const Camera& camera,
-                            const Vocabulary* vocabulary) {
+                            const Vocabulary* vocabulary, uint64_t model_hash) {
   MapFileContext context;
+  context.model_hash = model_hash;
+  context.model_path = model_hash != 0 ? settings.descriptor_model : "";
   context.descriptor = settings.descriptor;
   context.sensor = sensor;
   context.camera = camera;
@@ -475,7 +485,7 @@ void System::SaveMap(const std::string& path, bool overwrite) const {
   const Impl& s = *impl_;
   // No loop correction, global / local BA write-back or tracking step while the map is read.
   std::lock_guard<std::mutex> lock(s.map->update_mutex());
-  SaveMapFile(*s.map, MapContextOf(s.settings, s.sensor, s.camera, s.vocabulary.get()), path,
+  SaveMapFile(*s.map, MapContextOf(s.settings, s.sensor, s.camera, s.vocabulary.get(), s.model_hash), path,
               overwrite);
 }
 
@@ -488,7 +498,7 @@ void System::LoadMap(const std::string& path) {
   }
   // The map is empty, so local mapping and loop closing have nothing to work on meanwhile.
   const MapFileSummary summary = LoadMapFile(
-      path, MapContextOf(s.settings, s.sensor, s.camera, s.vocabulary.get()), s.map.get(),
+      path, MapContextOf(s.settings, s.sensor, s.camera, s.vocabulary.get(), s.model_hash), s.map.get(),
       s.database.get());
   if (s.camera.width <= 0) {  // settings without an image size: the map's camera gives it
     s.camera.width = summary.camera.width;

@@ -20,7 +20,8 @@ bool SystemOptions::Check(std::string* why) const {
       sensor != SensorType::kRgbd) {
     return fail("sensor: unknown sensor type " + std::to_string(static_cast<int>(sensor)));
   }
-  if (descriptor && *descriptor != DescriptorType::kOrb && *descriptor != DescriptorType::kTFeat) {
+  if (descriptor && *descriptor != DescriptorType::kOrb && *descriptor != DescriptorType::kTFeat &&
+      *descriptor != DescriptorType::kOnnx) {
     return fail("descriptor: unknown descriptor type " +
                 std::to_string(static_cast<int>(*descriptor)));
   }
@@ -78,6 +79,8 @@ std::string ResolveVocabularyPath(const SystemOptions& options, const Settings& 
       "VOCAB argument of the examples)"));
 }
 
+}  // namespace system_internal
+
 FeatureExtractorOptions ExtractorOptionsFromSettings(const Settings& settings) {
   FeatureExtractorOptions options;
   options.descriptor = settings.descriptor;
@@ -104,8 +107,23 @@ FeatureExtractorOptions ExtractorOptionsFromSettings(const Settings& settings) {
       options.tfeat.precision = TFeatPrecision::kAuto;
       break;
   }
+  const OnnxDescriptorSettings& o = settings.onnx;
+  options.onnx.model_path = settings.descriptor_model;
+  options.onnx.patch_size = o.patch_size;
+  options.onnx.patch_support = o.patch_support;
+  options.onnx.rotate = o.rotate;
+  options.onnx.normalization = o.normalization == DescriptorNormalization::kFixed
+                                   ? PatchNormalization::kFixed
+                                   : PatchNormalization::kPerPatch;
+  options.onnx.input_scale = o.input_scale;
+  options.onnx.input_offset = o.input_offset;
+  options.onnx.output_dims = o.output_dims;
+  options.onnx.l2_normalize = o.l2_normalize;
+  options.onnx.executor = options.tfeat.executor;
   return options;
 }
+
+namespace system_internal {
 
 SearchThresholds SearchThresholdsFromSettings(const Settings& settings) {
   SearchThresholds thresholds;

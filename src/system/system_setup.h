@@ -12,10 +12,13 @@
 #include "dfslam/io/settings.h"
 #include "dfslam/mapping/local_mapping.h"
 #include "dfslam/match/searches.h"
+#include "dfslam/system/settings_options.h"
 #include "dfslam/system/system.h"
 #include "dfslam/tracking/tracker.h"
 
 namespace dfslam::system_internal {
+
+using dfslam::ExtractorOptionsFromSettings;  // public: dfslam/system/settings_options.h
 
 // Settings of `options.settings_path` for `options.sensor` with the overrides of `options`
 // (descriptor, model, deterministic) applied. Throws FileError / SettingsError.
@@ -25,7 +28,6 @@ Settings LoadEffectiveSettings(const SystemOptions& options);
 // and Vocabulary.path when neither is given.
 std::string ResolveVocabularyPath(const SystemOptions& options, const Settings& settings);
 
-FeatureExtractorOptions ExtractorOptionsFromSettings(const Settings& settings);
 SearchThresholds SearchThresholdsFromSettings(const Settings& settings);
 LocalMappingOptions LocalMappingOptionsFromSettings(const Settings& settings, SensorType sensor);
 TrackerOptions TrackerOptionsFromSettings(const Settings& settings, SensorType sensor);

@@ -11,6 +11,8 @@ const char* DescriptorTypeName(DescriptorType type) {
       return "orb";
     case DescriptorType::kTFeat:
       return "tfeat";
+    case DescriptorType::kOnnx:
+      return "onnx";
   }
   return "unknown";
 }
@@ -20,6 +22,7 @@ std::optional<DescriptorType> ParseDescriptorType(const std::string& name) {
   std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return std::tolower(c); });
   if (lower == "orb") return DescriptorType::kOrb;
   if (lower == "tfeat") return DescriptorType::kTFeat;
+  if (lower == "onnx") return DescriptorType::kOnnx;
   return std::nullopt;
 }
 

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <iomanip>
+#include <sstream>
 #include <string>
 #include <utility>
 
@@ -59,7 +61,11 @@ class TreeVocabulary final : public Vocabulary {
     return std::string(reinterpret_cast<const char*>(image.data()), image.size());
   }
 
-  DescriptorType descriptor_type() const override { return Traits::kType; }
+  DescriptorType descriptor_type() const override {
+    return static_cast<DescriptorType>(tree_.header().descriptor_type);
+  }
+  uint64_t model_hash() const override { return tree_.header().model_hash; }
+  int model_dims() const override { return static_cast<int>(tree_.header().model_dims); }
   size_t size() const override { return tree_.num_words(); }
   size_t num_nodes() const override { return tree_.num_nodes(); }
   int branching() const override { return tree_.branching(); }
@@ -71,7 +77,7 @@ class TreeVocabulary final : public Vocabulary {
 
   void Transform(const Descriptors& descriptors, BowVector* bow, FeatureVector* features,
                  int levels_up) const override {
-    CheckDescriptors(descriptors, Traits::kType, "Vocabulary::Transform");
+    CheckDescriptors(descriptors, descriptor_type(), "Vocabulary::Transform");
     if (levels_up < 0) {
       throw InvalidArgument("Vocabulary::Transform: levels_up must be >= 0, got " +
                             std::to_string(levels_up));
@@ -80,7 +86,7 @@ class TreeVocabulary final : public Vocabulary {
   }
 
   std::vector<WordId> Quantize(const Descriptors& descriptors) const override {
-    CheckDescriptors(descriptors, Traits::kType, "Vocabulary::Quantize");
+    CheckDescriptors(descriptors, descriptor_type(), "Vocabulary::Quantize");
     return tree_.QuantizeAll(descriptors.data);
   }
 
@@ -164,6 +170,23 @@ bool VocabularyTrainingOptions::Check(std::string* why) const {
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
   if (num_threads < 0) return fail("num_threads must be >= 0 (0: all cores)");
   return true;
+}
+
+std::string HashText(uint64_t hash) {
+  std::ostringstream s;
+  s << "0x" << std::hex << std::setw(16) << std::setfill('0') << hash;
+  return s.str();
+}
+
+void CheckVocabularyModel(const Vocabulary& vocabulary, const std::string& vocabulary_path,
+                          uint64_t model_hash, const std::string& model_path) {
+  if (vocabulary.model_hash() == 0 || vocabulary.model_hash() == model_hash) return;
+  throw ModelError(DescribeProblem(
+      vocabulary_path, "model_hash",
+      "the vocabulary was trained on the descriptors of another model (hash " +
+          HashText(vocabulary.model_hash()) + ") than the configured model '" + model_path +
+          "' (hash " + HashText(model_hash) +
+          "); train one for this model (dfslam_train_vocabulary --descriptor onnx --settings ...)"));
 }
 
 std::unique_ptr<Vocabulary> Vocabulary::Load(const std::string& path, DescriptorType expected) {

@@ -54,9 +54,11 @@ class ScopedFd {
 };
 
 void CheckDescriptorFields(const FileHeader& h, const std::string& path) {
-  if (h.descriptor_type > 1) {
+  const uint32_t max_type = h.version >= 2 ? 2 : 1;
+  if (h.descriptor_type > max_type) {
     Fail(path, "header.descriptor_type",
-         "unknown descriptor type " + std::to_string(h.descriptor_type) + " (0 = orb, 1 = tfeat)");
+         "unknown descriptor type " + std::to_string(h.descriptor_type) +
+             (max_type == 2 ? " (0 = orb, 1 = tfeat, 2 = onnx)" : " (0 = orb, 1 = tfeat)"));
   }
   const bool orb = h.descriptor_type == static_cast<uint32_t>(DescriptorType::kOrb);
   const uint32_t element =
@@ -167,10 +169,10 @@ FileHeader ValidateImage(const AlignedBuffer& image, const std::string& path, Fi
          std::string("not a dfslam vocabulary (bad magic)") +
              (text ? "; DBoW2 text vocabularies such as ORBvoc.txt are not supported" : ""));
   }
-  if (h.version != kFormatVersion) {
+  if (h.version < kOldestFormatVersion || h.version > kFormatVersion) {
     Fail(path, "header.version",
-         "unsupported version " + std::to_string(h.version) + " (this build reads version " +
-             std::to_string(kFormatVersion) + ")");
+         "unsupported version " + std::to_string(h.version) + " (this build reads versions " +
+             std::to_string(kOldestFormatVersion) + " to " + std::to_string(kFormatVersion) + ")");
   }
   if (h.header_bytes != sizeof(FileHeader)) {
     Fail(path, "header.header_bytes", "is " + std::to_string(h.header_bytes) + ", expected 128");

@@ -14,7 +14,10 @@
 namespace dfslam::vocabulary_internal {
 
 constexpr char kMagic[8] = {'D', 'F', 'S', 'L', 'V', 'O', 'C', '\x1a'};
-constexpr uint32_t kFormatVersion = 1;
+// Version 2 (issue 20): descriptor type 2 (onnx) and the model identity fields; version 1 files
+// (zeros there: no model recorded) are still read.
+constexpr uint32_t kFormatVersion = 2;
+constexpr uint32_t kOldestFormatVersion = 1;
 constexpr size_t kSectionAlignment = 64;
 constexpr uint32_t kNoWord = 0xFFFFFFFFu;    // NodeRecord::word of an inner node
 constexpr uint32_t kNoParent = 0xFFFFFFFFu;  // NodeRecord::parent of the root
@@ -25,7 +28,7 @@ struct FileHeader {
   char magic[8];                  // kMagic
   uint32_t version;               // kFormatVersion
   uint32_t header_bytes;          // sizeof(FileHeader) = 128
-  uint32_t descriptor_type;       // DescriptorType: 0 = orb, 1 = tfeat
+  uint32_t descriptor_type;       // DescriptorType: 0 = orb, 1 = tfeat, 2 = onnx (version 2)
   uint32_t element_type;          // kElementUint8 / kElementFloat32
   uint32_t descriptor_length;     // elements per descriptor (32 / 128)
   uint32_t descriptor_bytes;      // bytes per descriptor (32 / 512)
@@ -35,14 +38,15 @@ struct FileHeader {
   uint32_t word_count;            // leaves
   uint32_t weighting;             // kWeightingTfIdf
   uint32_t scoring;               // kScoringL1
-  uint32_t reserved0;             // 0
+  uint32_t model_dims;            // outputs of the model (float types; 0 = not recorded)
   uint32_t reserved1;             // 0
   uint64_t training_descriptors;  // descriptors clustered (informative)
   uint64_t training_images;       // images (documents) of the IDF (informative)
   uint64_t seed;                  // training seed (informative)
   uint64_t file_bytes;            // size of the whole file
   uint64_t checksum;              // FNV-1a 64 of the whole file with this field set to 0
-  uint8_t reserved[24];           // 0
+  uint64_t model_hash;            // FNV-1a 64 of the ONNX file's bytes (0 = not recorded)
+  uint8_t reserved[16];           // 0
 };
 static_assert(sizeof(FileHeader) == 128, "the header is 128 bytes on disk");
 

@@ -175,6 +175,9 @@ VocabularyTree<Traits> VocabularyTree<Traits>::Train(const std::vector<Descripto
   TreeBuilder<Traits> builder(rows, options, threads, &tree_progress);
   TreeContent<Traits> content = builder.Build(ChooseClusterPoints(rows.size(), options));
   content.training_images = images.size();
+  content.descriptor_type = static_cast<uint32_t>(images.front().type);  // all of one type
+  content.model_hash = options.model_hash;
+  content.model_dims = static_cast<uint32_t>(options.model_dims);
   content.word_weights.assign(content.word_nodes.size(), 0.0f);
   VLOG(1) << "vocabulary: " << content.nodes.size() << " nodes, " << content.word_nodes.size()
           << " words from " << content.training_descriptors << " descriptors";

@@ -52,7 +52,8 @@ VocabularyTree<Traits> VocabularyTree<Traits>::FromValidatedImage(AlignedBuffer 
                                                                   const FileHeader& header,
                                                                   const FileLayout& layout,
                                                                   const std::string& path) {
-  CHECK_EQ(header.descriptor_type, static_cast<uint32_t>(Traits::kType));
+  CHECK_EQ(header.descriptor_type == static_cast<uint32_t>(DescriptorType::kOrb),
+           Traits::kType == DescriptorType::kOrb);
   VocabularyTree tree(std::move(image), header, layout);
   tree.CheckStructure(path);
   return tree;
@@ -112,7 +113,9 @@ VocabularyTree<Traits> VocabularyTree<Traits>::FromContent(const TreeContent<Tra
   std::memcpy(h.magic, kMagic, sizeof(kMagic));
   h.version = kFormatVersion;
   h.header_bytes = sizeof(FileHeader);
-  h.descriptor_type = static_cast<uint32_t>(Traits::kType);
+  h.descriptor_type = content.descriptor_type;
+  h.model_hash = content.model_hash;
+  h.model_dims = content.model_dims;
   h.element_type = Traits::kElementCode;
   h.descriptor_length = Traits::kLength;
   h.descriptor_bytes = Traits::kBytes;

@@ -420,8 +420,10 @@ TEST_F(MapIoTest, MultiMapStoreRoundTripsAndVersionOneStillLoads) {
   EXPECT_EQ(loaded.GetKeyFrame(keyframes.front()->id())->map_id(), 0);
   EXPECT_EQ(loaded.NumKeyFramesOfMap(0), keyframes.size() - 1);
 
-  // Version 1: the same bytes without the section (8 bytes + 4 per keyframe before the checksum).
-  const size_t section = 8 + 4 * keyframes.size();
+  // Version 1: the same bytes without the multi-map section (8 bytes + 4 per keyframe) and the
+  // version-3 model section (16 bytes for an empty model path) before the checksum.
+  const size_t model_section = 16;
+  const size_t section = 8 + 4 * keyframes.size() + model_section;
   std::string v1 = bytes.substr(0, bytes.size() - 8 - section);
   const uint32_t one = 1;
   std::memcpy(&v1[8], &one, 4);
@@ -435,15 +437,58 @@ TEST_F(MapIoTest, MultiMapStoreRoundTripsAndVersionOneStillLoads) {
   // A map id outside the maps created, and an active map that is not one, are refused.
   std::string bad_id = bytes.substr(0, bytes.size() - 8);
   const int32_t seven = 7;
-  std::memcpy(&bad_id[bad_id.size() - 4], &seven, 4);
+  std::memcpy(&bad_id[bad_id.size() - model_section - 4], &seven, 4);
   ExpectFileError(Reseal(bad_id), "keyframe map id 7");
   std::string bad_active = bytes.substr(0, bytes.size() - 8);
-  std::memcpy(&bad_active[bad_active.size() - 4 * keyframes.size() - 8], &seven, 4);
+  std::memcpy(&bad_active[bad_active.size() - model_section - 4 * keyframes.size() - 8], &seven,
+              4);
   ExpectFileError(Reseal(bad_active), "active map 7");
   std::string bad_version = bytes.substr(0, bytes.size() - 8);
-  const uint32_t three = 3;
-  std::memcpy(&bad_version[8], &three, 4);
-  ExpectFileError(Reseal(bad_version), "version 3");
+  const uint32_t four = 4;
+  std::memcpy(&bad_version[8], &four, 4);
+  ExpectFileError(Reseal(bad_version), "version 4");
+}
+
+// Version 3's model section (issue 20): a map remembers the hash and path of the ONNX model
+// whose descriptors it holds; loading it with another model is a ModelError naming the map and
+// both models; a version 2 file (no section) loads with any model.
+TEST_F(MapIoTest, MapRemembersItsModelAndVersionTwoStillLoads) {
+  MapFileContext saved = ContextFor(vocabulary_);
+  saved.model_hash = 0x1234;
+  saved.model_path = "models/first.onnx";
+  const std::string bytes = SerializeMap(*map_, saved);
+  const std::string path = dir_.File("model.dfmap");
+  WriteBytes(path, bytes);
+  Map same;
+  LoadMapFile(path, saved, &same, nullptr);
+  EXPECT_EQ(same.NumKeyFrames(), map_->NumKeyFrames());
+  Map inspected;
+  EXPECT_EQ(ReadMapFileForInspection(path, &inspected).model_path, "models/first.onnx");
+
+  MapFileContext other = saved;
+  other.model_hash = 0x5678;
+  other.model_path = "models/second.onnx";
+  Map refused;
+  try {
+    LoadMapFile(path, other, &refused, nullptr);
+    ADD_FAILURE() << "a map of another model loaded";
+  } catch (const ModelError& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find(path), std::string::npos) << message;
+    EXPECT_NE(message.find("models/first.onnx"), std::string::npos) << message;
+    EXPECT_NE(message.find("models/second.onnx"), std::string::npos) << message;
+  }
+  EXPECT_EQ(refused.NumKeyFrames(), 0u);
+
+  // Version 2: the same bytes without the model section.
+  const size_t model_section = 16 + saved.model_path.size();
+  std::string v2 = bytes.substr(0, bytes.size() - 8 - model_section);
+  const uint32_t two = 2;
+  std::memcpy(&v2[8], &two, 4);
+  WriteBytes(dir_.File("v2.dfmap"), Reseal(v2));
+  Map old;
+  LoadMapFile(dir_.File("v2.dfmap"), other, &old, nullptr);
+  EXPECT_EQ(old.NumKeyFrames(), map_->NumKeyFrames());
 }
 
 TEST_F(MapIoTest, TruncatedFilesAreFileErrors) {

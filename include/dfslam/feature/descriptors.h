@@ -2,7 +2,11 @@
 //
 // A frame's descriptors are one cv::Mat with a row per keypoint:
 //   DescriptorType::kOrb   -> CV_8UC1,  32 columns (256 bits), compared by Hamming distance;
-//   DescriptorType::kTFeat -> CV_32FC1, 128 columns (unit L2 norm), compared by L2 distance.
+//   DescriptorType::kTFeat -> CV_32FC1, 128 columns (unit L2 norm), compared by L2 distance;
+//   DescriptorType::kOnnx  -> CV_32FC1, 128 columns (unit L2 norm), compared by L2 distance: a
+//     model of D < 128 outputs fills columns [0, D) and leaves the rest 0 (onnx_descriptor.h).
+// Every float descriptor has kFloatDescriptorDims columns, so the compile-time sizes of the
+// matching, vocabulary and map code serve any float model up to that dimension.
 // The type travels with the data, and code dispatches on it once per frame (never per
 // descriptor, never through a global flag).
 #ifndef DFSLAM_FEATURE_DESCRIPTORS_H_
@@ -16,6 +20,7 @@ namespace dfslam {
 
 constexpr int kOrbDescriptorBytes = 32;
 constexpr int kTFeatDescriptorDims = 128;
+constexpr int kFloatDescriptorDims = kTFeatDescriptorDims;  // row width of every float type
 
 struct Descriptors {
   DescriptorType type = DescriptorType::kOrb;
@@ -27,10 +32,10 @@ struct Descriptors {
 
 // The cv::Mat type and column count that `type` requires.
 inline int DescriptorMatType(DescriptorType type) {
-  return type == DescriptorType::kOrb ? CV_8UC1 : CV_32FC1;
+  return IsBinaryDescriptor(type) ? CV_8UC1 : CV_32FC1;
 }
 inline int DescriptorCols(DescriptorType type) {
-  return type == DescriptorType::kOrb ? kOrbDescriptorBytes : kTFeatDescriptorDims;
+  return IsBinaryDescriptor(type) ? kOrbDescriptorBytes : kFloatDescriptorDims;
 }
 
 }  // namespace dfslam

@@ -37,12 +37,15 @@ struct OrbDistance {
   using Element = uint8_t;
   using Value = int;
   static constexpr DescriptorType kType = DescriptorType::kOrb;
+  static bool Accepts(DescriptorType type) { return IsBinaryDescriptor(type); }
   static Value Distance(const uint8_t* a, const uint8_t* b) { return HammingDistance256(a, b); }
 };
 struct TFeatDistance {
   using Element = float;
   using Value = float;
   static constexpr DescriptorType kType = DescriptorType::kTFeat;
+  // Every float type (TFeat, onnx) has the same 128-wide unit rows.
+  static bool Accepts(DescriptorType type) { return !IsBinaryDescriptor(type); }
   static Value Distance(const float* a, const float* b) { return L2Distance128(a, b); }
 };
 

@@ -57,6 +57,26 @@ struct PatchSpec {
 // Cuts one patch into out[0..1023] from a CV_8UC1 image, sampling at `step` image pixels per
 // patch pixel around (x, y) in image pixels. The primitive behind the functions below.
 void CutPatch(const cv::Mat& gray, double x, double y, double angle_deg, double step, uint8_t* out);
+// The same for a size x size patch (out[0 .. size*size)); centre c = (size - 1) / 2. CutPatch is
+// CutPatchOfSize(..., kPatchSize, out).
+void CutPatchOfSize(const cv::Mat& gray, double x, double y, double angle_deg, double step,
+                    int size, uint8_t* out);
+
+// The geometry of a generic patch network's input (the onnx descriptor, onnx_descriptor.h):
+// size x size patch pixels covering `support` pixels of the keypoint's level, rotated to the
+// keypoint's angle when `rotate` (else upright). TFeat's is {kPatchSize, kPatchSupport, true}.
+struct PatchGeometry {
+  int size = kPatchSize;
+  double support = kPatchSupport;
+  bool rotate = true;
+};
+// One patch per keypoint as CutPatches above, of `geometry`: N x size*size CV_8UC1.
+cv::Mat CutPatches(const ImagePyramid& pyramid, const std::vector<cv::KeyPoint>& keypoints,
+                   const PatchGeometry& geometry);
+// Network inputs of N x P CV_8UC1 patches of any P: per-patch mean / std as NormalizePatch
+// (TFeat's convention), or fixed: x = p * scale + offset (e.g. scale 1/255, offset 0 for x/255).
+cv::Mat NormalizePatchesPerPatch(const cv::Mat& patches);
+cv::Mat NormalizePatchesFixed(const cv::Mat& patches, double scale, double offset);
 
 // Large batches are cut on OpenCV's worker threads (cv::parallel_for_); every patch is independent,
 // so the result is the same for any thread count.

@@ -59,8 +59,30 @@ struct MatcherThresholds {
 
 // Defaults per descriptor, measured (docs/features.md "Matching thresholds"). ORB: Hamming bits
 // (equal to ORB-SLAM2's TH_LOW / TH_HIGH for the learned pattern). TFeat: L2 between unit vectors
-// (range [0, 2]), measured with the shipped models/tfeat.onnx.
+// (range [0, 2]), measured with the shipped models/tfeat.onnx. onnx: TFeat's, a placeholder until
+// the model's own are measured (a run with Descriptor.type onnx and no Matcher.onnx.* warns).
 MatcherThresholds DefaultMatcherThresholds(DescriptorType type);
+
+// How the generic onnx descriptor's patches become network input (mirrors feature's
+// PatchNormalization).
+enum class DescriptorNormalization {
+  kPerPatch,  // "patch": per-patch mean / std, as TFeat
+  kFixed,     // "fixed": p * Descriptor.inputScale + Descriptor.inputOffset
+};
+const char* DescriptorNormalizationName(DescriptorNormalization normalization);
+
+// Descriptor.* keys of the generic ONNX patch descriptor (Descriptor.type: onnx); the feature
+// module's OnnxDescriptorOptions says how each is used and checked against the model.
+struct OnnxDescriptorSettings {
+  int patch_size = 32;          // Descriptor.patchSize: patch edge in patch pixels, 8..128
+  double patch_support = 32.0;  // Descriptor.patchSupport: patch edge in level pixels, (0, 256]
+  bool rotate = true;           // Descriptor.rotate: 1 turn to the keypoint angle, 0 upright
+  DescriptorNormalization normalization = DescriptorNormalization::kPerPatch;
+  double input_scale = 1.0;   // Descriptor.inputScale (fixed normalisation)
+  double input_offset = 0.0;  // Descriptor.inputOffset (fixed normalisation)
+  int output_dims = 128;      // Descriptor.outputDims: 1..128
+  bool l2_normalize = true;   // Descriptor.l2Normalize: 1 dfslam normalises the outputs
+};
 
 // One side of the stereo rectification block (LEFT.* or RIGHT.*), as cv::stereoRectify makes it.
 struct RectificationSide {
@@ -93,9 +115,12 @@ struct Settings {
   std::string descriptor_model = "models/tfeat.onnx";                    // Descriptor.model
   DescriptorExecutor descriptor_executor = DescriptorExecutor::kNative;  // Descriptor.executor
   DescriptorPrecision descriptor_precision = DescriptorPrecision::kFp32;  // Descriptor.precision
+  OnnxDescriptorSettings onnx;  // Descriptor.patchSize ... (Descriptor.type onnx only)
   std::string vocabulary_path;  // Vocabulary.path ("" = not given; the caller supplies one)
   MatcherThresholds matcher_orb = DefaultMatcherThresholds(DescriptorType::kOrb);
   MatcherThresholds matcher_tfeat = DefaultMatcherThresholds(DescriptorType::kTFeat);
+  // Matcher.onnx.*: measured per model (dfslam_descriptor_distances --settings writes them).
+  MatcherThresholds matcher_onnx = DefaultMatcherThresholds(DescriptorType::kOnnx);
   bool deterministic = false;  // System.deterministic: run the worker threads inline
   // Tracking.multiMap: lost for good, start a new map (kept apart until merged) instead of
   // relocalizing forever; Tracking.lostSecondsBeforeNewMap: how long relocalization is tried.
@@ -113,7 +138,15 @@ struct Settings {
   }
   // The thresholds of the configured descriptor.
   const MatcherThresholds& Matcher() const {
-    return descriptor == DescriptorType::kOrb ? matcher_orb : matcher_tfeat;
+    switch (descriptor) {
+      case DescriptorType::kOrb:
+        return matcher_orb;
+      case DescriptorType::kTFeat:
+        return matcher_tfeat;
+      case DescriptorType::kOnnx:
+        return matcher_onnx;
+    }
+    return matcher_orb;
   }
 };
 

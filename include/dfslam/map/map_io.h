@@ -40,8 +40,9 @@ namespace dfslam {
 
 // File identification: magic "DFSLAMAP" and the format version this code writes and reads.
 constexpr char kMapFileMagic[9] = "DFSLAMAP";
-constexpr uint32_t kMapFileVersion = 2;
-// Oldest version read: 1 (no multi-map section: one map, id 0).
+constexpr uint32_t kMapFileVersion = 3;
+// Oldest version read: 1 (no multi-map section: one map, id 0). Version 2 has no model section
+// (the model is not checked on load).
 constexpr uint32_t kOldestMapFileVersion = 1;
 
 // What a map file must agree with: the run that saves it / the run that loads it.
@@ -52,6 +53,11 @@ struct MapFileContext {
   // width / height too unless the loading camera leaves them 0 (size taken from the images).
   Camera camera;
   const Vocabulary* vocabulary = nullptr;  // required; identified by size, k, L and a hash
+  // The descriptor model of the run (version 3): FNV-1a 64 of the ONNX file's bytes
+  // (ModelFileHash) and its path, for messages; 0 and "" for ORB. On load a map that records
+  // another model hash is a ModelError naming the map, both model files and both hashes.
+  uint64_t model_hash = 0;
+  std::string model_path;
 };
 
 // Identity of a vocabulary as the file stores it.
@@ -94,6 +100,8 @@ struct MapFileInspection {
   SensorType sensor = SensorType::kMonocular;
   Camera camera;     // the camera of the run that saved the file
   size_t bytes = 0;  // file size
+  uint64_t model_hash = 0;  // version 3: the model of the run that saved it (0: none / older)
+  std::string model_path;   // ... and its path as that run gave it
 };
 
 // For tools that only look at a map (dfslam_report): reads `path` into the empty `map` with

@@ -37,6 +37,8 @@ struct VocabularyTrainingOptions {
   int num_threads = 0;      // worker threads; 0: all cores. The tree does not depend on it.
   size_t max_cluster_descriptors = 0;  // cluster a seeded uniform sample of at most this many
                                        // descriptors (0: all); the IDF uses every descriptor
+  uint64_t model_hash = 0;  // the descriptor model's ModelFileHash (0: none, e.g. ORB)
+  int model_dims = 0;       // its output dimension (informative; 0: not recorded)
   bool Check(std::string* why) const;
 };
 
@@ -84,6 +86,11 @@ class Vocabulary {
   virtual std::string Serialize() const = 0;
 
   virtual DescriptorType descriptor_type() const = 0;
+  // FNV-1a 64 of the bytes of the ONNX model whose descriptors trained it; 0 when none was
+  // recorded (ORB, or a version-1 file). CheckModel compares it with the run's model.
+  virtual uint64_t model_hash() const = 0;
+  // The model's output dimension as recorded (0: not recorded).
+  virtual int model_dims() const = 0;
   // Number of words (leaves).
   virtual size_t size() const = 0;
   // Number of tree nodes including the root.
@@ -108,6 +115,15 @@ class Vocabulary {
   // Word statistics over a set of images (e.g. the training set) and the tree's shape.
   virtual VocabularyUsage MeasureUsage(const std::vector<Descriptors>& images) const = 0;
 };
+
+// Throws ModelError naming `vocabulary_path`, `model_path` and both hashes when the vocabulary
+// records a model (model_hash() != 0) other than `model_hash` (ModelFileHash of `model_path`).
+// A vocabulary that records no model passes (older files; descriptors without a model).
+void CheckVocabularyModel(const Vocabulary& vocabulary, const std::string& vocabulary_path,
+                          uint64_t model_hash, const std::string& model_path);
+
+// "0x" and 16 hex digits, as the model and vocabulary messages print hashes.
+std::string HashText(uint64_t hash);
 
 }  // namespace dfslam
 
