@@ -215,7 +215,18 @@ TEST_F(SettingsTest, OutOfRangeValues) {
       {"ORBextractor.minThFAST", "ORBextractor.minThFAST: 0", "[1, 20]"},
       {"ORBextractor.minThFAST", "ORBextractor.minThFAST: 25", "[1, 20]"},
       {"Camera.height", "Camera.width: 640", "together"},
-      {"Descriptor.type", "Descriptor.type: sift", "\"orb\" or \"tfeat\""},
+      {"Descriptor.type", "Descriptor.type: sift", "\"orb\", \"tfeat\" or \"onnx\""},
+      {"Descriptor.model", "Descriptor.type: onnx", "required with Descriptor.type \"onnx\""},
+      {"Descriptor.patchSize", "Descriptor.patchSize: 4", "[8, 128]"},
+      {"Descriptor.patchSupport", "Descriptor.patchSupport: 0", "(0, 256]"},
+      {"Descriptor.rotate", "Descriptor.rotate: 2", "[0, 1]"},
+      {"Descriptor.normalization", "Descriptor.normalization: l2", "\"patch\""},
+      {"Descriptor.inputScale", "Descriptor.inputScale: 0.5", "only applies with"},
+      {"Descriptor.inputScale", "Descriptor.normalization: fixed\nDescriptor.inputScale: 0",
+       "must not be 0"},
+      {"Descriptor.outputDims", "Descriptor.outputDims: 256", "[1, 128]"},
+      {"Descriptor.l2Normalize", "Descriptor.l2Normalize: 2", "[0, 1]"},
+      {"Matcher.onnx.strict", "Matcher.onnx.strict: 3", "[0, 2]"},
       {"Descriptor.executor", "Descriptor.executor: gpu", "\"native\" or \"opencv\""},
       {"Descriptor.precision", "Descriptor.precision: fp16",
        "\"fp32\", \"bf16\", \"int8\" or \"auto\""},
@@ -429,9 +440,18 @@ void ExpectSameSettings(const Settings& a, const Settings& b) {
   EXPECT_EQ(a.descriptor_model, b.descriptor_model);
   EXPECT_EQ(a.descriptor_executor, b.descriptor_executor);
   EXPECT_EQ(a.descriptor_precision, b.descriptor_precision);
+  EXPECT_EQ(a.onnx.patch_size, b.onnx.patch_size);
+  EXPECT_EQ(a.onnx.patch_support, b.onnx.patch_support);
+  EXPECT_EQ(a.onnx.rotate, b.onnx.rotate);
+  EXPECT_EQ(a.onnx.normalization, b.onnx.normalization);
+  EXPECT_EQ(a.onnx.input_scale, b.onnx.input_scale);
+  EXPECT_EQ(a.onnx.input_offset, b.onnx.input_offset);
+  EXPECT_EQ(a.onnx.output_dims, b.onnx.output_dims);
+  EXPECT_EQ(a.onnx.l2_normalize, b.onnx.l2_normalize);
   EXPECT_EQ(a.vocabulary_path, b.vocabulary_path);
   for (const auto& [ma, mb] :
-       {std::pair{a.matcher_orb, b.matcher_orb}, {a.matcher_tfeat, b.matcher_tfeat}}) {
+       {std::pair{a.matcher_orb, b.matcher_orb}, {a.matcher_tfeat, b.matcher_tfeat},
+        {a.matcher_onnx, b.matcher_onnx}}) {
     EXPECT_EQ(ma.strict, mb.strict);
     EXPECT_EQ(ma.loose, mb.loose);
     EXPECT_EQ(ma.ratio, mb.ratio);
@@ -477,6 +497,24 @@ TEST_F(SettingsTest, WriteThenLoadRoundTrips) {
   const Settings again = LoadSettings(out);
   ExpectSameSettings(again, mono);
   EXPECT_EQ(again.camera.width, 0);
+
+  // The generic onnx descriptor's keys (issue 20).
+  const Settings onnx = LoadSettings(Write(
+      kMinimal + std::string("Descriptor.type: onnx\nDescriptor.model: n.onnx\n"
+                             "Descriptor.patchSize: 40\nDescriptor.patchSupport: 36.5\n"
+                             "Descriptor.rotate: 0\nDescriptor.normalization: fixed\n"
+                             "Descriptor.inputScale: 0.00392156862745098\n"
+                             "Descriptor.inputOffset: -0.5\nDescriptor.outputDims: 64\n"
+                             "Descriptor.l2Normalize: 0\nMatcher.onnx.strict: 0.41\n"
+                             "Matcher.onnx.loose: 0.93\nMatcher.onnx.ratio: 0.85\n")));
+  EXPECT_EQ(onnx.descriptor, DescriptorType::kOnnx);
+  EXPECT_EQ(onnx.onnx.patch_size, 40);
+  EXPECT_EQ(onnx.onnx.normalization, DescriptorNormalization::kFixed);
+  EXPECT_EQ(onnx.onnx.output_dims, 64);
+  EXPECT_FALSE(onnx.onnx.rotate);
+  EXPECT_DOUBLE_EQ(onnx.Matcher().strict, 0.41);
+  WriteSettings(out, onnx);
+  ExpectSameSettings(LoadSettings(out), onnx);
 }
 
 // Every shipped settings file loads for its sensor, with the published numbers.

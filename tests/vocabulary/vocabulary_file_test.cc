@@ -250,3 +250,59 @@ TEST(ShippedVocabularyTest, LoadsQuicklyWithTheRightType) {
 
 }  // namespace
 }  // namespace dfslam
+
+namespace dfslam::vocabulary_internal {
+namespace {
+
+// Version 2 (issue 20): an onnx vocabulary records its type and model; the model check names
+// both files; a version 1 file (no model recorded) still loads and passes any model; type 2 in a
+// version 1 file is refused.
+TEST(VocabularyFileTest, OnnxTypeModelHashAndVersionOne) {
+  TreeContent<FloatDescriptor128> content = FullTree<FloatDescriptor128>(3, 2, 4);
+  content.descriptor_type = static_cast<uint32_t>(DescriptorType::kOnnx);
+  content.model_hash = 0xABCDEF;
+  content.model_dims = 64;
+  const std::string onnx = ImageBytes(VocabularyTree<FloatDescriptor128>::FromContent(content));
+  TempDir dir;
+  const std::string path = dir.File("onnx.dfvoc");
+  testing::WriteTextFile(path, onnx);
+  const auto vocabulary = Vocabulary::Load(path, DescriptorType::kOnnx);
+  EXPECT_EQ(vocabulary->descriptor_type(), DescriptorType::kOnnx);
+  EXPECT_EQ(vocabulary->model_hash(), 0xABCDEFu);
+  EXPECT_EQ(vocabulary->model_dims(), 64);
+  EXPECT_THROW(Vocabulary::Load(path, DescriptorType::kTFeat), ModelError);
+  CheckVocabularyModel(*vocabulary, path, 0xABCDEF, "models/a.onnx");  // same model: passes
+  try {
+    CheckVocabularyModel(*vocabulary, path, 0x123, "models/b.onnx");
+    ADD_FAILURE() << "a vocabulary of another model passed";
+  } catch (const ModelError& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("models/b.onnx"), std::string::npos) << e.what();
+  }
+
+  // Version 1: a TFeat file without model fields loads and passes any model.
+  std::string v1 = ImageBytes(
+      VocabularyTree<FloatDescriptor128>::FromContent(FullTree<FloatDescriptor128>(3, 2, 5)));
+  FileHeader h;
+  std::memcpy(&h, v1.data(), sizeof(h));
+  h.version = 1;
+  std::memcpy(v1.data(), &h, sizeof(h));
+  ResealChecksum(&v1);
+  EXPECT_EQ(LoadError(v1, DescriptorType::kTFeat), "");
+  const std::string old_path = dir.File("v1.dfvoc");
+  testing::WriteTextFile(old_path, v1);
+  const auto old = Vocabulary::Load(old_path, DescriptorType::kTFeat);
+  EXPECT_EQ(old->model_hash(), 0u);
+  CheckVocabularyModel(*old, old_path, 0x123, "models/b.onnx");
+
+  std::string v1_onnx = onnx;
+  std::memcpy(&h, v1_onnx.data(), sizeof(h));
+  h.version = 1;
+  std::memcpy(v1_onnx.data(), &h, sizeof(h));
+  ResealChecksum(&v1_onnx);
+  EXPECT_NE(LoadError(v1_onnx, DescriptorType::kOnnx).find("unknown descriptor type 2"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace dfslam::vocabulary_internal
