@@ -68,6 +68,99 @@ class TFeat(nn.Module):
         return plain.eval()
 
 
+class L2NetSmall(nn.Module):
+    """An L2-Net / HardNet-family network sized for a CPU (train_tfeat.py --arch l2net).
+
+    HardNet's layout with half the channels: 3x3 convolutions 1 -> 16 -> 16, stride 2 to 32,
+    32, stride 2 to 64, 64 (padding 1: 32x32 -> 16x16 -> 8x8), each with batch norm (no affine
+    parameters, as L2-Net) and ReLU, then an 8x8 convolution 64 -> 128 and a last batch norm;
+    the unit-length L2 normalisation is done outside the exported graph. About 10.1 M
+    multiply-adds (20.2 MFLOP) per patch, against TFeat's 6.3 M (12.6 MFLOP).
+
+    folded() merges every batch norm's running statistics into the convolution before it, so
+    the exported graph is Conv / Relu only, which OpenCV DNN and dfslam's generic descriptor
+    (Descriptor.type onnx, docs/features.md) run; it is not of TFeat's shape, so dfslam runs it
+    on OpenCV DNN.
+    """
+
+    LAYERS = ((1, 16, 1), (16, 16, 1), (16, 32, 2), (32, 32, 1), (32, 64, 2), (64, 64, 1))
+
+    def __init__(self):
+        super().__init__()
+        layers = []
+        for cin, cout, stride in self.LAYERS:
+            layers += [nn.Conv2d(cin, cout, kernel_size=3, stride=stride, padding=1, bias=False),
+                       nn.BatchNorm2d(cout, affine=False), nn.ReLU()]
+        layers += [nn.Conv2d(64, DESCRIPTOR_DIMS, kernel_size=8, bias=False),
+                   nn.BatchNorm2d(DESCRIPTOR_DIMS, affine=False)]
+        self.features = nn.Sequential(*layers)
+
+    def forward(self, x):
+        return torch.flatten(self.features(x), 1)
+
+    def descriptors(self, x):
+        return F.normalize(self.forward(x), p=2.0, dim=1, eps=1e-10)
+
+    @torch.no_grad()
+    def folded(self):
+        """Conv (with bias) / ReLU only, computing what this network computes in eval mode."""
+        out = []
+        modules = list(self.features)
+        i = 0
+        while i < len(modules):
+            conv = modules[i]
+            bn = modules[i + 1]
+            inv = 1.0 / torch.sqrt(bn.running_var + bn.eps)
+            fused = nn.Conv2d(conv.in_channels, conv.out_channels, conv.kernel_size,
+                              stride=conv.stride, padding=conv.padding, bias=True)
+            fused.weight.copy_(conv.weight * inv[:, None, None, None])
+            fused.bias.copy_(-bn.running_mean * inv)
+            out.append(fused)
+            i += 2
+            if i < len(modules) and isinstance(modules[i], nn.ReLU):
+                out.append(nn.ReLU())
+                i += 1
+        plain = _Flattened(nn.Sequential(*out))
+        return plain.eval()
+
+
+class _Flattened(nn.Module):
+    """features, then flatten to N x D (the exported form of L2NetSmall)."""
+
+    def __init__(self, features):
+        super().__init__()
+        self.features = features
+
+    def forward(self, x):
+        return torch.flatten(self.features(x), 1)
+
+    def descriptors(self, x):
+        return F.normalize(self.forward(x), p=2.0, dim=1, eps=1e-10)
+
+
+ARCHITECTURES = ("tfeat", "l2net")
+
+
+def build_network(arch, descriptor_bn=False):
+    """The network of train_tfeat.py --arch (descriptor_bn applies to tfeat only)."""
+    if arch == "tfeat":
+        return TFeat(descriptor_bn=descriptor_bn)
+    if arch == "l2net":
+        return L2NetSmall()
+    raise ValueError("unknown architecture " + arch)
+
+
+def multiply_adds(arch):
+    """Multiply-adds of one forward pass (MFLOP = 2 * this / 1e6)."""
+    if arch == "tfeat":
+        return 26 * 26 * 32 * 49 + 8 * 8 * 64 * 32 * 36 + 4096 * DESCRIPTOR_DIMS
+    side, total = PATCH_SIZE, 0
+    for cin, cout, stride in L2NetSmall.LAYERS:
+        side //= stride
+        total += side * side * cout * cin * 9
+    return total + DESCRIPTOR_DIMS * 64 * 64
+
+
 def normalize_patches(patches):
     """uint8 or float patches (N, 32, 32) or (N, 1, 32, 32), grey levels -> (N, 1, 32, 32) input.
 

@@ -65,6 +65,12 @@ def parse_args(argv=None):
                     help="no training: export and check the model of --resume")
     tr = p.add_argument_group("recipe")
     tr.add_argument("--recipe", choices=["hardnet", "plain"], default="hardnet")
+    tr.add_argument("--arch", choices=list(tm.ARCHITECTURES), default="tfeat",
+                    help="network: tfeat (the default; runs as Descriptor.type tfeat) or l2net "
+                         "(an L2-Net / HardNet-family CNN sized for a CPU, tfeat_model.py "
+                         "L2NetSmall; batch norm folded at export; runs as Descriptor.type onnx, "
+                         "and the export writes its Descriptor.* keys next to the ONNX as "
+                         "<onnx>.yaml)")
     tr.add_argument("--epochs", type=int, default=10)
     tr.add_argument("--pairs-per-epoch", type=int, default=0,
                     help="samples (pairs or triplets) per epoch; 0: one per training point")
@@ -239,8 +245,8 @@ def save_checkpoint(path, model, optimizer, epoch, step, history, args):
 
 def check_resume_compatible(saved, args):
     for key in ("recipe", "batch", "epochs", "pairs_per_epoch", "seed", "lr", "lr_decay",
-                "descriptor_bn"):
-        if saved.get(key) != getattr(args, key):
+                "descriptor_bn", "arch"):
+        if saved.get(key, "tfeat" if key == "arch" else None) != getattr(args, key):
             raise SystemExit(f"--resume: checkpoint has {key}={saved.get(key)!r}, the command "
                              f"line {getattr(args, key)!r}; use the same settings to resume")
 
@@ -329,7 +335,19 @@ def train(args, model, optimizer, start_epoch, step, history, device):
 # ----------------------------------------------------------------------------------------------
 # Export and checks
 
-def export_onnx(model, path, metadata):
+def write_descriptor_settings(onnx_path):
+    """The Descriptor.* keys dfslam's generic descriptor needs for an exported l2net."""
+    with open(onnx_path + ".yaml", "w") as f:
+        f.write("# Descriptor keys of %s (train_tfeat.py --arch l2net): TFeat's patches and\n"
+                "# input normalisation, 128-D output normalised by dfslam (docs/settings.md).\n"
+                "Descriptor.type: \"onnx\"\nDescriptor.model: \"%s\"\n"
+                "Descriptor.patchSize: 32\nDescriptor.patchSupport: 32\nDescriptor.rotate: 1\n"
+                "Descriptor.normalization: \"patch\"\nDescriptor.outputDims: 128\n"
+                "Descriptor.l2Normalize: 1\n" % (os.path.basename(onnx_path),
+                                                   os.path.basename(onnx_path)))
+
+
+def export_onnx(model, path, metadata, arch="tfeat"):
     import onnx
     model = model.cpu().eval()
     dummy = torch.zeros(1, 1, tm.PATCH_SIZE, tm.PATCH_SIZE)
@@ -339,7 +357,8 @@ def export_onnx(model, path, metadata):
                       dynamic_axes={"patches": {0: "batch"}, "descriptors": {0: "batch"}})
     proto = onnx.load(tmp)
     onnx.checker.check_model(proto)
-    proto.doc_string = ("TFeat for dfslam: input N x 1 x 32 x 32 normalised patches "
+    proto.doc_string = (("TFeat" if arch == "tfeat" else arch) +
+                        " for dfslam: input N x 1 x 32 x 32 normalised patches "
                         "((p - mean) / (std + 1), include/dfslam/feature/patch.h), output N x 128 "
                         "raw descriptors (L2-normalise them). See models/README.md.")
     for key, value in metadata.items():
@@ -408,13 +427,13 @@ def export_and_check(args, model, history):
         return
     os.makedirs(os.path.dirname(os.path.abspath(args.onnx)), exist_ok=True)
     last = history[-1] if history else {}
-    metadata = {"recipe": args.recipe, "seed": args.seed, "epochs": args.epochs,
+    metadata = {"arch": args.arch, "recipe": args.recipe, "seed": args.seed, "epochs": args.epochs,
                 "descriptor_bn_folded": args.descriptor_bn,
                 "batch": args.batch, "lr": args.lr, "margin": args.margin,
                 "normalisation": "(p - mean) / (std_population + 1.0)",
                 "val_fpr95": last.get("val_fpr95", ""), "val_map": last.get("val_map", "")}
     trained = model.cpu().eval()
-    model = trained.folded()  # plain TFeat: the training BN (if any) merged into fc
+    model = trained.folded()  # batch norms merged into the layer before them
     patches = check_patches(args)
     x = tm.normalize_patches(torch.from_numpy(patches))
     with torch.no_grad():
@@ -422,8 +441,11 @@ def export_and_check(args, model, history):
     log(args.out_dir, f"check: folded vs trained network: max abs diff {fold_diff:.2e}")
     if not fold_diff < 1e-4:
         raise SystemExit(f"folding the descriptor BN changed the outputs by {fold_diff}")
-    export_onnx(model, args.onnx, metadata)
+    export_onnx(model, args.onnx, metadata, args.arch)
     log(args.out_dir, f"exported {args.onnx} ({os.path.getsize(args.onnx)} bytes)")
+    if args.arch != "tfeat":
+        write_descriptor_settings(args.onnx)
+        log(args.out_dir, f"wrote {args.onnx}.yaml (its Descriptor.* keys)")
     diff = check_opencv(model, args.onnx, patches)
     log(args.out_dir, f"check: OpenCV DNN vs torch, {len(patches)} patches: max abs diff "
                       f"{diff:.2e} (raw outputs)")
@@ -431,6 +453,10 @@ def export_and_check(args, model, history):
         raise SystemExit(f"OpenCV DNN disagrees with torch: max abs diff {diff} >= 1e-4")
     if args.skip_cpp_check:
         log(args.out_dir, "check: C++ executors skipped (--skip-cpp-check)")
+        return
+    if args.arch != "tfeat":
+        log(args.out_dir, "check: dfslam_check_tfeat checks TFeat's architecture only; the "
+                          "generic descriptor runs this model on OpenCV DNN, checked above")
         return
     tool = find_check_tool(args)
     if not tool:
@@ -464,7 +490,10 @@ def main(argv=None):
             log(args.out_dir, f"--export-only: {args.resume} was trained with descriptor_bn="
                               f"{saved_bn}; exporting that network")
         args.descriptor_bn = saved_bn
-    model = tm.TFeat(descriptor_bn=args.descriptor_bn).to(device)
+        args.arch = ckpt["args"].get("arch", "tfeat")
+    if args.arch != "tfeat" and args.descriptor_bn:
+        raise SystemExit("--descriptor-bn applies to --arch tfeat only (l2net has its own BN)")
+    model = tm.build_network(args.arch, descriptor_bn=args.descriptor_bn).to(device)
     optimizer = torch.optim.SGD(model.parameters(), lr=args.lr, momentum=args.momentum,
                                 weight_decay=args.weight_decay)
     start_epoch, step, history = 0, 0, []
