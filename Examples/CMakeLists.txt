@@ -1,7 +1,8 @@
 # Example binaries: thin main()s over library calls.
-if(TARGET dfslam_io AND TARGET dfslam_feature)
+# (dfslam::system only for ExtractorOptionsFromSettings, the one Settings -> extractor mapping.)
+if(TARGET dfslam_io AND TARGET dfslam_feature AND TARGET dfslam_system)
   dfslam_add_tool(rgbd_odometry_tum SRCS rgbd_odometry_tum.cc
-    DEPS dfslam::io dfslam::feature dfslam::geometry ${OpenCV_LIBS})
+    DEPS dfslam::system dfslam::io dfslam::feature dfslam::geometry ${OpenCV_LIBS})
 endif()
 
 # The ORB-SLAM2-style SLAM examples (docs/examples.md), once the System exists. They share the

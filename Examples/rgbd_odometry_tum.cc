@@ -25,6 +25,7 @@
 #include "dfslam/io/parse_number.h"
 #include "dfslam/io/settings.h"
 #include "dfslam/io/trajectory_io.h"
+#include "dfslam/system/settings_options.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/timer.h"
@@ -42,7 +43,7 @@ Frame-to-frame RGB-D odometry baseline (no map, no BA) on a TUM-layout sequence.
   ASSOCIATIONS   association file ("t_rgb rgb/x.png t_depth depth/x.png" per line)
 
 options:
-  --descriptor orb|tfeat   override Descriptor.type of the settings
+  --descriptor orb|tfeat|onnx   override Descriptor.type of the settings
   --model FILE             override Descriptor.model (TFeat ONNX)
   --out FILE               trajectory output, TUM format (default: CameraTrajectory.txt);
                            an existing file is not overwritten unless --overwrite is given
@@ -104,18 +105,9 @@ Args ParseArgs(int argc, char** argv) {
   return args;
 }
 
+// The settings' extractor, as the System builds it (any Descriptor.type, onnx included).
 FeatureExtractorOptions ExtractorOptionsFrom(const Settings& s) {
-  FeatureExtractorOptions options;
-  options.descriptor = s.descriptor;
-  options.detector.num_features = s.extractor.num_features;
-  options.detector.pyramid.num_levels = s.extractor.num_levels;
-  options.detector.pyramid.scale_factor = s.extractor.scale_factor;
-  options.detector.initial_fast_threshold = s.extractor.initial_fast_threshold;
-  options.detector.min_fast_threshold = s.extractor.min_fast_threshold;
-  options.tfeat.model_path = s.descriptor_model;
-  options.tfeat.executor = s.descriptor_executor == DescriptorExecutor::kOpenCv ? TFeatExecutor::kOpenCvDnn
-                                                                                : TFeatExecutor::kNative;
-  return options;
+  return ExtractorOptionsFromSettings(s);
 }
 
 // One processed frame: features with undistorted pixels and (where depth is valid) 3D points.
