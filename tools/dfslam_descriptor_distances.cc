@@ -12,9 +12,9 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <optional>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -28,8 +28,8 @@
 #include "dfslam/io/parse_number.h"
 #include "dfslam/io/settings.h"
 #include "dfslam/system/settings_options.h"
-#include "dfslam/util/file.h"
 #include "dfslam/util/error.h"
+#include "dfslam/util/file.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
 
@@ -308,8 +308,8 @@ Suggestion PrintMethod(const Method& m) {
 void WriteThresholds(const Args& args, const Settings& settings, const Suggestion& raw,
                      size_t images) {
   if (!std::isfinite(raw.strict) || !std::isfinite(raw.loose)) {
-    throw DatasetError(DescribeProblem(args.images, "",
-                                       "too few correspondences to measure thresholds"));
+    throw DatasetError(
+        DescribeProblem(args.images, "", "too few correspondences to measure thresholds"));
   }
   const bool binary = IsBinaryDescriptor(settings.descriptor);
   const double top = binary ? 256.0 : 2.0;
@@ -317,7 +317,8 @@ void WriteThresholds(const Args& args, const Settings& settings, const Suggestio
   t.strict = std::clamp(t.strict, 0.0, top);
   t.loose = std::clamp(std::max(t.loose, t.strict), 0.0, top);
   t.ratio = std::isfinite(t.ratio) ? t.ratio : 0.6;
-  const std::string prefix = std::string("Matcher.") + DescriptorTypeName(settings.descriptor) + ".";
+  const std::string prefix =
+      std::string("Matcher.") + DescriptorTypeName(settings.descriptor) + ".";
   std::ostringstream out;
   out << "# Matcher thresholds of " << settings.descriptor_model << " ("
       << DescriptorTypeName(settings.descriptor) << ", settings " << args.settings << "),\n"
@@ -361,7 +362,9 @@ int Main(int argc, char** argv) {
     }
     const int norm = IsBinaryDescriptor(options.descriptor) ? cv::NORM_HAMMING : cv::NORM_L2;
     methods.push_back({"settings " + args.settings + " (" + computer->Describe() + ")",
-                       std::move(computer), norm, {}});
+                       std::move(computer),
+                       norm,
+                       {}});
   }
   for (const ModelArg& m : args.models) {
     TFeatOptions options;

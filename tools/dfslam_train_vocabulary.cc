@@ -20,11 +20,11 @@
 
 #include "dfslam/feature/extractor.h"
 #include "dfslam/feature/onnx_descriptor.h"
-#include "dfslam/io/settings.h"
-#include "dfslam/system/settings_options.h"
 #include "dfslam/io/datasets.h"
 #include "dfslam/io/parse_number.h"
+#include "dfslam/io/settings.h"
 #include "dfslam/io/trajectory_io.h"
+#include "dfslam/system/settings_options.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
 #include "dfslam/util/logging.h"
@@ -394,8 +394,8 @@ FeatureExtractorOptions ExtractorOptions(const Args& a, int threads) {
   if (!a.settings.empty()) {
     const Settings settings = LoadSettings(a.settings);
     if (settings.descriptor != *type) {
-      UsageError("--descriptor " + a.descriptor + " but " + a.settings +
-                 " has Descriptor.type " + DescriptorTypeName(settings.descriptor));
+      UsageError("--descriptor " + a.descriptor + " but " + a.settings + " has Descriptor.type " +
+                 DescriptorTypeName(settings.descriptor));
     }
     FeatureExtractorOptions options = ExtractorOptionsFromSettings(settings);
     options.tfeat.num_threads = threads;

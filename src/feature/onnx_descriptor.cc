@@ -61,12 +61,11 @@ class OpenCvPatchNetwork final : public PatchNetwork {
     const cv::Mat blob(4, dims, CV_32F, const_cast<float*>(input.ptr<float>()));
     net_.setInput(blob);
     const cv::Mat out = net_.forward();
-    if (out.type() != CV_32F || !out.isContinuous() ||
-        out.total() != static_cast<size_t>(n) * d) {
+    if (out.type() != CV_32F || !out.isContinuous() || out.total() != static_cast<size_t>(n) * d) {
       Mismatch(options_.model_path, kOnnxOutputDimsKey,
                "is " + std::to_string(d) + ", but the network returned " +
-                   std::to_string(out.total()) + " values for " + std::to_string(n) +
-                   " patches (" + Num(static_cast<double>(out.total()) / n) + " each)");
+                   std::to_string(out.total()) + " values for " + std::to_string(n) + " patches (" +
+                   Num(static_cast<double>(out.total()) / n) + " each)");
     }
     std::memcpy(output.ptr<float>(), out.ptr<float>(), sizeof(float) * n * d);
     return output;
@@ -113,18 +112,18 @@ void CheckGraphShapes(const onnx::Graph& g, const OnnxDescriptorOptions& o) {
   }
   const onnx::ValueInfo& in = *inputs[0];
   if (in.elem_type != onnx::kFloat) {
-    Mismatch(path, "graph.input", "element type " + std::to_string(in.elem_type) +
-                                      ", expected 1 (float)");
+    Mismatch(path, "graph.input",
+             "element type " + std::to_string(in.elem_type) + ", expected 1 (float)");
   }
   if (in.has_shape) {
     if (in.dims.size() != 4) {
-      Mismatch(path, "graph.input", "shape " + onnx::ShapeString(in.dims) +
-                                        ", expected [N,1,P,P] (grey patches)");
+      Mismatch(path, "graph.input",
+               "shape " + onnx::ShapeString(in.dims) + ", expected [N,1,P,P] (grey patches)");
     }
     if (in.dims[1] > 0 && in.dims[1] != 1) {
-      Mismatch(path, "graph.input", "takes " + std::to_string(in.dims[1]) +
-                                        " channels (shape " + onnx::ShapeString(in.dims) +
-                                        "), dfslam feeds grey patches: 1 channel");
+      Mismatch(path, "graph.input",
+               "takes " + std::to_string(in.dims[1]) + " channels (shape " +
+                   onnx::ShapeString(in.dims) + "), dfslam feeds grey patches: 1 channel");
     }
     for (int k = 2; k < 4; ++k) {
       if (in.dims[k] > 0 && in.dims[k] != o.patch_size) {
@@ -200,8 +199,8 @@ class OnnxDescriptorComputer final : public DescriptorComputer {
   DescriptorType type() const override { return DescriptorType::kOnnx; }
   std::string Describe() const override {
     return "onnx " + std::to_string(options_.output_dims) + "-D " +
-           std::to_string(options_.patch_size) + "x" + std::to_string(options_.patch_size) +
-           " (" + options_.model_path + "), " + network_->Describe();
+           std::to_string(options_.patch_size) + "x" + std::to_string(options_.patch_size) + " (" +
+           options_.model_path + "), " + network_->Describe();
   }
 
   Descriptors Compute(const ImagePyramid& pyramid,

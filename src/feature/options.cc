@@ -89,7 +89,8 @@ bool OnnxDescriptorOptions::Check(std::string* why) const {
   }
   if (normalization != PatchNormalization::kPerPatch &&
       normalization != PatchNormalization::kFixed) {
-    return Fail(why, "normalization", "unknown normalisation" + Got(static_cast<int>(normalization)));
+    return Fail(why, "normalization",
+                "unknown normalisation" + Got(static_cast<int>(normalization)));
   }
   if (!std::isfinite(input_scale) || input_scale == 0.0) {
     return Fail(why, "input_scale", "must be finite and non-zero" + Got(input_scale));

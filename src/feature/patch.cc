@@ -150,8 +150,7 @@ cv::Mat CutPatches(const ImagePyramid& pyramid, const std::vector<cv::KeyPoint>&
                    const PatchGeometry& geometry) {
   if (geometry.size < 1 || !(geometry.support > 0.0)) {
     throw InvalidArgument("CutPatches: patch size " + std::to_string(geometry.size) +
-                          " and support " + std::to_string(geometry.support) +
-                          " must be positive");
+                          " and support " + std::to_string(geometry.support) + " must be positive");
   }
   for (size_t i = 0; i < keypoints.size(); ++i) {
     const int octave = keypoints[i].octave;
@@ -168,8 +167,7 @@ cv::Mat CutPatches(const ImagePyramid& pyramid, const std::vector<cv::KeyPoint>&
     const cv::KeyPoint& kp = keypoints[i];
     const double inv_scale = 1.0 / pyramid.ScaleOfLevel(kp.octave);
     CutPatchOfSize(pyramid.level(kp.octave), kp.pt.x * inv_scale, kp.pt.y * inv_scale,
-                   geometry.rotate ? kp.angle : 0.0, step, geometry.size,
-                   patches.ptr<uint8_t>(i));
+                   geometry.rotate ? kp.angle : 0.0, step, geometry.size, patches.ptr<uint8_t>(i));
   });
   return patches;
 }

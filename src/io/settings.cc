@@ -298,8 +298,7 @@ MatcherThresholds ReadMatcher(const KeyReader& keys, DescriptorType type) {
 
 void ReadOnnxDescriptor(const KeyReader& keys, OnnxDescriptorSettings* o) {
   o->patch_size = keys.Integer("Descriptor.patchSize", 32, 8, 128);
-  o->patch_support =
-      keys.Real("Descriptor.patchSupport", 32.0, Range{0.0, 256.0, true, false});
+  o->patch_support = keys.Real("Descriptor.patchSupport", 32.0, Range{0.0, 256.0, true, false});
   o->rotate = keys.Integer("Descriptor.rotate", 1, 0, 1) == 1;
   const std::string normalization = Lower(keys.Text("Descriptor.normalization", "patch"));
   if (normalization == "patch") {
@@ -309,7 +308,8 @@ void ReadOnnxDescriptor(const KeyReader& keys, OnnxDescriptorSettings* o) {
   } else {
     keys.Fail("Descriptor.normalization",
               "expected \"patch\" (per-patch mean / std) or \"fixed\" (inputScale, inputOffset), "
-              "got '" + normalization + "'");
+              "got '" +
+                  normalization + "'");
   }
   o->input_scale = keys.Real("Descriptor.inputScale", 1.0, kAnyNumber);
   if (o->input_scale == 0.0) keys.Fail("Descriptor.inputScale", "must not be 0");

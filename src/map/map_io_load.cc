@@ -398,11 +398,11 @@ void GetModel(ByteReader* r, ParsedMap* m) {
 // A map that records a model must have been made by the run's model.
 void CheckModel(const std::string& path, const ParsedMap& m, const MapFileContext& context) {
   if (m.model_hash == 0 || m.model_hash == context.model_hash) return;
-  throw ModelError(DescribeProblem(
-      path, "model",
-      "the map was built with the descriptors of model '" + m.model_path + "' (hash " +
-          Hex(m.model_hash) + "), the run uses model '" + context.model_path + "' (hash " +
-          Hex(context.model_hash) + ")"));
+  throw ModelError(DescribeProblem(path, "model",
+                                   "the map was built with the descriptors of model '" +
+                                       m.model_path + "' (hash " + Hex(m.model_hash) +
+                                       "), the run uses model '" + context.model_path + "' (hash " +
+                                       Hex(context.model_hash) + ")"));
 }
 
 // Version 2's multi-map section: active map, maps created, one map id per keyframe record.

@@ -17,10 +17,10 @@
 #include "dfslam/feature/onnx_descriptor.h"
 #include "dfslam/feature/pyramid.h"
 #include "dfslam/io/stereo_rectifier.h"
+#include "dfslam/loop/loop_closing.h"
 #include "dfslam/map/frame.h"
 #include "dfslam/map/map.h"
 #include "dfslam/map/map_io.h"
-#include "dfslam/loop/loop_closing.h"
 #include "dfslam/mapping/local_mapping.h"
 #include "dfslam/match/searches.h"
 #include "dfslam/util/error.h"
@@ -485,7 +485,8 @@ void System::SaveMap(const std::string& path, bool overwrite) const {
   const Impl& s = *impl_;
   // No loop correction, global / local BA write-back or tracking step while the map is read.
   std::lock_guard<std::mutex> lock(s.map->update_mutex());
-  SaveMapFile(*s.map, MapContextOf(s.settings, s.sensor, s.camera, s.vocabulary.get(), s.model_hash), path,
+  SaveMapFile(*s.map,
+              MapContextOf(s.settings, s.sensor, s.camera, s.vocabulary.get(), s.model_hash), path,
               overwrite);
 }
 
@@ -498,8 +499,8 @@ void System::LoadMap(const std::string& path) {
   }
   // The map is empty, so local mapping and loop closing have nothing to work on meanwhile.
   const MapFileSummary summary = LoadMapFile(
-      path, MapContextOf(s.settings, s.sensor, s.camera, s.vocabulary.get(), s.model_hash), s.map.get(),
-      s.database.get());
+      path, MapContextOf(s.settings, s.sensor, s.camera, s.vocabulary.get(), s.model_hash),
+      s.map.get(), s.database.get());
   if (s.camera.width <= 0) {  // settings without an image size: the map's camera gives it
     s.camera.width = summary.camera.width;
     s.camera.height = summary.camera.height;

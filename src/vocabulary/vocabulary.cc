@@ -181,12 +181,13 @@ std::string HashText(uint64_t hash) {
 void CheckVocabularyModel(const Vocabulary& vocabulary, const std::string& vocabulary_path,
                           uint64_t model_hash, const std::string& model_path) {
   if (vocabulary.model_hash() == 0 || vocabulary.model_hash() == model_hash) return;
-  throw ModelError(DescribeProblem(
-      vocabulary_path, "model_hash",
-      "the vocabulary was trained on the descriptors of another model (hash " +
-          HashText(vocabulary.model_hash()) + ") than the configured model '" + model_path +
-          "' (hash " + HashText(model_hash) +
-          "); train one for this model (dfslam_train_vocabulary --descriptor onnx --settings ...)"));
+  throw ModelError(
+      DescribeProblem(vocabulary_path, "model_hash",
+                      "the vocabulary was trained on the descriptors of another model (hash " +
+                          HashText(vocabulary.model_hash()) + ") than the configured model '" +
+                          model_path + "' (hash " + HashText(model_hash) +
+                          "); train one for this model (dfslam_train_vocabulary --descriptor onnx "
+                          "--settings ...)"));
 }
 
 std::unique_ptr<Vocabulary> Vocabulary::Load(const std::string& path, DescriptorType expected) {

@@ -32,8 +32,8 @@ struct TreeContent {
   uint64_t training_images = 0;
   uint64_t seed = 0;
   uint32_t descriptor_type = static_cast<uint32_t>(Traits::kType);  // TFeat or onnx for float
-  uint64_t model_hash = 0;  // FileHeader::model_hash
-  uint32_t model_dims = 0;  // FileHeader::model_dims
+  uint64_t model_hash = 0;                                          // FileHeader::model_hash
+  uint32_t model_dims = 0;                                          // FileHeader::model_dims
 };
 
 template <class Traits>

@@ -83,8 +83,7 @@ TEST(OnnxDescriptorTest, TFeatShapedGraphGivesTFeatDescriptors) {
     const Descriptors generic = computer->Compute(d.pyramid, d.keypoints);
     EXPECT_EQ(generic.type, DescriptorType::kOnnx);
     ASSERT_EQ(generic.data.size(), reference.data.size());
-    EXPECT_LT(cv::norm(generic.data, reference.data, cv::NORM_INF), 1e-4)
-        << computer->Describe();
+    EXPECT_LT(cv::norm(generic.data, reference.data, cv::NORM_INF), 1e-4) << computer->Describe();
   }
 }
 

@@ -449,9 +449,9 @@ void ExpectSameSettings(const Settings& a, const Settings& b) {
   EXPECT_EQ(a.onnx.output_dims, b.onnx.output_dims);
   EXPECT_EQ(a.onnx.l2_normalize, b.onnx.l2_normalize);
   EXPECT_EQ(a.vocabulary_path, b.vocabulary_path);
-  for (const auto& [ma, mb] :
-       {std::pair{a.matcher_orb, b.matcher_orb}, {a.matcher_tfeat, b.matcher_tfeat},
-        {a.matcher_onnx, b.matcher_onnx}}) {
+  for (const auto& [ma, mb] : {std::pair{a.matcher_orb, b.matcher_orb},
+                               {a.matcher_tfeat, b.matcher_tfeat},
+                               {a.matcher_onnx, b.matcher_onnx}}) {
     EXPECT_EQ(ma.strict, mb.strict);
     EXPECT_EQ(ma.loose, mb.loose);
     EXPECT_EQ(ma.ratio, mb.ratio);
@@ -499,14 +499,14 @@ TEST_F(SettingsTest, WriteThenLoadRoundTrips) {
   EXPECT_EQ(again.camera.width, 0);
 
   // The generic onnx descriptor's keys (issue 20).
-  const Settings onnx = LoadSettings(Write(
-      kMinimal + std::string("Descriptor.type: onnx\nDescriptor.model: n.onnx\n"
-                             "Descriptor.patchSize: 40\nDescriptor.patchSupport: 36.5\n"
-                             "Descriptor.rotate: 0\nDescriptor.normalization: fixed\n"
-                             "Descriptor.inputScale: 0.00392156862745098\n"
-                             "Descriptor.inputOffset: -0.5\nDescriptor.outputDims: 64\n"
-                             "Descriptor.l2Normalize: 0\nMatcher.onnx.strict: 0.41\n"
-                             "Matcher.onnx.loose: 0.93\nMatcher.onnx.ratio: 0.85\n")));
+  const Settings onnx = LoadSettings(
+      Write(kMinimal + std::string("Descriptor.type: onnx\nDescriptor.model: n.onnx\n"
+                                   "Descriptor.patchSize: 40\nDescriptor.patchSupport: 36.5\n"
+                                   "Descriptor.rotate: 0\nDescriptor.normalization: fixed\n"
+                                   "Descriptor.inputScale: 0.00392156862745098\n"
+                                   "Descriptor.inputOffset: -0.5\nDescriptor.outputDims: 64\n"
+                                   "Descriptor.l2Normalize: 0\nMatcher.onnx.strict: 0.41\n"
+                                   "Matcher.onnx.loose: 0.93\nMatcher.onnx.ratio: 0.85\n")));
   EXPECT_EQ(onnx.descriptor, DescriptorType::kOnnx);
   EXPECT_EQ(onnx.onnx.patch_size, 40);
   EXPECT_EQ(onnx.onnx.normalization, DescriptorNormalization::kFixed);

@@ -440,8 +440,7 @@ TEST_F(MapIoTest, MultiMapStoreRoundTripsAndVersionOneStillLoads) {
   std::memcpy(&bad_id[bad_id.size() - model_section - 4], &seven, 4);
   ExpectFileError(Reseal(bad_id), "keyframe map id 7");
   std::string bad_active = bytes.substr(0, bytes.size() - 8);
-  std::memcpy(&bad_active[bad_active.size() - model_section - 4 * keyframes.size() - 8], &seven,
-              4);
+  std::memcpy(&bad_active[bad_active.size() - model_section - 4 * keyframes.size() - 8], &seven, 4);
   ExpectFileError(Reseal(bad_active), "active map 7");
   std::string bad_version = bytes.substr(0, bytes.size() - 8);
   const uint32_t four = 4;

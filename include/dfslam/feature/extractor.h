@@ -68,19 +68,19 @@ struct OnnxDescriptorOptions {
   double patch_support = 32.0;  // Descriptor.patchSupport: patch edge in level pixels (> 0)
   bool rotate = true;           // Descriptor.rotate: turn the patch to the keypoint's angle
   PatchNormalization normalization = PatchNormalization::kPerPatch;  // Descriptor.normalization
-  double input_scale = 1.0;     // Descriptor.inputScale: fixed normalisation only
-  double input_offset = 0.0;    // Descriptor.inputOffset: fixed normalisation only
-  int output_dims = 128;        // Descriptor.outputDims: D, 1..kFloatDescriptorDims
-  bool l2_normalize = true;     // Descriptor.l2Normalize: normalise the outputs to unit length
+  double input_scale = 1.0;   // Descriptor.inputScale: fixed normalisation only
+  double input_offset = 0.0;  // Descriptor.inputOffset: fixed normalisation only
+  int output_dims = 128;      // Descriptor.outputDims: D, 1..kFloatDescriptorDims
+  bool l2_normalize = true;   // Descriptor.l2Normalize: normalise the outputs to unit length
   TFeatExecutor executor = TFeatExecutor::kNative;  // native only for TFeat-shaped graphs
-  int num_threads = 0;          // 0: all cores
+  int num_threads = 0;                              // 0: all cores
   bool Check(std::string* why) const;
 };
 
 struct FeatureExtractorOptions {
   DescriptorType descriptor = DescriptorType::kOrb;
   DetectorOptions detector;
-  TFeatOptions tfeat;         // used when descriptor == kTFeat
+  TFeatOptions tfeat;          // used when descriptor == kTFeat
   OnnxDescriptorOptions onnx;  // used when descriptor == kOnnx
   bool Check(std::string* why) const;
 };

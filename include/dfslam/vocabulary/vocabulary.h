@@ -37,8 +37,8 @@ struct VocabularyTrainingOptions {
   int num_threads = 0;      // worker threads; 0: all cores. The tree does not depend on it.
   size_t max_cluster_descriptors = 0;  // cluster a seeded uniform sample of at most this many
                                        // descriptors (0: all); the IDF uses every descriptor
-  uint64_t model_hash = 0;  // the descriptor model's ModelFileHash (0: none, e.g. ORB)
-  int model_dims = 0;       // its output dimension (informative; 0: not recorded)
+  uint64_t model_hash = 0;             // the descriptor model's ModelFileHash (0: none, e.g. ORB)
+  int model_dims = 0;                  // its output dimension (informative; 0: not recorded)
   bool Check(std::string* why) const;
 };
 
