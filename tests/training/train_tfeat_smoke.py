@@ -10,6 +10,7 @@ then runs scripts/train_tfeat.py a few seconds at a time and checks:
   3. resume: --stop-after 1 then --resume gives the ONNX (and history) of the straight run;
      resuming with other settings is refused;
   4. the plain recipe trains and exports (1 epoch);
+  4b. --arch l2net (1 epoch): the folded Conv / Relu export, its metadata and Descriptor.* keys;
   5. a missing, truncated or corrupt --train file: non-zero exit, a message naming the file,
      no traceback.
 Exit 0 pass, 1 fail, 77 skip (no torch / onnx / cv2 / numpy in /usr/bin/python3).
@@ -248,7 +249,7 @@ def run_all(np, cv2, args, work):
     data = ["--train", train_file, "--val", val_file]
     hardnet = data + COMMON + ["--recipe", "hardnet", "--descriptor-bn"]
     cpp = ["--check-tool", args.check_tool]
-    out = {name: os.path.join(work, name) for name in ("a", "a2", "b", "r", "p", "bad")}
+    out = {name: os.path.join(work, name) for name in ("a", "a2", "b", "r", "p", "l", "bad")}
 
     print("1. hardnet + descriptor BN, 2 epochs", flush=True)
     log = train("train", out["a"], hardnet + cpp + ["--onnx", onnx_path(out["a"])])
@@ -311,6 +312,27 @@ def run_all(np, cv2, args, work):
     check_history(history_of(out["p"]), 1)
     check_script_checks(log)
     check_onnx(np, cv2, onnx_path(out["p"]), "plain")
+
+    print("4b. --arch l2net (issue 20), 1 epoch: batch norm folded, Conv / Relu graph", flush=True)
+    l2net = data + COMMON + ["--recipe", "hardnet", "--arch", "l2net"] + cpp + [
+        "--onnx", onnx_path(out["l"])]
+    l2net[l2net.index("--epochs") + 1] = "1"
+    log = train("l2net", out["l"], l2net)
+    check_epoch_lines(log, 1)
+    check_script_checks(log, cpp=False)
+    import onnx
+    proto = onnx.load(onnx_path(out["l"]))
+    ops = [n.op_type for n in proto.graph.node]
+    expect(ops == ["Conv", "Relu"] * 6 + ["Conv", "Flatten"], f"l2net graph {ops}")
+    meta = {p.key: p.value for p in proto.metadata_props}
+    expect(meta.get("arch") == "l2net", f"l2net metadata arch {meta.get('arch')}")
+    keys = read(onnx_path(out["l"]) + ".yaml").decode()
+    expect("Descriptor.type: \"onnx\"" in keys and "Descriptor.outputDims: 128" in keys,
+           f"no / wrong Descriptor.* keys next to the l2net export:\n{keys}")
+    refused, _ = run([sys.executable, TRAIN_SCRIPT, "--out-dir", out["l"] + "_bn"] + l2net
+                     + ["--descriptor-bn", "--overwrite"])
+    expect(refused.returncode != 0 and "--descriptor-bn" in refused.stderr,
+           f"--arch l2net --descriptor-bn was not refused:\n{refused.stderr}")
 
     print("5. bad input", flush=True)
     bad = ["--out-dir", out["bad"], "--threads", "1", "--batch", "32", "--epochs", "1",
