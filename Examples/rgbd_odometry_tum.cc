@@ -243,7 +243,7 @@ int Run(const Args& args) {
   Settings settings = LoadSettings(args.settings, SensorType::kRgbd);
   if (!args.descriptor.empty()) {
     const auto type = ParseDescriptorType(args.descriptor);
-    if (!type) throw InvalidArgument("--descriptor: expected orb or tfeat, got '" + args.descriptor + "'");
+    if (!type) throw InvalidArgument("--descriptor: expected orb, tfeat or onnx, got '" + args.descriptor + "'");
     settings.descriptor = *type;
   }
   if (!args.model.empty()) settings.descriptor_model = args.model;
