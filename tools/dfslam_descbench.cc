@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "dfslam/feature/detector.h"
+#include "dfslam/feature/extractor.h"
 #include "dfslam/feature/onnx_descriptor.h"
 #include "dfslam/feature/orb.h"
 #include "dfslam/feature/patch.h"
@@ -286,14 +287,7 @@ class Bench {
     FeatureExtractorOptions options = ExtractorOptionsFromSettings(LoadSettings(m.path));
     options.onnx.executor = options.tfeat.executor = args_.executor;
     options.onnx.num_threads = options.tfeat.num_threads = args_.threads;
-    std::unique_ptr<DescriptorComputer> computer;
-    if (options.descriptor == DescriptorType::kOnnx) {
-      computer = CreateOnnxDescriptor(options.onnx);
-    } else if (options.descriptor == DescriptorType::kTFeat) {
-      computer = CreateTFeatDescriptor(options.tfeat);
-    } else {
-      computer = CreateOrbDescriptor();
-    }
+    std::unique_ptr<DescriptorComputer> computer = CreateDescriptorComputer(options);
     const std::string name = std::string(DescriptorTypeName(options.descriptor)) + " " + m.label;
     const std::string detail = m.path + ", " + computer->Describe();
     std::cerr << name << ": " << detail << "\n";

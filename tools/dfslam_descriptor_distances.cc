@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "dfslam/feature/detector.h"
+#include "dfslam/feature/extractor.h"
 #include "dfslam/feature/onnx_descriptor.h"
 #include "dfslam/feature/orb.h"
 #include "dfslam/feature/pyramid.h"
@@ -352,14 +353,7 @@ int Main(int argc, char** argv) {
   if (!args.settings.empty()) {
     settings = LoadSettings(args.settings);
     FeatureExtractorOptions options = ExtractorOptionsFromSettings(*settings);
-    std::unique_ptr<DescriptorComputer> computer;
-    if (options.descriptor == DescriptorType::kOnnx) {
-      computer = CreateOnnxDescriptor(options.onnx);
-    } else if (options.descriptor == DescriptorType::kTFeat) {
-      computer = CreateTFeatDescriptor(options.tfeat);
-    } else {
-      computer = CreateOrbDescriptor();
-    }
+    std::unique_ptr<DescriptorComputer> computer = CreateDescriptorComputer(options);
     const int norm = IsBinaryDescriptor(options.descriptor) ? cv::NORM_HAMMING : cv::NORM_L2;
     methods.push_back({"settings " + args.settings + " (" + computer->Describe() + ")",
                        std::move(computer),

@@ -67,9 +67,8 @@ class DetectAndDescribe : public FeatureExtractor {
 
 }  // namespace
 
-std::unique_ptr<FeatureExtractor> FeatureExtractor::Create(const FeatureExtractorOptions& options) {
-  std::string why;
-  if (!options.Check(&why)) throw SettingsError(why);
+std::unique_ptr<DescriptorComputer> CreateDescriptorComputer(
+    const FeatureExtractorOptions& options) {
   std::unique_ptr<DescriptorComputer> computer;
   switch (options.descriptor) {
     case DescriptorType::kOrb:
@@ -90,7 +89,13 @@ std::unique_ptr<FeatureExtractor> FeatureExtractor::Create(const FeatureExtracto
 #endif
       break;
   }
-  return std::make_unique<DetectAndDescribe>(options.detector, std::move(computer));
+  return computer;
+}
+
+std::unique_ptr<FeatureExtractor> FeatureExtractor::Create(const FeatureExtractorOptions& options) {
+  std::string why;
+  if (!options.Check(&why)) throw SettingsError(why);
+  return std::make_unique<DetectAndDescribe>(options.detector, CreateDescriptorComputer(options));
 }
 
 }  // namespace dfslam

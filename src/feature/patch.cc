@@ -126,7 +126,10 @@ void CutPatchOfSize(const cv::Mat& gray, double x, double y, double angle_deg, d
   }
 }
 
-cv::Mat CutPatches(const ImagePyramid& pyramid, const std::vector<cv::KeyPoint>& keypoints) {
+namespace {
+
+// InvalidArgument unless every keypoint's octave is a level of the pyramid.
+void CheckOctaves(const ImagePyramid& pyramid, const std::vector<cv::KeyPoint>& keypoints) {
   for (size_t i = 0; i < keypoints.size(); ++i) {
     const int octave = keypoints[i].octave;
     if (octave < 0 || octave >= pyramid.num_levels()) {
@@ -135,6 +138,12 @@ cv::Mat CutPatches(const ImagePyramid& pyramid, const std::vector<cv::KeyPoint>&
                             std::to_string(pyramid.num_levels()) + " levels");
     }
   }
+}
+
+}  // namespace
+
+cv::Mat CutPatches(const ImagePyramid& pyramid, const std::vector<cv::KeyPoint>& keypoints) {
+  CheckOctaves(pyramid, keypoints);
   cv::Mat patches(static_cast<int>(keypoints.size()), kPatchPixels, CV_8UC1);
   const double step = kPatchSupport / kPatchSize;
   ForEachPatch(patches.rows, [&](int i) {
@@ -152,14 +161,7 @@ cv::Mat CutPatches(const ImagePyramid& pyramid, const std::vector<cv::KeyPoint>&
     throw InvalidArgument("CutPatches: patch size " + std::to_string(geometry.size) +
                           " and support " + std::to_string(geometry.support) + " must be positive");
   }
-  for (size_t i = 0; i < keypoints.size(); ++i) {
-    const int octave = keypoints[i].octave;
-    if (octave < 0 || octave >= pyramid.num_levels()) {
-      throw InvalidArgument("CutPatches: keypoint " + std::to_string(i) + " has octave " +
-                            std::to_string(octave) + ", the pyramid has " +
-                            std::to_string(pyramid.num_levels()) + " levels");
-    }
-  }
+  CheckOctaves(pyramid, keypoints);
   const int pixels = geometry.size * geometry.size;
   cv::Mat patches(static_cast<int>(keypoints.size()), pixels, CV_8UC1);
   const double step = geometry.support / geometry.size;

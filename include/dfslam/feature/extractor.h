@@ -17,6 +17,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "dfslam/feature/descriptor_computer.h"
 #include "dfslam/feature/descriptors.h"
 #include "dfslam/feature/pyramid.h"
 
@@ -89,6 +90,12 @@ struct Features {
   std::vector<cv::KeyPoint> keypoints;
   Descriptors descriptors;  // one row per keypoint
 };
+
+// The descriptor half alone, as FeatureExtractor::Create builds it for options.descriptor (ORB,
+// TFeat or a settings-described ONNX network). Throws SettingsError for a descriptor this build
+// lacks and ModelError for a bad model; does not check the detector options.
+std::unique_ptr<DescriptorComputer> CreateDescriptorComputer(
+    const FeatureExtractorOptions& options);
 
 class FeatureExtractor {
  public:
