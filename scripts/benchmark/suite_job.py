@@ -120,7 +120,10 @@ def run(job, build):
     seg = r.get("segments")
     result["ate_per_map_rmse"] = seg["ate"]["rmse"] if seg and seg.get("ate") else None
     drift = r.get("scale_drift")
-    result["scale_drift_ratio"] = drift.get("ratio") if drift and drift.get("valid") else None
+    valid = bool(drift and drift.get("valid"))
+    result["scale_drift_ratio"] = drift.get("ratio") if valid else None
+    # Sim3 only: (last third's scale / first third's - 1) in % per 100 m of path (dfslam_eval).
+    result["scale_drift_pct_per_100m"] = drift.get("percent_per_100m") if valid else None
     return result
 
 

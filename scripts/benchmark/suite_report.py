@@ -60,6 +60,8 @@ def stats_of(results):
     n = len(results) - missing  # runs with a result
     ok = [r for r in results if r["status"] == "ok"]
     ates = [r["ate_rmse"] for r in ok]
+    drifts = [r["scale_drift_pct_per_100m"] for r in ok
+              if r.get("scale_drift_pct_per_100m") is not None]
     pooled = [r["ate_per_map_rmse"] for r in ok if r.get("ate_per_map_rmse") is not None]
     sums = [r["summary"] for r in results if r.get("summary")]
     inits = [s["init_frame"] for s in sums if s["init_frame"] >= 0]
@@ -73,6 +75,7 @@ def stats_of(results):
         "ate_mean": mean, "ate_std": std, "ate_min": min(ates) if ates else None,
         "ate_max": max(ates) if ates else None, "ate_values": ates,
         "ate_per_map_mean": statistics.fmean(pooled) if pooled else None,
+        "drift_mean": statistics.fmean(drifts) if drifts else None,
         "pose_ratio": statistics.fmean([s["trajectory_poses"] / max(1, s.get("frames_in_sequence",
                                         s["frames"])) for s in sums]) if sums else None,
         "poses_min": min(s["trajectory_poses"] for s in sums) if sums else None,
@@ -110,7 +113,8 @@ def ate_text(st):
 def detail_rows(groups, part, no_times):
     head = ["data", "sequence", "sensor", "descriptor", "features", "mode", "runs",
             "ATE mean [m]", "std", "min", "max", "ATE per map [m]", "no map", "lost at end",
-            "frames with a pose", "init frame", "maps", "merges", "late / dropped"]
+            "frames with a pose", "init frame", "maps", "merges", "late / dropped",
+            "scale drift [%/100 m]"]
     if not no_times:
         head += ["median track [ms]", "p90 track [ms]"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -135,7 +139,8 @@ def detail_rows(groups, part, no_times):
                      range_text(st["init_min"], st["init_max"]),
                      range_text(st["maps_min"], st["maps_max"]), fmt(st["merges"], "d"),
                      "-" if mode == "deterministic" else "%s / %s" % (
-                         fmt(st["late_mean"], ".1f"), fmt(st["dropped_mean"], ".1f"))]
+                         fmt(st["late_mean"], ".1f"), fmt(st["dropped_mean"], ".1f")),
+                     fmt(st["drift_mean"], ".1f")]
             if not no_times:
                 cells += [fmt(st["median_ms"], ".1f"), fmt(st["p90_ms"], ".1f")]
             if st["failed"]:
@@ -322,7 +327,8 @@ def write_report(jobs_file, report, meta):
         row = {k: j[k] for k in ("key", "part", "dataset", "sequence", "sensor", "descriptor",
                                  "features", "mode", "run", "realtime")}
         row.update({k: r.get(k) for k in ("status", "ate_rmse", "ate_per_map_rmse", "scale",
-                                          "scale_drift_ratio", "summary")})
+                                          "scale_drift_ratio", "scale_drift_pct_per_100m",
+                                          "summary")})
         if no_times and row["summary"]:
             row["summary"] = {k: v for k, v in row["summary"].items()
                               if k not in ("tracking_ms", "extraction_ms", "total_seconds", "max_lag_ms")}
