@@ -21,6 +21,7 @@
 #include "dfslam/util/error.h"
 #include "dfslam/util/file.h"
 #include "dfslam/util/logging.h"
+#include "tool_main.h"
 
 namespace {
 
@@ -370,19 +371,12 @@ int Run(const Args& args) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  dfslam::InitLogging(argv[0]);
-  try {
+  return dfslam::tools::RunToolMain("dfslam_eval", argv, [&] {
     const Args args = ParseArgs(argc, argv);
     if (args.help) {
       std::cout << kUsage;
       return 0;
     }
     return Run(args);
-  } catch (const dfslam::Error& e) {
-    std::cerr << "dfslam_eval: error: " << e.what() << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "dfslam_eval: unexpected error: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }

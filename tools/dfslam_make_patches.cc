@@ -23,6 +23,7 @@
 #include "dfslam/util/timer.h"
 #include "make_patches/dataset_builder.h"
 #include "make_patches/patch_dataset.h"
+#include "tool_main.h"
 
 namespace {
 
@@ -281,19 +282,12 @@ int Run(const Args& args) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  dfslam::InitLogging(argv[0]);
-  try {
+  return dfslam::tools::RunToolMain("dfslam_make_patches", argv, [&] {
     const Args args = ParseArgs(argc, argv);
     if (args.help) {
       std::cout << kUsage;
       return 0;
     }
     return Run(args);
-  } catch (const dfslam::Error& e) {
-    std::cerr << "dfslam_make_patches: error: " << e.what() << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "dfslam_make_patches: unexpected error: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }

@@ -21,6 +21,7 @@
 #include "dfslam/util/logging.h"
 #include "dfslam/viewer/report.h"
 #include "dfslam/viewer/scene.h"
+#include "tool_main.h"
 
 namespace {
 
@@ -218,19 +219,12 @@ int Run(const Args& args) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  dfslam::InitLogging(argv[0]);
-  try {
+  return dfslam::tools::RunToolMain("dfslam_report", argv, [&] {
     const Args args = ParseArgs(argc, argv);
     if (args.help) {
       std::cout << kUsage;
       return 0;
     }
     return Run(args);
-  } catch (const dfslam::Error& e) {
-    std::cerr << "dfslam_report: error: " << e.what() << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "dfslam_report: unexpected error: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }

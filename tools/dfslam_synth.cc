@@ -18,6 +18,7 @@
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/timer.h"
+#include "tool_main.h"
 
 namespace {
 
@@ -320,14 +321,5 @@ int Run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  dfslam::InitLogging(argv[0]);
-  try {
-    return Run(argc, argv);
-  } catch (const dfslam::Error& e) {
-    std::fprintf(stderr, "dfslam_synth: error: %s\n", e.what());
-    return 1;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "dfslam_synth: unexpected error: %s\n", e.what());
-    return 1;
-  }
+  return dfslam::tools::RunToolMain("dfslam_synth", argv, [&] { return Run(argc, argv); });
 }
