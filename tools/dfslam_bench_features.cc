@@ -47,7 +47,9 @@ Usage: dfslam_bench_features [options]
   --sizes LIST         image sizes WxH, comma separated (default 640x480,752x480)
   --images DIR         folder with photos (default /usr/share/doc/opencv-doc/examples/data);
                        the first few of a fixed list found there are resized and centre-cropped
-                       to each size and used in turn; a generated texture if none is found
+                       to each size and used in turn; without any of those names, four frames
+                       spread over the folder's sorted .png / .jpg / .ppm files (a dataset's
+                       image folder); a generated texture if none is found
   --model PATH         TFeat ONNX model (default models/tfeat.onnx); the TFeat columns are
                        skipped when the file does not exist
   --tfeat-threads LIST TFeat executor threads (default 1,2)
@@ -238,6 +240,25 @@ std::vector<cv::Mat> LoadImages(const std::string& folder, cv::Size size, std::s
     if (image.empty()) continue;
     images.push_back(CoverAndCrop(image, size));
     used.push_back(name);
+  }
+  if (images.empty() && std::filesystem::is_directory(folder)) {
+    // None of the fixed names: a folder of frames (a dataset's image folder). Four frames spread
+    // evenly over its sorted .png / .jpg files.
+    std::vector<std::string> frames;
+    for (const auto& entry : std::filesystem::directory_iterator(folder)) {
+      const std::string ext = entry.path().extension().string();
+      if (entry.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".ppm")) {
+        frames.push_back(entry.path().string());
+      }
+    }
+    std::sort(frames.begin(), frames.end());
+    for (size_t i = 0; i < 4 && !frames.empty(); ++i) {
+      const std::string& path = frames[i * frames.size() / 4];
+      const cv::Mat image = cv::imread(path, cv::IMREAD_GRAYSCALE);
+      if (image.empty()) continue;
+      images.push_back(CoverAndCrop(image, size));
+      used.push_back(std::filesystem::path(path).filename().string());
+    }
   }
   if (images.empty()) {
     images.push_back(GeneratedTexture(size, 1));

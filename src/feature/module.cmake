@@ -22,6 +22,7 @@ set(DFSLAM_FEATURE_SRCS
 # list is empty, FeatureExtractor::Create(kTFeat) throws SettingsError ("not available").
 set(DFSLAM_FEATURE_TFEAT_SRCS
   feature/patch.cc
+  feature/patch_kernels_avx512.cc
   feature/onnx_model.cc
   feature/tfeat_model.cc
   feature/tfeat_kernels_scalar.cc
@@ -40,6 +41,10 @@ dfslam_add_library(feature
   SRCS ${DFSLAM_FEATURE_SRCS} ${DFSLAM_FEATURE_TFEAT_SRCS}
   PUBLIC_DEPS dfslam::geometry ${OpenCV_LIBS}
   PRIVATE_DEPS Threads::Threads)
+# The patch cutter's SIMD rows must round as its scalar loop does (bit-identical patches): no
+# fused multiply-adds in either, whatever -march a user builds with.
+set_source_files_properties(feature/patch.cc feature/patch_kernels_avx512.cc
+  PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 if(DFSLAM_FEATURE_TFEAT_SRCS)
   target_compile_definitions(dfslam_feature PUBLIC DFSLAM_HAVE_TFEAT=1)
 endif()

@@ -7,6 +7,7 @@
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
+#include "feature/patch_kernels.h"
 
 namespace dfslam {
 namespace {
@@ -89,6 +90,24 @@ void CutPatch(const cv::Mat& gray, double x, double y, double angle_deg, double 
 
 void CutPatchOfSize(const cv::Mat& gray, double x, double y, double angle_deg, double step,
                     int size, uint8_t* out) {
+  internal::CutPatchOfSizeWith(true, gray, x, y, angle_deg, step, size, out);
+}
+
+namespace internal {
+
+bool CutPatchSimdAvailable() {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  static const bool available = __builtin_cpu_supports("avx512f") &&
+                                __builtin_cpu_supports("avx512vl") &&
+                                __builtin_cpu_supports("avx512bw");
+  return available;
+#else
+  return false;
+#endif
+}
+
+void CutPatchOfSizeWith(bool allow_simd, const cv::Mat& gray, double x, double y,
+                        double angle_deg, double step, int size, uint8_t* out) {
   DCHECK(!gray.empty() && gray.type() == CV_8UC1);
   DCHECK(size >= 1);
   const double kPatchCentre = 0.5 * (size - 1);
@@ -110,11 +129,23 @@ void CutPatchOfSize(const cv::Mat& gray, double x, double y, double angle_deg, d
   }
   const bool inside =
       min_x >= 0.0 && min_y >= 0.0 && max_x < gray.cols - 1 && max_y < gray.rows - 1;
+  // The SIMD rows (patch_kernels_avx512.cc) read the 32-bit word that ends at each sample's
+  // right neighbour, so they need two pixels to the left of every sample. They take the sample
+  // positions that the scalar loop below would reach by the same additions.
+  constexpr int kMaxSimdSize = 256;
+  const bool simd = allow_simd && inside && min_x >= 2.0 && size <= kMaxSimdSize &&
+                    static_cast<double>(gray.rows) * gray.step[0] < 2147483647.0 &&
+                    CutPatchSimdAvailable();
+  double xs[kMaxSimdSize], ys[kMaxSimdSize];
   for (int i = 0; i < size; ++i) {
     double px = origin_x + i * dv_x;
     double py = origin_y + i * dv_y;
     uint8_t* row = out + static_cast<ptrdiff_t>(i) * size;
-    if (inside) {
+    if (simd) {
+      for (int j = 0; j < size; ++j, px += du_x, py += du_y) xs[j] = px, ys[j] = py;
+      int j = CutPatchRowAvx512(gray.data, gray.step[0], xs, ys, size, row);
+      for (; j < size; ++j) row[j] = RoundToByte(SampleInside(gray, xs[j], ys[j]));
+    } else if (inside) {
       for (int j = 0; j < size; ++j, px += du_x, py += du_y) {
         row[j] = RoundToByte(SampleInside(gray, px, py));
       }
@@ -125,6 +156,8 @@ void CutPatchOfSize(const cv::Mat& gray, double x, double y, double angle_deg, d
     }
   }
 }
+
+}  // namespace internal
 
 namespace {
 
@@ -223,18 +256,31 @@ cv::Mat CutPatches(const cv::Mat& gray, const std::vector<PatchSpec>& specs) {
 }
 
 void NormalizePatch(const uint8_t* patch, float* out) {
+  internal::NormalizePatchWith(internal::CutPatchSimdAvailable(), patch, out);
+}
+
+namespace internal {
+
+void NormalizePatchWith(bool allow_simd, const uint8_t* patch, float* out) {
   double sum = 0.0, sum_sq = 0.0;
-  for (int k = 0; k < kPatchPixels; ++k) {
-    sum += patch[k];
-    sum_sq += static_cast<double>(patch[k]) * patch[k];
+  if (allow_simd) {
+    PatchSumsAvx512(patch, kPatchPixels, &sum, &sum_sq);
+  } else {
+    for (int k = 0; k < kPatchPixels; ++k) {
+      sum += patch[k];
+      sum_sq += static_cast<double>(patch[k]) * patch[k];
+    }
   }
   const double mean = sum / kPatchPixels;
   const double var = std::max(0.0, sum_sq / kPatchPixels - mean * mean);
   const double inv = 1.0 / (std::sqrt(var) + kPatchStdEpsilon);
-  for (int k = 0; k < kPatchPixels; ++k) {
+  int k = allow_simd ? NormalizePatchAvx512(patch, kPatchPixels, mean, inv, out) : 0;
+  for (; k < kPatchPixels; ++k) {
     out[k] = static_cast<float>((patch[k] - mean) * inv);
   }
 }
+
+}  // namespace internal
 
 cv::Mat NormalizePatches(const cv::Mat& patches) {
   if (patches.type() != CV_8UC1 || (patches.rows > 0 && patches.cols != kPatchPixels)) {

@@ -4,12 +4,16 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "dfslam/feature/pyramid.h"
 #include "dfslam/util/error.h"
 #include "dfslam/util/random.h"
+#include "feature/patch_kernels.h"
 
 namespace dfslam {
 namespace {
@@ -181,6 +185,49 @@ TEST(PatchTest, LargeBatchesEqualPatchByPatchCutting) {
     ASSERT_EQ(0, std::memcmp(one, patches.ptr<uint8_t>(static_cast<int>(i)), kPatchPixels)) << i;
     NormalizePatch(one, x);
     ASSERT_EQ(0, std::memcmp(x, input.ptr<float>(static_cast<int>(i)), sizeof(x))) << i;
+  }
+}
+
+// The AVX-512 rows must give the scalar sampler's bytes exactly (fp32 TFeat results unchanged):
+// random positions, angles, scales and patch sizes (a multiple of 8 and not), on a sharp noise
+// image (every rounding decision matters there) that is also a view into a larger buffer (row
+// stride above the width), near the borders and away from them.
+TEST(PatchTest, SimdRowsAreBitIdenticalToTheScalarSampler) {
+  if (!internal::CutPatchSimdAvailable()) GTEST_SKIP() << "no AVX-512 F/VL/BW on this CPU";
+  Random random(77);
+  cv::Mat buffer(300, 340, CV_8UC1);
+  for (int y = 0; y < buffer.rows; ++y) {
+    for (int x = 0; x < buffer.cols; ++x) buffer.at<uint8_t>(y, x) = random.UniformInt(0, 255);
+  }
+  const cv::Mat view = buffer(cv::Rect(13, 7, 301, 257));
+  for (const int size : {32, 29, 64, 8}) {
+    std::vector<uint8_t> simd(static_cast<size_t>(size) * size), scalar(simd.size());
+    for (int i = 0; i < 400; ++i) {
+      const double x = random.Uniform(-5, view.cols + 5), y = random.Uniform(-5, view.rows + 5);
+      const double angle = i % 7 == 0 ? -1.0 : random.Uniform(0, 360);
+      const double step = random.Uniform(0.3, 3.0);
+      internal::CutPatchOfSizeWith(true, view, x, y, angle, step, size, simd.data());
+      internal::CutPatchOfSizeWith(false, view, x, y, angle, step, size, scalar.data());
+      ASSERT_EQ(0, std::memcmp(simd.data(), scalar.data(), simd.size()))
+          << "size " << size << " x " << x << " y " << y << " angle " << angle << " step " << step;
+    }
+  }
+}
+
+// The same for the normalisation: random patches, flat ones (std 0) and extreme ones.
+TEST(PatchTest, SimdNormalisationIsBitIdenticalToTheScalarOne) {
+  if (!internal::CutPatchSimdAvailable()) GTEST_SKIP() << "no AVX-512 F/VL/BW on this CPU";
+  Random random(78);
+  std::vector<uint8_t> patch(kPatchPixels);
+  std::vector<float> simd(kPatchPixels), scalar(kPatchPixels);
+  for (int i = 0; i < 300; ++i) {
+    const int lo = i % 3 == 0 ? 0 : random.UniformInt(0, 255);
+    const int hi = i % 5 == 0 ? lo : std::max(lo, random.UniformInt(0, 255));
+    for (uint8_t& p : patch) p = static_cast<uint8_t>(random.UniformInt(lo, hi));
+    if (i == 1) std::fill(patch.begin(), patch.end(), 255);
+    internal::NormalizePatchWith(true, patch.data(), simd.data());
+    internal::NormalizePatchWith(false, patch.data(), scalar.data());
+    ASSERT_EQ(0, std::memcmp(simd.data(), scalar.data(), simd.size() * sizeof(float))) << i;
   }
 }
 
