@@ -68,8 +68,11 @@ Usage: dfslam_bench_features [options]
 Columns: "detect" = pyramid + detection (FAST grid, quadtree, orientation); "orb" = ORB
 descriptors for those keypoints; "tfeat <executor> <t>t" = TFeat descriptors (patch cutting +
 network) with t threads (executor: dnn = OpenCV DNN; native = our kernels in fp32; bf16, int8 =
-our kernels in that precision); "kNN-2" = two nearest neighbours of every query (one pass), "filtered"
-= kNN-2 + ratio 0.8 + mutual check (MatchDescriptors).
+our kernels in that precision); "frame orb", "frame tfeat <precision> <t>t" = a whole
+FeatureExtractor::Extract of the image as the tracker calls it (pyramid, detection, descriptors;
+native TFeat describes pyramid level 0 while the other levels are detected); "kNN-2" = two
+nearest neighbours of every query (one pass), "filtered" = kNN-2 + ratio 0.8 + mutual check
+(MatchDescriptors).
 )";
 
 struct Args {
@@ -344,6 +347,39 @@ struct TFeatVariant {
 std::vector<TFeatVariant> MakeTFeatVariants(const Args&) { return {}; }
 #endif
 
+struct WholeFrameVariant {
+  std::string column;
+  std::unique_ptr<FeatureExtractor> extractor;
+};
+
+// "frame orb" and "frame tfeat <precision> <t>t" for every native precision and thread count.
+std::vector<WholeFrameVariant> MakeWholeFrameVariants(const Args& args,
+                                                      const DetectorOptions& detector) {
+  std::vector<WholeFrameVariant> variants;
+  FeatureExtractorOptions options;
+  options.detector = detector;
+  options.descriptor = DescriptorType::kOrb;
+  variants.push_back({"frame orb", FeatureExtractor::Create(options)});
+#if defined(DFSLAM_HAVE_TFEAT) && DFSLAM_HAVE_TFEAT
+  if (!args.tfeat || !std::filesystem::exists(args.model)) return variants;
+  options.descriptor = DescriptorType::kTFeat;
+  options.tfeat.model_path = args.model;
+  for (const std::string& name : args.precisions) {
+    for (int threads : args.tfeat_threads) {
+      options.tfeat.num_threads = threads;
+      options.tfeat.precision = *ParseTFeatPrecision(name);
+      std::unique_ptr<FeatureExtractor> extractor = FeatureExtractor::Create(options);
+      if (!extractor->DescriptorWarning().empty()) break;  // not run here (noted above)
+      variants.push_back({"frame tfeat " + name + " " + std::to_string(threads) + "t",
+                          std::move(extractor)});
+    }
+  }
+#else
+  (void)args;
+#endif
+  return variants;
+}
+
 std::vector<Row> BenchDetection(const Args& args) {
   std::vector<Row> rows;
   std::vector<TFeatVariant> tfeat = MakeTFeatVariants(args);
@@ -387,6 +423,14 @@ std::vector<Row> BenchDetection(const Args& args) {
         row.values.push_back({v.column, MedianMs(args, [&](int i) {
                                 v.computer->Compute(pyramids[i % k], keypoints[i % k]);
                               })});
+      }
+      // Whole frames as the tracker extracts them (FeatureExtractor::Extract: pyramid, detection
+      // and descriptors; the native TFeat executors describe level 0 while the other levels are
+      // detected, so this is less than detect + tfeat).
+      for (WholeFrameVariant& v : MakeWholeFrameVariants(args, options)) {
+        Progress(row.name + " " + v.column);
+        row.values.push_back(
+            {v.column, MedianMs(args, [&](int i) { v.extractor->Extract(images[i % k]); })});
       }
       rows.push_back(std::move(row));
     }

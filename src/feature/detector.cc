@@ -137,9 +137,21 @@ std::vector<cv::KeyPoint> KeypointDetector::Detect(const ImagePyramid& pyramid) 
                           std::to_string(pyramid.num_levels()) + " levels, the detector expects " +
                           std::to_string(options_.pyramid.num_levels));
   }
+  return DetectLevels(pyramid, 0, pyramid.num_levels());
+}
+
+std::vector<cv::KeyPoint> KeypointDetector::DetectLevels(const ImagePyramid& pyramid, int first,
+                                                         int last) const {
+  if (pyramid.num_levels() != options_.pyramid.num_levels || first < 0 || last < first ||
+      last > pyramid.num_levels()) {
+    throw InvalidArgument("KeypointDetector::DetectLevels: levels [" + std::to_string(first) +
+                          ", " + std::to_string(last) + ") of a pyramid of " +
+                          std::to_string(pyramid.num_levels()) + " levels, the detector expects " +
+                          std::to_string(options_.pyramid.num_levels));
+  }
   std::vector<cv::KeyPoint> keypoints;
   keypoints.reserve(options_.num_features);
-  for (int l = 0; l < pyramid.num_levels(); ++l) {
+  for (int l = first; l < last; ++l) {
     const cv::Mat& image = pyramid.level(l);
     const float scale = static_cast<float>(pyramid.ScaleOfLevel(l));
     for (cv::KeyPoint kp : DetectLevel(image, features_per_level_[l])) {

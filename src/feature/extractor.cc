@@ -1,5 +1,6 @@
 #include "dfslam/feature/extractor.h"
 
+#include <future>
 #include <utility>
 
 #include "dfslam/feature/descriptor_computer.h"
@@ -45,13 +46,48 @@ class DetectAndDescribe : public FeatureExtractor {
     }
     *pyramid = ImagePyramid(gray, detector_.options().pyramid);
     Features features;
-    features.keypoints = detector_.Detect(*pyramid);
-    features.descriptors = computer_->Compute(*pyramid, features.keypoints);
+    if (computer_->DescribeWhileDetecting() && pyramid->num_levels() > 1) {
+      DescribeWhileDetecting(*pyramid, &features);
+    } else {
+      features.keypoints = detector_.Detect(*pyramid);
+      features.descriptors = computer_->Compute(*pyramid, features.keypoints);
+    }
     CHECK_EQ(features.descriptors.size(), static_cast<int>(features.keypoints.size()));
     CHECK(features.descriptors.type == computer_->type());
     VLOG(2) << "extracted " << features.keypoints.size() << " "
             << DescriptorTypeName(computer_->type()) << " features";
     return features;
+  }
+
+  // Level 0 (the largest share of the keypoints) is described on a second thread while the
+  // caller detects the other levels, then those are described; the keypoints and descriptors are
+  // concatenated in Detect's order. Only for computers whose descriptors do not depend on the
+  // batch, so the result equals the sequential one byte for byte (tested). The two Compute calls
+  // never overlap.
+  void DescribeWhileDetecting(const ImagePyramid& pyramid, Features* features) {
+    std::vector<cv::KeyPoint> first = detector_.DetectLevels(pyramid, 0, 1);
+    std::future<Descriptors> first_descriptors = std::async(
+        std::launch::async, [&]() { return computer_->Compute(pyramid, first); });
+    std::vector<cv::KeyPoint> rest;
+    Descriptors first_done;
+    try {
+      rest = detector_.DetectLevels(pyramid, 1, pyramid.num_levels());
+    } catch (...) {
+      first_descriptors.wait();  // never leave the worker running on a dead frame
+      throw;
+    }
+    first_done = first_descriptors.get();
+    Descriptors rest_done = computer_->Compute(pyramid, rest);
+    features->keypoints = std::move(first);
+    features->keypoints.insert(features->keypoints.end(), rest.begin(), rest.end());
+    features->descriptors.type = first_done.type;
+    if (first_done.data.rows == 0) {
+      features->descriptors.data = rest_done.data;
+    } else if (rest_done.data.rows == 0) {
+      features->descriptors.data = first_done.data;
+    } else {
+      cv::vconcat(first_done.data, rest_done.data, features->descriptors.data);
+    }
   }
 
   DescriptorType descriptor_type() const override { return computer_->type(); }

@@ -30,6 +30,12 @@ class TFeatDescriptorComputer final : public DescriptorComputer {
   DescriptorType type() const override { return DescriptorType::kTFeat; }
   std::string Describe() const override { return "tfeat, " + network_->Describe(); }
   std::string Warning() const override { return warning_; }
+  // The native executors describe every patch on its own (their blocks over patches do not mix
+  // patches' sums, and int8's input scale is per patch); OpenCV DNN may pick other algorithms
+  // for other batch sizes.
+  bool DescribeWhileDetecting() const override {
+    return network_->executor() == TFeatExecutor::kNative;
+  }
 
   Descriptors Compute(const ImagePyramid& pyramid,
                       const std::vector<cv::KeyPoint>& keypoints) override {

@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 #include <filesystem>
 
+#include "dfslam/feature/descriptor_computer.h"
 #include "dfslam/feature/detector.h"
 #include "dfslam/feature/orb.h"
+#include "dfslam/feature/tfeat.h"
 #include "dfslam/util/error.h"
 #include "feature/feature_test_images.h"
 #include "testing/test_support.h"
@@ -143,6 +145,48 @@ TEST(FeatureExtractor, TFeatUsesTheSameKeypointsAsOrb) {
   EXPECT_EQ(ft.descriptors.data.cols, kTFeatDescriptorDims);
   for (int i = 0; i < ft.descriptors.size(); ++i) {
     EXPECT_NEAR(cv::norm(ft.descriptors.data.row(i)), 1.0, 1e-4);
+  }
+}
+
+// The native TFeat executors describe level 0 while the other levels are detected
+// (DescribeWhileDetecting): the keypoints and descriptors must equal the sequential
+// detect-then-describe ones byte for byte, for every precision this CPU runs, and with 2 threads.
+TEST(FeatureExtractor, TFeatDescribedWhileDetectingEqualsSequentialExtraction) {
+  std::string model = testing::SourceDir() + "/models/tfeat.onnx";
+  if (!std::filesystem::exists(model)) model = testing::SourceDir() + "/models/tfeat_random.onnx";
+  const cv::Mat image = testing::MakeTexturedImage(640, 480, 23);
+  for (const TFeatPrecision precision :
+       {TFeatPrecision::kFp32, TFeatPrecision::kBf16, TFeatPrecision::kInt8}) {
+    SCOPED_TRACE(TFeatPrecisionName(precision));
+    FeatureExtractorOptions o;
+    o.descriptor = DescriptorType::kTFeat;
+    o.tfeat.model_path = model;
+    o.tfeat.num_threads = 2;
+    o.tfeat.precision = precision;
+    o.detector.num_features = 1000;
+    std::unique_ptr<FeatureExtractor> extractor;
+    std::unique_ptr<DescriptorComputer> computer;
+    try {
+      extractor = FeatureExtractor::Create(o);
+      computer = CreateDescriptorComputer(o);
+    } catch (const Error& e) {
+      GTEST_SKIP() << "no usable TFeat model at " << model << ": " << e.what();
+    }
+    ASSERT_TRUE(computer->DescribeWhileDetecting()) << computer->Describe();
+    const Features overlapped = extractor->Extract(image);
+    const ImagePyramid pyramid(image, o.detector.pyramid);
+    const std::vector<cv::KeyPoint> keypoints = KeypointDetector(o.detector).Detect(pyramid);
+    const Descriptors sequential = computer->Compute(pyramid, keypoints);
+    ASSERT_EQ(overlapped.keypoints.size(), keypoints.size());
+    ASSERT_GT(keypoints.size(), 500u);
+    for (size_t i = 0; i < keypoints.size(); ++i) {
+      ASSERT_EQ(overlapped.keypoints[i].pt, keypoints[i].pt) << i;
+      ASSERT_EQ(overlapped.keypoints[i].octave, keypoints[i].octave) << i;
+      ASSERT_EQ(overlapped.keypoints[i].angle, keypoints[i].angle) << i;
+    }
+    ASSERT_EQ(overlapped.descriptors.data.size(), sequential.data.size());
+    ASSERT_EQ(overlapped.descriptors.data.type(), sequential.data.type());
+    EXPECT_EQ(0, cv::norm(overlapped.descriptors.data, sequential.data, cv::NORM_INF));
   }
 }
 #endif

@@ -25,6 +25,11 @@ class DescriptorComputer {
   virtual std::string Describe() const { return DescriptorTypeName(type()); }
   // A warning about how the options were honoured (e.g. a precision that fell back), "" if none.
   virtual std::string Warning() const { return ""; }
+  // True when a keypoint's descriptor does not depend on which other keypoints are in the same
+  // Compute call (so the keypoints may be described in parts, with byte-identical results) and a
+  // call costs enough that describing the first pyramid level while the others are detected pays
+  // (the native TFeat executors). Compute is still never called from two threads at once.
+  virtual bool DescribeWhileDetecting() const { return false; }
 };
 
 }  // namespace dfslam

@@ -47,6 +47,10 @@ class KeypointDetector {
 
   // `pyramid` must have options.pyramid.num_levels levels (InvalidArgument otherwise).
   std::vector<cv::KeyPoint> Detect(const ImagePyramid& pyramid) const;
+  // The keypoints of levels [first, last) only, in Detect's order and with its values: Detect is
+  // DetectLevels(pyramid, 0, num_levels). For extractors that describe one part of the pyramid
+  // while detecting the next (docs/features.md, "Detection overlapped with the network").
+  std::vector<cv::KeyPoint> DetectLevels(const ImagePyramid& pyramid, int first, int last) const;
 
   const DetectorOptions& options() const { return options_; }
   const std::vector<int>& features_per_level() const { return features_per_level_; }
