@@ -7,6 +7,8 @@
 #   scripts/install_deps.sh --training  also Python/PyTorch for scripts/train_tfeat.py
 #   scripts/install_deps.sh --sanitizers  also clang-14, libFuzzer, lld and ccache for the
 #                                         ASan + UBSan build and the fuzz targets (docs/sanitizers.md)
+#   scripts/install_deps.sh --onednn    also Debian's oneDNN 2.6 (libdnnl-dev) for the optional
+#                                       tools/dfslam_bench_onednn (docs/features.md); not used by CI
 set -euo pipefail
 
 packages=(
@@ -22,12 +24,14 @@ packages=(
 )
 training_packages=(python3 python3-numpy python3-torch python3-onnx python3-opencv)
 sanitizer_packages=(clang-14 libclang-rt-14-dev libfuzzer-14-dev lld ccache)
+onednn_packages=(libdnnl-dev)
 
 for arg in "$@"; do
   case "$arg" in
     --training) packages+=("${training_packages[@]}") ;;
     --sanitizers) packages+=("${sanitizer_packages[@]}") ;;
-    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    --onednn) packages+=("${onednn_packages[@]}") ;;
+    -h|--help) sed -n '2,11p' "$0"; exit 0 ;;
     *) echo "install_deps.sh: unknown option '$arg' (try --help)" >&2; exit 2 ;;
   esac
 done
