@@ -38,7 +38,7 @@ namespace {
 
 using namespace dfslam;  // NOLINT(build/namespaces): a tool's main file
 
-constexpr const char* kDefaultImages = "/work/shared/data/tum_fr1_rpy_gray/rgb";
+constexpr const char* kDefaultImages = "../shared/data/tum_fr1_rpy_gray/rgb";
 
 constexpr const char* kUsage =
     R"(dfslam_bench_onednn: TFeat on oneDNN primitives vs dfslam's native executors.
@@ -51,7 +51,8 @@ usage:
   --images DIR   a folder of grey or colour frames (e.g. a TUM sequence's rgb/); patches are cut
                  with CutPatches + NormalizePatches at dfslam's FAST keypoints (~1000 per frame),
                  frames taken in name order until N patches. Default
-                 /work/shared/data/tum_fr1_rpy_gray/rgb if it exists, else a synthetic texture
+                 ../shared/data/tum_fr1_rpy_gray/rgb (from the repository root, where the
+                 project keeps its real data) if it exists, else a synthetic texture
                  (the patches of dfslam_descbench --speed). "synthetic" forces the texture.
   --patches N    batch size (default 1000)
   --runs R       timed runs per configuration, interleaved (default 7)
