@@ -1,15 +1,21 @@
 // dfslam_soak: a long threaded run on a rendered loop sequence, lap after lap, sampling the
 // process's resident memory, the per-frame tracking time and the map size (docs/benchmarks.md,
-// "Soak"). Frames are rendered in memory (a lap of the suite's loop sequence with its ellipse
-// closing exactly at the lap's end, so laps join without a jump); frame i shows lap frame
-// i mod lap_frames at time i / rate. A thin main() over dfslam::synth and dfslam::System.
+// "Soak"). One lap of the suite's loop sequence (its ellipse closing exactly at the lap's end,
+// so laps join without a jump) is rendered once, before the run, on every core, into PNG files
+// of a scratch folder (removed at the end); frame i reads lap frame i mod lap_frames and is
+// tracked at time i / rate. Files rather than memory: the process's resident memory is what
+// the soak measures. A thin main() over dfslam::synth and dfslam::System.
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "dfslam/io/parse_number.h"
@@ -37,7 +43,12 @@ options:
   --descriptor D      orb | tfeat (default orb)
   --source-dir DIR    repository root holding Vocabulary/ and models/ (default .)
   --csv FILE          also write the samples as CSV
+  --scratch DIR       folder for the rendered lap (PNG files, about 0.3-0.5 MB a frame; created
+                      and removed by the run; default: a new folder in the system's temp folder)
   --help              this text
+
+The lap is rendered before the run starts (about 60 ms a frame per core), so the frames cost
+only a PNG read during the run, which is not part of the timed tracking call.
 
 Output: one line per sample, "SAMPLE frame=<n> rss_mb=<MB> track_ms=<mean of the window>
 keyframes=<n> points=<n> tracked=<n>", then "SUMMARY" with the RSS growth from the first sample
@@ -53,6 +64,7 @@ struct Args {
   std::string descriptor = "orb";
   std::string source_dir = ".";
   std::string csv;
+  std::string scratch;
 };
 
 int IntOf(const std::string& option, const std::string& text) {
@@ -88,6 +100,8 @@ Args Parse(int argc, char** argv) {
       args.source_dir = value(&i);
     } else if (a == "--csv") {
       args.csv = value(&i);
+    } else if (a == "--scratch") {
+      args.scratch = value(&i);
     } else {
       throw dfslam::InvalidArgument("unknown option " + a + " (see --help)");
     }
@@ -165,22 +179,76 @@ void PrintSummary(const Args& args, const std::vector<Sample>& samples, int lap_
       last.keyframes, last.points, last.tracked);
 }
 
+// The rendered lap on disk: <dir>/<k>_left.png (and _right / _depth), timestamps in memory.
+struct LapFiles {
+  std::string dir;
+  std::vector<double> timestamps;
+  std::string Path(int k, const char* part) const {
+    return dir + "/" + std::to_string(k) + "_" + part + ".png";
+  }
+};
+
+void WritePng(const std::string& path, const cv::Mat& image) {
+  if (!cv::imwrite(path, image)) throw dfslam::FileError(path + ": cannot write the rendered frame");
+}
+
+cv::Mat ReadPng(const std::string& path) {
+  cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
+  if (image.empty()) throw dfslam::FileError(path + ": cannot read the rendered frame back");
+  return image;
+}
+
+LapFiles RenderLap(const Args& args, const dfslam::synth::SyntheticSequence& sequence,
+                   const std::string& dir) {
+  LapFiles lap;
+  lap.dir = dir;
+  const int n = sequence.num_frames();
+  lap.timestamps.resize(n);
+  std::atomic<int> next{0};
+  std::atomic<bool> failed{false};
+  std::string error;
+  auto work = [&]() {
+    try {
+      for (int k = next++; k < n && !failed; k = next++) {
+        const dfslam::synth::SyntheticFrame frame = sequence.RenderFrame(k);
+        lap.timestamps[k] = frame.timestamp;
+        WritePng(lap.Path(k, "left"), frame.image);
+        if (args.sensor == "stereo") WritePng(lap.Path(k, "right"), frame.right_image);
+        if (args.sensor == "rgbd") WritePng(lap.Path(k, "depth"), frame.depth_tum);
+      }
+    } catch (const std::exception& e) {
+      if (!failed.exchange(true)) error = e.what();
+    }
+  };
+  const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> workers;
+  for (int t = 1; t < threads; ++t) workers.emplace_back(work);
+  work();
+  for (std::thread& w : workers) w.join();
+  if (failed) throw dfslam::FileError(error);
+  return lap;
+}
+
 std::vector<Sample> RunSoak(const Args& args, const dfslam::synth::SyntheticSequence& sequence,
-                            dfslam::System* system) {
+                            const LapFiles& files, dfslam::System* system) {
   const int lap = sequence.num_frames();
   const double period = 1.0 / sequence.spec().rate_hz;
   std::vector<Sample> samples;
   double window_ms = 0.0;
   for (int i = 0; i < args.frames; ++i) {
-    const dfslam::synth::SyntheticFrame frame = sequence.RenderFrame(i % lap);
-    const double t = frame.timestamp + (i / lap) * lap * period;
+    const int k = i % lap;
+    const cv::Mat image = ReadPng(files.Path(k, "left"));
+    const cv::Mat second = args.sensor == "stereo" ? ReadPng(files.Path(k, "right"))
+                           : args.sensor == "rgbd" ? ReadPng(files.Path(k, "depth"))
+                                                   : cv::Mat();
+    const double t = files.timestamps[k] + (i / lap) * lap * period;
     const dfslam::Timer timer;
     if (args.sensor == "stereo") {
-      system->TrackStereo(frame.image, frame.right_image, t);
+      system->TrackStereo(image, second, t);
     } else if (args.sensor == "rgbd") {
-      system->TrackRGBD(frame.image, frame.depth_tum, t);
+      system->TrackRGBD(image, second, t);
     } else {
-      system->TrackMonocular(frame.image, t);
+      system->TrackMonocular(image, t);
     }
     window_ms += timer.ElapsedSeconds() * 1000.0;
     if ((i + 1) % args.sample_every == 0 || i + 1 == args.frames) {
@@ -216,7 +284,29 @@ int main(int argc, char** argv) {
     dfslam::WriteFileAtomically(settings_path, dfslam::synth::MakeOrbSlamSettings(spec));
     std::unique_ptr<dfslam::System> system = MakeSystem(args, settings_path);
     std::filesystem::remove(settings_path);
-    const std::vector<Sample> samples = RunSoak(args, sequence, system.get());
+    const std::string scratch =
+        !args.scratch.empty() ? args.scratch
+                              : (std::filesystem::temp_directory_path() /
+                                 ("dfslam_soak_lap_" + std::to_string(::getpid())))
+                                    .string();
+    if (std::filesystem::exists(scratch)) {
+      throw dfslam::InvalidArgument("--scratch " + scratch +
+                                    ": exists already (the run creates and removes it)");
+    }
+    std::filesystem::create_directories(scratch);
+    // The scratch folder goes whatever happens (it holds only what this run rendered).
+    struct RemoveOnExit {
+      std::string dir;
+      ~RemoveOnExit() {
+        std::error_code ignored;
+        std::filesystem::remove_all(dir, ignored);
+      }
+    } remove_scratch{scratch};
+    const dfslam::Timer render_timer;
+    const LapFiles files = RenderLap(args, sequence, scratch);
+    std::fprintf(stderr, "dfslam_soak: rendered the %d-frame lap in %.1f s into %s\n",
+                 sequence.num_frames(), render_timer.ElapsedSeconds(), scratch.c_str());
+    const std::vector<Sample> samples = RunSoak(args, sequence, files, system.get());
     system->Shutdown();
     if (!args.csv.empty()) {
       std::string text = "frame,rss_mb,track_ms,keyframes,points,tracked\n";
