@@ -30,6 +30,7 @@
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
 #include "dfslam/util/timer.h"
+#include "bench_util.h"
 #if defined(DFSLAM_HAVE_TFEAT) && DFSLAM_HAVE_TFEAT
 #include "dfslam/feature/tfeat.h"
 #endif
@@ -275,11 +276,7 @@ std::vector<cv::Mat> LoadImages(const std::string& folder, cv::Size size, std::s
 
 // ----- timing -----
 
-double ProcessCpuMs() {
-  timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return 1e3 * ts.tv_sec + 1e-6 * ts.tv_nsec;
-}
+using tools::ProcessCpuMs;
 
 // Median ms (wall or process CPU, see --clock) of `runs` calls of fn(i) after `warmup` calls.
 double MedianMs(const Args& args, const std::function<void(int)>& fn) {

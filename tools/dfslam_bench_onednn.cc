@@ -32,6 +32,7 @@
 #include "dfslam/util/error.h"
 #include "dfslam/util/random.h"
 #include "dfslam/util/timer.h"
+#include "bench_util.h"
 #include "tool_main.h"
 
 namespace {
@@ -455,23 +456,10 @@ class OneDnnRow final : public Row {
   std::unique_ptr<OneDnnTFeat> full_, rest_;
 };
 
-double ProcessCpuMs() {
-  timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return 1e3 * ts.tv_sec + 1e-6 * ts.tv_nsec;
-}
+using tools::LoadAverage;
+using tools::ProcessCpuMs;
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n == 0 ? 0.0 : (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
-}
-
-std::string LoadAverage() {
-  std::ifstream in("/proc/loadavg");
-  std::string one, five, fifteen;
-  return (in >> one >> five >> fifteen) ? one + " " + five + " " + fifteen : "unknown";
-}
+double Median(const std::vector<double>& v) { return Summarize(v).median; }
 
 std::string Fixed(double v, int digits) {
   std::ostringstream s;

@@ -37,6 +37,7 @@
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
 #include "dfslam/util/timer.h"
+#include "bench_util.h"
 
 namespace {
 
@@ -561,23 +562,10 @@ struct SpeedConfig {
   std::vector<double> wall_ms, cpu_ms;
 };
 
-double ProcessCpuMs() {
-  timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return 1e3 * ts.tv_sec + 1e-6 * ts.tv_nsec;
-}
+using tools::LoadAverage;
+using tools::ProcessCpuMs;
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n == 0 ? 0.0 : (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
-}
-
-std::string LoadAverage() {
-  std::ifstream in("/proc/loadavg");
-  std::string one, five, fifteen;
-  return (in >> one >> five >> fifteen) ? one + " " + five + " " + fifteen : "unknown";
-}
+double Median(const std::vector<double>& v) { return Summarize(v).median; }
 
 // `count` normalised patches: detected keypoints of `gray` (cycled), or a synthetic texture.
 cv::Mat SpeedInput(Bench& bench, const std::vector<ImagePair>& pairs, int count) {
