@@ -14,20 +14,12 @@ namespace {
 // The live keyframe a record's pose hangs on, and the record's pose relative to it; null for a
 // record without reference or not in state kOk.
 std::shared_ptr<KeyFrame> LiveReference(const FrameRecord& record, Rigid3d* cam_from_keyframe) {
-  if (record.reference == nullptr || record.state != TrackingState::kOk) return nullptr;
-  std::shared_ptr<KeyFrame> keyframe = record.reference;
-  *cam_from_keyframe = record.cam_from_reference;
-  // A culled keyframe keeps a strong reference to its parent, and parents are never culled
-  // into a cycle (the root cannot be culled), so the walk ends at a live keyframe.
-  while (keyframe->IsBad()) {
-    std::shared_ptr<KeyFrame> parent = keyframe->parent();
-    if (parent == nullptr) {
-      LOG(ERROR) << "culled keyframe " << keyframe->id()
-                 << " has no parent; using its last pose for the frame at t = " << record.timestamp;
-      break;
-    }
-    *cam_from_keyframe = *cam_from_keyframe * keyframe->cam_from_parent();
-    keyframe = std::move(parent);
+  bool reached_live = true;
+  std::shared_ptr<KeyFrame> keyframe = WalkToLiveReference(record, cam_from_keyframe, &reached_live);
+  if (keyframe == nullptr) return nullptr;
+  if (!reached_live) {
+    LOG(ERROR) << "culled keyframe " << keyframe->id()
+               << " has no parent; using its last pose for the frame at t = " << record.timestamp;
   }
   // A map merge since the record rescaled the map (monocular): rescale the relative pose too.
   cam_from_keyframe->translation *= keyframe->map_scale() / record.reference_scale;

@@ -80,6 +80,8 @@ struct Tracker::Impl {
   void WaitForMapperIfDue();
   int MinInliers(uint64_t frame_index) const;
   void Record(const Frame& frame);
+  void ReanchorCulledReferences();
+  static constexpr size_t kReanchorEvery = 64;  // frames between re-anchoring passes
 };
 
 Tracker::Tracker(Map* map, const Vocabulary* vocabulary, KeyFrameDatabase* database,
@@ -515,7 +517,50 @@ int Tracker::Impl::MinInliers(uint64_t frame_index) const {
   return options.min_inliers;
 }
 
+std::shared_ptr<KeyFrame> WalkToLiveReference(const FrameRecord& record,
+                                              Rigid3d* cam_from_keyframe, bool* reached_live) {
+  if (reached_live != nullptr) *reached_live = true;
+  if (record.reference == nullptr || record.state != TrackingState::kOk) return nullptr;
+  std::shared_ptr<KeyFrame> keyframe = record.reference;
+  *cam_from_keyframe = record.cam_from_reference;
+  while (keyframe->IsBad()) {
+    std::shared_ptr<KeyFrame> parent = keyframe->parent();
+    if (parent == nullptr) {
+      if (reached_live != nullptr) *reached_live = false;
+      break;
+    }
+    *cam_from_keyframe = *cam_from_keyframe * keyframe->cam_from_parent();
+    keyframe = std::move(parent);
+  }
+  return keyframe;
+}
+
+// Records hold their reference keyframe, so a culled keyframe would live as long as the run
+// (features, descriptors, bag of words: about 60-100 kB each), and memory would grow with every
+// keyframe ever culled (the soak, docs/benchmarks.md). Every kReanchorEvery frames the records
+// whose reference was culled are moved onto its first live ancestor, with the relative pose
+// composed as WalkToLiveReference does (the same products in the same order, so the trajectory
+// is bit-identical); nothing else then holds the culled keyframe, and it is freed. The newest
+// records are left alone: PrepareLastFrame reads the last one as it was recorded (ORB-SLAM2).
+void Tracker::Impl::ReanchorCulledReferences() {
+  constexpr size_t kKeepNewest = 2;
+  if (records.size() <= kKeepNewest) return;
+  const size_t end = records.size() - kKeepNewest;
+  for (size_t i = 0; i < end; ++i) ReanchorOnLiveAncestor(&records[i]);
+}
+
+bool ReanchorOnLiveAncestor(FrameRecord* record) {
+  if (record->reference == nullptr || !record->reference->IsBad()) return false;
+  Rigid3d cam_from_live;
+  std::shared_ptr<KeyFrame> live = WalkToLiveReference(*record, &cam_from_live);
+  if (live == nullptr || live == record->reference) return false;
+  record->reference = std::move(live);
+  record->cam_from_reference = cam_from_live;
+  return true;
+}
+
 void Tracker::Impl::Record(const Frame& frame) {
+  if (records.size() % kReanchorEvery == 0) ReanchorCulledReferences();
   FrameRecord record;
   record.frame_index = frame.index();
   record.timestamp = frame.timestamp();

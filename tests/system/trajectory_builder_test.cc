@@ -100,6 +100,34 @@ TEST_F(TrajectoryBuilderTest, CulledReferencesChainThroughParents) {
              relative * kf2_from_kf1 * kf1_from_kf0_now * kf0->cam_from_world());
 }
 
+// The Tracker moves old records off culled keyframes (ReanchorOnLiveAncestor) so that culled
+// keyframes are freed: the pose must stay bit-identical through later corrections and cullings,
+// and nothing but the test may hold the culled keyframe afterwards.
+TEST_F(TrajectoryBuilderTest, ReanchoringKeepsThePoseExactlyAndReleasesTheCulledKeyFrame) {
+  FrameRecord original = Record(1.05, kf2, relative);
+  FrameRecord moved = original;
+  EXPECT_FALSE(ReanchorOnLiveAncestor(&moved));  // kf2 is live: nothing to do
+  ASSERT_TRUE(kf2->SetBadFlag());
+  map.EraseKeyFrame(kf2->id());
+  ASSERT_TRUE(ReanchorOnLiveAncestor(&moved));
+  EXPECT_EQ(moved.reference, kf1);
+  const auto exactly_equal = [](const Rigid3d& a, const Rigid3d& b) {
+    return a.translation == b.translation && a.rotation.coeffs() == b.rotation.coeffs();
+  };
+  EXPECT_TRUE(exactly_equal(*RecordCamFromWorld(moved), *RecordCamFromWorld(original)));
+  kf1->SetPose(Pose(0.25, {0, 1, 0}, {0.35, -0.12, 0.04}));
+  EXPECT_TRUE(exactly_equal(*RecordCamFromWorld(moved), *RecordCamFromWorld(original)));
+  ASSERT_TRUE(kf1->SetBadFlag());  // the new reference is culled too: moved on to the root
+  ASSERT_TRUE(ReanchorOnLiveAncestor(&moved));
+  EXPECT_EQ(moved.reference, kf0);
+  EXPECT_TRUE(exactly_equal(*RecordCamFromWorld(moved), *RecordCamFromWorld(original)));
+  // Only `original` and the test's pointer hold kf2 now: dropping them frees it.
+  const std::weak_ptr<KeyFrame> culled = kf2;
+  original.reference.reset();
+  kf2.reset();
+  EXPECT_TRUE(culled.expired());
+}
+
 TEST_F(TrajectoryBuilderTest, UntrackedRecordsAreSkipped) {
   std::vector<FrameRecord> records;
   records.push_back(Record(0.0, kf0, Rigid3d()));

@@ -223,6 +223,23 @@ struct FrameRecord {
   TrackingState state = TrackingState::kNotInitialized;
 };
 
+// The live keyframe a record's pose hangs on: its reference, or, when that was culled, the first
+// live keyframe up its parent chain (a culled keyframe keeps its parent and cam_from_parent, as
+// in ORB-SLAM2). *cam_from_keyframe is the record's pose relative to it, composed along the
+// chain, not yet corrected for map merges (the caller scales by map_scale / reference_scale).
+// Null for a record without reference or not in state kOk. A culled keyframe without a parent
+// ends the walk there (*reached_live false); it cannot happen in a map (the root is never culled).
+std::shared_ptr<KeyFrame> WalkToLiveReference(const FrameRecord& record,
+                                              Rigid3d* cam_from_keyframe,
+                                              bool* reached_live = nullptr);
+
+// Moves a record whose reference was culled onto WalkToLiveReference's keyframe, with the
+// relative pose composed there, so that the culled keyframe is no longer held by the record.
+// The record's pose (and so the trajectory) is unchanged, bit for bit: later walks compose the
+// same products in the same order. Returns true when the record was moved. The Tracker does this
+// for its older records every 64 frames; without it every keyframe ever culled stayed in memory.
+bool ReanchorOnLiveAncestor(FrameRecord* record);
+
 class Tracker {
  public:
   // All pointers must outlive the tracker; `database` may be null (then it is not fed).
