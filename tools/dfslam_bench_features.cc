@@ -221,8 +221,11 @@ cv::Mat GeneratedTexture(cv::Size size, uint64_t seed) {
   cv::resize(noise, image, cv::Size(), 4, 4, cv::INTER_CUBIC);
   image = image(cv::Rect(0, 0, size.width, size.height)).clone();
   for (int i = 0; i < 80; ++i) {
-    const cv::Point p(rng.uniform(0, size.width), rng.uniform(0, size.height));
-    cv::circle(image, p, rng.uniform(4, 30), cv::Scalar(rng.uniform(0, 256)), cv::FILLED);
+    // One draw per declarator, in the order GCC evaluated them as arguments of one call (right
+    // to left; clang goes left to right, which drew another image).
+    const int y = rng.uniform(0, size.height), x = rng.uniform(0, size.width);
+    const int grey = rng.uniform(0, 256), radius = rng.uniform(4, 30);
+    cv::circle(image, cv::Point(x, y), radius, cv::Scalar(grey), cv::FILLED);
   }
   return image;
 }

@@ -253,8 +253,12 @@ cv::Mat CheckPatches(const OnnxDescriptorOptions& o) {
   cv::GaussianBlur(noise, image, cv::Size(0, 0), 1.5);
   cv::Mat patches(kOnnxCheckPatches, o.patch_size * o.patch_size, CV_8UC1);
   for (int i = 0; i < kOnnxCheckPatches; ++i) {
-    CutPatchOfSize(image, random.Uniform(30, 66), random.Uniform(30, 66), random.Uniform(0, 360),
-                   32.0 / o.patch_size, o.patch_size, patches.ptr<uint8_t>(i));
+    // One draw per declarator, in the order GCC evaluated the former call's arguments (right to
+    // left; clang goes left to right): several draws as arguments of one call made the check
+    // patches depend on the compiler.
+    const double angle = random.Uniform(0, 360), y = random.Uniform(30, 66),
+                 x = random.Uniform(30, 66);
+    CutPatchOfSize(image, x, y, angle, 32.0 / o.patch_size, o.patch_size, patches.ptr<uint8_t>(i));
   }
   return patches;
 }

@@ -36,14 +36,17 @@ cv::Mat CheckTexture(Random* random) {
   cv::Mat mixed = 0.5 * fine + 0.5 * coarse, image;
   mixed.convertTo(image, CV_8UC1);
   for (int i = 0; i < 12; ++i) {
-    const cv::Point corner(random->UniformInt(0, kTextureSide - 40),
-                           random->UniformInt(0, kTextureSide - 40));
+    // One draw per declarator, in the order GCC evaluated the former calls' arguments (right to
+    // left; clang goes left to right): draws as arguments of one call made the texture depend on
+    // the compiler.
+    const int corner_y = random->UniformInt(0, kTextureSide - 40),
+              corner_x = random->UniformInt(0, kTextureSide - 40);
+    const cv::Point corner(corner_x, corner_y);
     const cv::Scalar shade(random->UniformInt(0, 1) == 0 ? random->UniformInt(0, 50)
                                                          : random->UniformInt(200, 255));
     if (i % 2 == 0) {
-      cv::rectangle(
-          image, cv::Rect(corner, cv::Size(random->UniformInt(12, 40), random->UniformInt(12, 40))),
-          shade, cv::FILLED);
+      const int height = random->UniformInt(12, 40), width = random->UniformInt(12, 40);
+      cv::rectangle(image, cv::Rect(corner, cv::Size(width, height)), shade, cv::FILLED);
     } else {
       cv::circle(image, corner + cv::Point(20, 20), random->UniformInt(6, 18), shade, cv::FILLED);
     }

@@ -32,8 +32,13 @@ bool SyntheticSceneOptions::Check(std::string* why) const {
 
 namespace {
 
+// Several draws are never arguments of one call: the order in which a call's arguments are
+// evaluated is unspecified (GCC evaluates them right to left, clang left to right), so the same
+// seed gave each compiler another scene. One draw per declarator, in GCC's order (z, y, x), keeps
+// the scenes the tests were tuned on.
 Eigen::Vector3d RandomUnitVector(Random* random) {
-  Eigen::Vector3d v(random->Gaussian(), random->Gaussian(), random->Gaussian());
+  const double z = random->Gaussian(), y = random->Gaussian(), x = random->Gaussian();
+  const Eigen::Vector3d v(x, y, z);
   return v.norm() > 1e-12 ? Eigen::Vector3d(v.normalized()) : Eigen::Vector3d::UnitX();
 }
 
@@ -71,7 +76,8 @@ void AddObservations(const SyntheticSceneOptions& options, int point_index, Rand
     obs.octave = random->UniformInt(0, options.max_octave);
     const double sigma = options.pixel_noise * std::pow(options.scale_factor, obs.octave);
     const Eigen::Vector2d ideal = scene->camera.Project(x_cam);
-    obs.pixel = ideal + Eigen::Vector2d(random->Gaussian(0, sigma), random->Gaussian(0, sigma));
+    const double noise_y = random->Gaussian(0, sigma), noise_x = random->Gaussian(0, sigma);
+    obs.pixel = ideal + Eigen::Vector2d(noise_x, noise_y);
     if (options.stereo) {
       obs.right_x = scene->camera.RightX(ideal.x(), x_cam.z()) + random->Gaussian(0, sigma);
     }
@@ -100,8 +106,9 @@ void MakeArc(const SyntheticSceneOptions& options, Random* random, SyntheticScen
   }
   const double half = 0.5 * options.box_size;
   for (int p = 0; p < options.num_points; ++p) {
-    scene->points_in_world.emplace_back(random->Uniform(-half, half), random->Uniform(-half, half),
-                                        random->Uniform(-half, half));
+    const double z = random->Uniform(-half, half), y = random->Uniform(-half, half),
+                 x = random->Uniform(-half, half);
+    scene->points_in_world.emplace_back(x, y, z);
   }
 }
 
@@ -117,8 +124,9 @@ void MakeTrajectory(const SyntheticSceneOptions& options, Random* random, Synthe
         Rigid3d(world_from_cam, Eigen::Vector3d(x, 0.1 * std::sin(0.5 * c), 0.0)).Inverse());
   }
   for (int p = 0; p < options.num_points; ++p) {
-    scene->points_in_world.emplace_back(random->Uniform(-2.0, length + 2.0),
-                                        random->Uniform(-2.0, 2.0), random->Uniform(4.0, 8.0));
+    const double z = random->Uniform(4.0, 8.0), y = random->Uniform(-2.0, 2.0),
+                 x = random->Uniform(-2.0, length + 2.0);
+    scene->points_in_world.emplace_back(x, y, z);
   }
 }
 
@@ -174,8 +182,9 @@ Rigid3d PerturbPose(const Rigid3d& b_from_a, double rotation_degrees, double tra
 
 void PerturbPoints(double sigma, Random* random, std::vector<Eigen::Vector3d>* points) {
   for (Eigen::Vector3d& p : *points) {
-    p += Eigen::Vector3d(random->Gaussian(0, sigma), random->Gaussian(0, sigma),
-                         random->Gaussian(0, sigma));
+    const double z = random->Gaussian(0, sigma), y = random->Gaussian(0, sigma),
+                 x = random->Gaussian(0, sigma);
+    p += Eigen::Vector3d(x, y, z);
   }
 }
 

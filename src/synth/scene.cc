@@ -138,7 +138,10 @@ int PlaceObjects(Builder& b, const Vector3d& size, double band, int count, bool 
     } else {
       b.AddBlock(lo, hi, false, /*top=*/hi.z() < size.z() - 1e-6);
       if (kind == 0 && rng.Uniform() < 0.4) {  // a smaller box stacked on top
-        const Vector3d inset(rng.Uniform(0.02, 0.1), rng.Uniform(0.02, 0.1), 0.0);
+        // Two draws, one per declarator, in the order GCC evaluated them as arguments of one
+        // constructor (right to left; clang goes left to right, which rendered other scenes).
+        const double inset_y = rng.Uniform(0.02, 0.1), inset_x = rng.Uniform(0.02, 0.1);
+        const Vector3d inset(inset_x, inset_y, 0.0);
         const Vector3d top_lo(lo.x() + inset.x(), lo.y() + inset.y(), hi.z());
         const Vector3d top_hi(hi.x() - inset.y(), hi.y() - inset.x(),
                               hi.z() + rng.Uniform(0.2, 0.5));

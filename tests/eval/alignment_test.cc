@@ -13,8 +13,12 @@ namespace {
 Eigen::Matrix3Xd RandomPoints(int n, uint64_t seed) {
   Random rng(seed);
   Eigen::Matrix3Xd points(3, n);
-  for (int i = 0; i < n; ++i)
-    points.col(i) = Eigen::Vector3d(rng.Uniform(-5, 5), rng.Uniform(-2, 2), rng.Uniform(0, 8));
+  // One draw per declarator, in the order GCC evaluated them as constructor arguments (right to
+  // left; clang goes left to right, which made other points).
+  for (int i = 0; i < n; ++i) {
+    const double z = rng.Uniform(0, 8), y = rng.Uniform(-2, 2), x = rng.Uniform(-5, 5);
+    points.col(i) = Eigen::Vector3d(x, y, z);
+  }
   return points;
 }
 
@@ -70,11 +74,13 @@ TEST(UmeyamaTest, PlanarPointsThatMakeTheNaiveSolutionAReflection) {
   int reflections_seen = 0;
   for (int trial = 0; trial < 20; ++trial) {
     Random rng(100 + trial);
-    const Eigen::Vector3d axis =
-        Eigen::Vector3d(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1)).normalized();
-    const Sim3d truth(rng.Uniform(0.2, 3.0),
-                      Eigen::Quaterniond(Eigen::AngleAxisd(rng.Uniform(0, M_PI), axis)),
-                      Eigen::Vector3d(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-3, 3)));
+    // Draws in the order GCC evaluated them as arguments (see RandomPoints).
+    const double az = rng.Uniform(-1, 1), ay = rng.Uniform(-1, 1), ax = rng.Uniform(-1, 1);
+    const Eigen::Vector3d axis = Eigen::Vector3d(ax, ay, az).normalized();
+    const double tz = rng.Uniform(-3, 3), ty = rng.Uniform(-3, 3), tx = rng.Uniform(-3, 3);
+    const double angle = rng.Uniform(0, M_PI), scale = rng.Uniform(0.2, 3.0);
+    const Sim3d truth(scale, Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis)),
+                      Eigen::Vector3d(tx, ty, tz));
     const Eigen::Matrix3Xd dst = Apply(truth, src);
     const Eigen::Matrix3Xd sc = src.colwise() - src.rowwise().mean();
     const Eigen::Matrix3Xd dc = dst.colwise() - dst.rowwise().mean();
@@ -94,8 +100,11 @@ TEST(UmeyamaTest, ResultIsAlwaysAProperRotationForNoisyData) {
     Eigen::Matrix3Xd src(3, 4);
     Eigen::Matrix3Xd dst(3, 4);
     for (int i = 0; i < 4; ++i) {
-      src.col(i) = Eigen::Vector3d(rng.Gaussian(), rng.Gaussian(), rng.Gaussian());
-      dst.col(i) = Eigen::Vector3d(rng.Gaussian(), rng.Gaussian(), rng.Gaussian());
+      // Draws in the order GCC evaluated them as arguments (see RandomPoints).
+      const double sz = rng.Gaussian(), sy = rng.Gaussian(), sx = rng.Gaussian();
+      src.col(i) = Eigen::Vector3d(sx, sy, sz);
+      const double dz = rng.Gaussian(), dy = rng.Gaussian(), dx = rng.Gaussian();
+      dst.col(i) = Eigen::Vector3d(dx, dy, dz);
     }
     const Sim3d fit = UmeyamaAlignment(src, dst, true);
     EXPECT_NEAR(fit.rotation.toRotationMatrix().determinant(), 1.0, 1e-9);

@@ -44,8 +44,10 @@ inline Trajectory WithPositionNoise(const Trajectory& trajectory, double sigma, 
   Random rng(seed);
   Trajectory out = trajectory;
   for (TimedPose& p : out) {
-    p.world_from_cam.translation +=
-        Eigen::Vector3d(rng.Gaussian(0, sigma), rng.Gaussian(0, sigma), rng.Gaussian(0, sigma));
+    // One draw per declarator, in the order GCC evaluated them as constructor arguments (right
+    // to left; clang goes left to right, which made other noise).
+    const double z = rng.Gaussian(0, sigma), y = rng.Gaussian(0, sigma), x = rng.Gaussian(0, sigma);
+    p.world_from_cam.translation += Eigen::Vector3d(x, y, z);
   }
   return out;
 }

@@ -22,10 +22,14 @@ inline cv::Mat MakeTexturedImage(int width, int height, uint64_t seed, double co
   cv::Mat image;
   sum.convertTo(image, CV_8U, 60.0, 128.0);
   for (int i = 0; i < 120; ++i) {
-    const cv::Point p(rng.uniform(0, width), rng.uniform(0, height));
+    // One draw per declarator, in the order GCC evaluated them as constructor arguments (right
+    // to left; clang goes left to right, which drew another image).
+    const int py = rng.uniform(0, height), px = rng.uniform(0, width);
+    const cv::Point p(px, py);
     const int grey = rng.uniform(0, 256);
     if (i % 2 == 0) {
-      const cv::Point q = p + cv::Point(rng.uniform(8, 60), rng.uniform(8, 60));
+      const int dy = rng.uniform(8, 60), dx = rng.uniform(8, 60);
+      const cv::Point q = p + cv::Point(dx, dy);
       cv::rectangle(image, p, q, cv::Scalar(grey), cv::FILLED);
     } else {
       cv::circle(image, p, rng.uniform(4, 30), cv::Scalar(grey), cv::FILLED, cv::LINE_AA);

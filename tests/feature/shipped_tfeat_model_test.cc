@@ -52,14 +52,17 @@ cv::Mat DeadLeaves(int width, int height, uint64_t seed) {
     const double u = rng.Uniform(0.0, 1.0);
     const double rmin = 2.0, rmax = 60.0;  // inverse CDF of p(r) ~ r^-3 on [rmin, rmax]
     const double r = 1.0 / std::sqrt(1.0 / (rmin * rmin) - u * (1.0 / (rmin * rmin) - 1.0 / (rmax * rmax)));
-    const cv::Point2f c(static_cast<float>(rng.Uniform(-rmax, width + rmax)),
-                        static_cast<float>(rng.Uniform(-rmax, height + rmax)));
+    // One draw per declarator, in the order GCC evaluated them as arguments of one call (right
+    // to left; clang goes left to right, which drew another image).
+    const double cy = rng.Uniform(-rmax, height + rmax), cx = rng.Uniform(-rmax, width + rmax);
+    const cv::Point2f c(static_cast<float>(cx), static_cast<float>(cy));
     const cv::Scalar grey(rng.UniformInt(20, 235));
     if (rng.Uniform() < 0.6) {
       cv::circle(image, c, static_cast<int>(r), grey, cv::FILLED, cv::LINE_AA);
     } else {
-      const cv::RotatedRect box(c, cv::Size2f(float(2 * r), float(r * rng.Uniform(0.5, 2.0))),
-                                static_cast<float>(rng.Uniform(0, 180)));
+      const double angle = rng.Uniform(0, 180), aspect = rng.Uniform(0.5, 2.0);
+      const cv::RotatedRect box(c, cv::Size2f(float(2 * r), float(r * aspect)),
+                                static_cast<float>(angle));
       cv::Point2f corners[4];
       box.points(corners);
       std::vector<cv::Point> poly(corners, corners + 4);

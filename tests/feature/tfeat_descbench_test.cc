@@ -38,7 +38,10 @@ Synthetic MakeSynthetic(int correct, int wrong, int extra) {
   s.a.descriptors = cv::Mat(n, 8, CV_32F);
   s.b.descriptors = cv::Mat(n + extra, 8, CV_32F);
   for (int i = 0; i < n; ++i) {
-    const cv::Point2d p(random.Uniform(30, 370), random.Uniform(30, 270));
+    // One draw per declarator, in the order GCC evaluated them as constructor arguments (right
+    // to left; clang goes left to right, which made another scene).
+    const double y = random.Uniform(30, 270), x = random.Uniform(30, 370);
+    const cv::Point2d p(x, y);
     cv::Point2d q = Apply(s.pair.h_2_from_1, p);
     if (i >= correct) q.x += 10.0;
     s.a.keypoints.emplace_back(cv::Point2f(p), 31.0f);
@@ -50,7 +53,8 @@ Synthetic MakeSynthetic(int correct, int wrong, int extra) {
     }
   }
   for (int i = n; i < n + extra; ++i) {
-    s.b.keypoints.emplace_back(cv::Point2f(random.Uniform(0, 400), random.Uniform(0, 300)), 31.0f);
+    const double y = random.Uniform(0, 300), x = random.Uniform(0, 400);
+    s.b.keypoints.emplace_back(cv::Point2f(x, y), 31.0f);
     for (int k = 0; k < 8; ++k) s.b.descriptors.at<float>(i, k) = 100.0f + i;
   }
   s.a.norm = s.b.norm = cv::NORM_L2;

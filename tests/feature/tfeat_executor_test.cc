@@ -39,7 +39,10 @@ cv::Mat Scene(int width, int height, uint64_t seed) {
   cv::GaussianBlur(fine, fine, cv::Size(0, 0), 1.2);
   cv::addWeighted(img, 0.7, fine, 0.3, 0, img);
   for (int k = 0; k < 40; ++k) {
-    const cv::Point p(random.UniformInt(0, width), random.UniformInt(0, height));
+    // One draw per declarator, in the order GCC evaluated them as constructor arguments (right
+    // to left; clang goes left to right, which drew another image).
+    const int y = random.UniformInt(0, height), x = random.UniformInt(0, width);
+    const cv::Point p(x, y);
     const cv::Scalar c(random.UniformInt(0, 255));
     if (k % 3 == 0) cv::rectangle(img, p, p + cv::Point(random.UniformInt(5, 40), 20), c, -1);
     if (k % 3 == 1) cv::circle(img, p, random.UniformInt(3, 15), c, -1);

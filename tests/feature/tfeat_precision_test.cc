@@ -40,8 +40,11 @@ cv::Mat Patches(int n, uint64_t seed) {
   }
   cv::GaussianBlur(noise, image, cv::Size(0, 0), 2.0);
   for (int k = 0; k < 30; ++k) {
-    const cv::Point p(random.UniformInt(0, 400), random.UniformInt(0, 300));
-    cv::circle(image, p, random.UniformInt(4, 20), cv::Scalar(random.UniformInt(0, 255)), -1);
+    // One draw per declarator, in the order GCC evaluated them as arguments of one call (right
+    // to left; clang goes left to right, which drew another image).
+    const int y = random.UniformInt(0, 300), x = random.UniformInt(0, 400);
+    const int grey = random.UniformInt(0, 255), radius = random.UniformInt(4, 20);
+    cv::circle(image, cv::Point(x, y), radius, cv::Scalar(grey), -1);
   }
   std::vector<PatchSpec> specs(n);
   for (PatchSpec& s : specs) {

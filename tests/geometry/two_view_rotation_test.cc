@@ -27,12 +27,16 @@ Eigen::Matrix3d Calibration() {
 }
 
 // Random points at depths [1.5, 3] m seen by both cameras, Gaussian pixel noise.
+// Draws are never arguments of one call: their order would be unspecified (GCC evaluates a
+// call's arguments right to left, clang left to right), and the same seed gave each compiler
+// another scene. One draw per declarator, in GCC's former order, keeps the tuned scenes.
 Pair MakePair(const Rigid3d& cam2_from_cam1, double noise_px, int num_points, uint64_t seed) {
   const Eigen::Matrix3d K = Calibration();
   Random random(seed);
   Pair pair;
   while (static_cast<int>(pair.pixels1.size()) < num_points) {
-    const Eigen::Vector2d pixel(random.Uniform(10, 630), random.Uniform(10, 470));
+    const double pixel_y = random.Uniform(10, 470), pixel_x = random.Uniform(10, 630);
+    const Eigen::Vector2d pixel(pixel_x, pixel_y);
     const Eigen::Vector3d point1 = random.Uniform(1.5, 3.0) * (K.inverse() * pixel.homogeneous());
     const Eigen::Vector3d point2 = cam2_from_cam1 * point1;
     const Eigen::Vector2d pixel2 = (K * point2).hnormalized();
@@ -40,10 +44,10 @@ Pair MakePair(const Rigid3d& cam2_from_cam1, double noise_px, int num_points, ui
         pixel2.y() > 480) {
       continue;
     }
-    pair.pixels1.push_back(pixel + Eigen::Vector2d(random.Gaussian(0, noise_px),
-                                                   random.Gaussian(0, noise_px)));
-    pair.pixels2.push_back(pixel2 + Eigen::Vector2d(random.Gaussian(0, noise_px),
-                                                    random.Gaussian(0, noise_px)));
+    const double noise1_y = random.Gaussian(0, noise_px), noise1_x = random.Gaussian(0, noise_px);
+    pair.pixels1.push_back(pixel + Eigen::Vector2d(noise1_x, noise1_y));
+    const double noise2_y = random.Gaussian(0, noise_px), noise2_x = random.Gaussian(0, noise_px);
+    pair.pixels2.push_back(pixel2 + Eigen::Vector2d(noise2_x, noise2_y));
   }
   return pair;
 }

@@ -53,13 +53,18 @@ struct SceneSpec {
   uint64_t seed = 1;
 };
 
+// Draws are never arguments of one call: their order would be unspecified (GCC evaluates a
+// call's arguments right to left, clang left to right), and the same seed gave each compiler
+// another scene. One draw per declarator, in GCC's former order, keeps the tuned scenes.
 Scene MakeScene(const SceneSpec& spec) {
   const Eigen::Matrix3d K = Calibration();
   Random random(spec.seed);
   Scene scene;
   scene.cam2_from_cam1 = spec.cam2_from_cam1;
   while (static_cast<int>(scene.pixels1.size()) < spec.num_points) {
-    const Eigen::Vector2d pixel(random.Uniform(10, kWidth - 10), random.Uniform(10, kHeight - 10));
+    const double pixel_y = random.Uniform(10, kHeight - 10),
+                 pixel_x = random.Uniform(10, kWidth - 10);
+    const Eigen::Vector2d pixel(pixel_x, pixel_y);
     const Eigen::Vector3d ray = K.inverse() * pixel.homogeneous();
     const double depth = spec.planar ? spec.plane_distance / spec.plane_normal.dot(ray)
                                      : random.Uniform(spec.min_depth, spec.max_depth);
@@ -67,15 +72,18 @@ Scene MakeScene(const SceneSpec& spec) {
     const Eigen::Vector3d point2 = spec.cam2_from_cam1 * point1;
     if (point2.z() <= 0.1 || !InImage(Project(K, point2))) continue;
     scene.points_in_cam1.push_back(point1);
-    const Eigen::Vector2d noise1(random.Gaussian(0, spec.noise_px),
-                                 random.Gaussian(0, spec.noise_px));
-    const Eigen::Vector2d noise2(random.Gaussian(0, spec.noise_px),
-                                 random.Gaussian(0, spec.noise_px));
+    const double noise1_y = random.Gaussian(0, spec.noise_px),
+                 noise1_x = random.Gaussian(0, spec.noise_px);
+    const double noise2_y = random.Gaussian(0, spec.noise_px),
+                 noise2_x = random.Gaussian(0, spec.noise_px);
+    const Eigen::Vector2d noise1(noise1_x, noise1_y), noise2(noise2_x, noise2_y);
     scene.pixels1.push_back(pixel + noise1);
     scene.pixels2.push_back(Project(K, point2) + noise2);
     const bool outlier = random.Uniform() < spec.outlier_fraction;
-    if (outlier)
-      scene.pixels2.back() = Eigen::Vector2d(random.Uniform(0, kWidth), random.Uniform(0, kHeight));
+    if (outlier) {
+      const double y = random.Uniform(0, kHeight), x = random.Uniform(0, kWidth);
+      scene.pixels2.back() = Eigen::Vector2d(x, y);
+    }
     scene.is_outlier.push_back(outlier);
   }
   return scene;
@@ -428,15 +436,19 @@ TEST(TwoViewTest, TriangulateDltExactOnNoiseFreeData) {
   Random random(7);
   const Eigen::Matrix3d K = Calibration();
   for (int trial = 0; trial < 100; ++trial) {
-    const Rigid3d cam1_from_world =
-        Motion(random.Uniform(0, 30), {random.Gaussian(), random.Gaussian(), 1.0},
-               {random.Gaussian(), random.Gaussian(), random.Gaussian()});
+    // One draw per declarator, in the order GCC evaluated the former calls' arguments (see
+    // MakeScene).
+    const Eigen::Vector3d t1{random.Gaussian(), random.Gaussian(), random.Gaussian()};
+    const Eigen::Vector3d axis1{random.Gaussian(), random.Gaussian(), 1.0};
+    const double angle1 = random.Uniform(0, 30);
+    const Rigid3d cam1_from_world = Motion(angle1, axis1, t1);
+    const double t2_y = random.Gaussian(0, 0.2), t2_x = random.Uniform(0.2, 1.0);
+    const Eigen::Vector3d axis2{random.Gaussian(), 1.0, random.Gaussian()};
+    const double angle2 = random.Uniform(0, 10);
     const Rigid3d cam2_from_world =
-        Motion(random.Uniform(0, 10), {random.Gaussian(), 1.0, random.Gaussian()},
-               Eigen::Vector3d(random.Uniform(0.2, 1.0), random.Gaussian(0, 0.2), 0.0)) *
-        cam1_from_world;
-    const Eigen::Vector3d point_in_cam1(random.Uniform(-2, 2), random.Uniform(-2, 2),
-                                        random.Uniform(2, 8));
+        Motion(angle2, axis2, Eigen::Vector3d(t2_x, t2_y, 0.0)) * cam1_from_world;
+    const double pz = random.Uniform(2, 8), py = random.Uniform(-2, 2), px = random.Uniform(-2, 2);
+    const Eigen::Vector3d point_in_cam1(px, py, pz);
     const Eigen::Vector3d point_in_world = cam1_from_world.Inverse() * point_in_cam1;
     const Eigen::Matrix<double, 3, 4> p1 = K * cam1_from_world.ToMatrix3x4();
     const Eigen::Matrix<double, 3, 4> p2 = K * cam2_from_world.ToMatrix3x4();

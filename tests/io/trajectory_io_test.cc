@@ -24,11 +24,13 @@ Trajectory RandomTrajectory(int n, bool large_times, uint64_t seed) {
     ns += 50000000 + random.UniformInt(-999, 999);
     TimedPose pose;
     pose.timestamp = NanosecondsToSeconds(ns);
-    const Eigen::Vector4d q(random.Gaussian(), random.Gaussian(), random.Gaussian(),
-                            random.Gaussian());
-    pose.world_from_cam = Rigid3d(
-        Eigen::Quaterniond(q[0], q[1], q[2], q[3]),
-        Eigen::Vector3d(random.Uniform(-50, 50), random.Uniform(-50, 50), random.Uniform(-5, 5)));
+    // One draw per declarator, in the order GCC evaluated them as constructor arguments (right
+    // to left; clang goes left to right, which made another trajectory).
+    const double q3 = random.Gaussian(), q2 = random.Gaussian(), q1 = random.Gaussian(),
+                 q0 = random.Gaussian();
+    const double z = random.Uniform(-5, 5), y = random.Uniform(-50, 50),
+                 x = random.Uniform(-50, 50);
+    pose.world_from_cam = Rigid3d(Eigen::Quaterniond(q0, q1, q2, q3), Eigen::Vector3d(x, y, z));
     trajectory.push_back(pose);
   }
   return trajectory;

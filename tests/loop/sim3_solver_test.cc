@@ -39,20 +39,24 @@ Sim3Scene MakeScene(int n, double scale, double outlier_fraction, double pixel_n
   const Sim3d cam2_from_cam1 = scene.cam1_from_cam2.Inverse();
   for (int i = 0; i < n; ++i) {
     Sim3Correspondence m;
-    const Eigen::Vector3d p1(random.Uniform(-1.5, 1.5), random.Uniform(-1.0, 1.0),
-                             random.Uniform(3.0, 6.0));
+    // One draw per declarator, in the order GCC evaluated them as constructor arguments (right
+    // to left; clang goes left to right, which made another scene).
+    const double z1 = random.Uniform(3.0, 6.0), y1 = random.Uniform(-1.0, 1.0),
+                 x1 = random.Uniform(-1.5, 1.5);
+    const Eigen::Vector3d p1(x1, y1, z1);
     Eigen::Vector3d p2 = cam2_from_cam1 * p1;
     const bool outlier = random.Uniform() < outlier_fraction;
     if (outlier) {  // a wrong association: some other point in front of camera 2
-      p2 = Eigen::Vector3d(random.Uniform(-1.5, 1.5), random.Uniform(-1.0, 1.0),
-                           random.Uniform(2.0, 6.0)) / scale;
+      const double z2 = random.Uniform(2.0, 6.0), y2 = random.Uniform(-1.0, 1.0),
+                   x2 = random.Uniform(-1.5, 1.5);
+      p2 = Eigen::Vector3d(x2, y2, z2) / scale;
     }
     m.point1_in_cam1 = p1;
     m.point2_in_cam2 = p2;
-    m.pixel1 = camera.Project(p1) +
-               Eigen::Vector2d(random.Gaussian(0, pixel_noise), random.Gaussian(0, pixel_noise));
-    m.pixel2 = camera.Project(p2) +
-               Eigen::Vector2d(random.Gaussian(0, pixel_noise), random.Gaussian(0, pixel_noise));
+    const double n1y = random.Gaussian(0, pixel_noise), n1x = random.Gaussian(0, pixel_noise);
+    m.pixel1 = camera.Project(p1) + Eigen::Vector2d(n1x, n1y);
+    const double n2y = random.Gaussian(0, pixel_noise), n2x = random.Gaussian(0, pixel_noise);
+    m.pixel2 = camera.Project(p2) + Eigen::Vector2d(n2x, n2y);
     if (outlier) m.pixel1 = camera.Project(p1);  // keypoint 1 belongs to point 1
     scene.matches.push_back(m);
   }

@@ -89,8 +89,10 @@ void BuildMap(Map* map, DescriptorType type = DescriptorType::kOrb) {
     // Each point is seen by 2..5 consecutive keyframes (wrapping), so covisibility varies.
     const int first = p % kKeyFrames;
     const int count = 2 + p % 4;
-    auto point = map->NewMapPoint(
-        Eigen::Vector3d(coordinate(rng), coordinate(rng), 3.0 + coordinate(rng)), keyframes[first]);
+    // One draw per declarator, in the order GCC evaluated them as constructor arguments (right
+    // to left; clang goes left to right, which made another map).
+    const double z = 3.0 + coordinate(rng), y = coordinate(rng), x = coordinate(rng);
+    auto point = map->NewMapPoint(Eigen::Vector3d(x, y, z), keyframes[first]);
     for (int c = 0; c < count; ++c) {
       const int k = (first + c) % kKeyFrames;
       Associate(keyframes[k], next_index[k]++, point);

@@ -47,7 +47,11 @@ inline Features RandomFeatures(int n, uint32_t seed, int levels = 8, int width =
   f.descriptors.type = DescriptorType::kOrb;
   f.descriptors.data.create(n, kOrbDescriptorBytes, CV_8UC1);
   for (int i = 0; i < n; ++i) {
-    cv::KeyPoint kp(ux(rng), uy(rng), 31.0f, 0.0f, 1.0f, level(rng));
+    // One draw per declarator, in the order GCC evaluated them as constructor arguments (right
+    // to left; clang goes left to right, which made other keypoints).
+    const int octave = level(rng);
+    const float y = uy(rng), x = ux(rng);
+    cv::KeyPoint kp(x, y, 31.0f, 0.0f, 1.0f, octave);
     f.keypoints.push_back(kp);
     for (int b = 0; b < kOrbDescriptorBytes; ++b) {
       f.descriptors.data.at<uint8_t>(i, b) = static_cast<uint8_t>(byte(rng));

@@ -66,10 +66,11 @@ class SyntheticWorld {
                              int octave = 0) {
     std::vector<int> ids;
     for (int i = 0; i < n; ++i) {
-      ids.push_back(
-          AddPoint(Eigen::Vector3d(random_.Uniform(lo.x(), hi.x()), random_.Uniform(lo.y(), hi.y()),
-                                   random_.Uniform(lo.z(), hi.z())),
-                   octave));
+      // One draw per declarator, in the order GCC evaluated them as constructor arguments
+      // (right to left; clang goes left to right, which made another scene).
+      const double z = random_.Uniform(lo.z(), hi.z()), y = random_.Uniform(lo.y(), hi.y()),
+                   x = random_.Uniform(lo.x(), hi.x());
+      ids.push_back(AddPoint(Eigen::Vector3d(x, y, z), octave));
     }
     return ids;
   }
@@ -159,9 +160,9 @@ inline BuiltKeyFrame MakeSceneKeyFrame(Map* map, SyntheticWorld* world, const Vi
   }
   for (int i = 0; i < spec.num_distractors; ++i) {
     Random& r = world->random();
-    features.keypoints.emplace_back(static_cast<float>(r.Uniform(5, camera.width - 5)),
-                                    static_cast<float>(r.Uniform(5, camera.height - 5)), 31.0f,
-                                    0.0f, 1.0f, 0);
+    const double y = r.Uniform(5, camera.height - 5), x = r.Uniform(5, camera.width - 5);
+    features.keypoints.emplace_back(static_cast<float>(x), static_cast<float>(y), 31.0f, 0.0f, 1.0f,
+                                    0);
     features.descriptors.data.push_back(world->RandomDescriptor());
     right_x.push_back(-1.0);
     depth.push_back(-1.0);

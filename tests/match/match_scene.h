@@ -88,8 +88,11 @@ class Scene {
   explicit Scene(const SceneOptions& options)
       : options_(options), camera_(SceneCamera()), scales_(SceneScales()), rng_(options.seed) {
     for (int i = 0; i < options.num_points; ++i) {
-      points_.emplace_back(rng_.Uniform(-4.0, 4.0), rng_.Uniform(-3.0, 3.0),
-                           rng_.Uniform(5.0, 9.0));
+      // One draw per declarator, in the order GCC evaluated them as constructor arguments
+      // (right to left; clang goes left to right, which made another scene).
+      const double z = rng_.Uniform(5.0, 9.0), y = rng_.Uniform(-3.0, 3.0),
+                   x = rng_.Uniform(-4.0, 4.0);
+      points_.emplace_back(x, y, z);
       octaves_.push_back(rng_.UniformInt(0, options.max_octave));
       angles_.push_back(rng_.Uniform(0.0, 360.0));
       descriptors_.push_back(RandomDescriptor());
@@ -127,11 +130,11 @@ class Scene {
       rows.push_back(Perturb(descriptors_[p]));
     }
     for (int d = 0; d < options_.num_distractors; ++d) {
-      view.features.keypoints.emplace_back(
-          static_cast<float>(rng_.Uniform(20.0, camera_.width - 20.0)),
-          static_cast<float>(rng_.Uniform(20.0, camera_.height - 20.0)), 31.0f,
-          static_cast<float>(rng_.Uniform(0.0, 360.0)), 30.0f,
-          rng_.UniformInt(0, options_.max_octave));
+      const int octave = rng_.UniformInt(0, options_.max_octave);
+      const double angle = rng_.Uniform(0.0, 360.0), y = rng_.Uniform(20.0, camera_.height - 20.0),
+                   x = rng_.Uniform(20.0, camera_.width - 20.0);
+      view.features.keypoints.emplace_back(static_cast<float>(x), static_cast<float>(y), 31.0f,
+                                           static_cast<float>(angle), 30.0f, octave);
       view.point_of_keypoint.push_back(-1);
       view.depth.push_back(-1.0);
       view.right_x.push_back(-1.0);

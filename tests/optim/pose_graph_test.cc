@@ -27,12 +27,17 @@ std::vector<Sim3d> CircleTruth(int n) {
 // near the vertical) and, optionally, a constant scale bias per step, as a visual odometry
 // accumulates them, plus small translation noise. (A constant forward translation bias would
 // only change the loop's size, which a loop closure cannot observe.)
+// Draws are never arguments of one call: their order would be unspecified (GCC evaluates a
+// call's arguments right to left, clang left to right), and the same seed gave each compiler
+// another scene. One draw per declarator, in GCC's former order, keeps the tuned scenes.
 Sim3d DriftedMeasurement(const Sim3d& true_j_from_i, bool scale_drift, Random* random) {
-  const Eigen::Vector3d axis(random->Gaussian(0, 0.2), 1.0, random->Gaussian(0, 0.2));
+  const double axis_z = random->Gaussian(0, 0.2), axis_x = random->Gaussian(0, 0.2);
+  const Eigen::Vector3d axis(axis_x, 1.0, axis_z);
+  const double z = random->Gaussian(0, 0.005), y = random->Gaussian(0, 0.005),
+               x = random->Gaussian(0, 0.005);
   const Sim3d drift(scale_drift ? std::exp(0.01) : 1.0,
                     Eigen::Quaterniond(Eigen::AngleAxisd(0.01, axis.normalized())),
-                    Eigen::Vector3d(random->Gaussian(0, 0.005), random->Gaussian(0, 0.005),
-                                    random->Gaussian(0, 0.005)));
+                    Eigen::Vector3d(x, y, z));
   return drift * true_j_from_i;
 }
 

@@ -172,16 +172,17 @@ void ExpectAnalyticMatchesAutodiff(const Eigen::Matrix<double, kDim, 1>& measure
   Random random(5);
   const std::unique_ptr<ceres::Manifold> manifold = NewPoseManifold();
   for (int trial = 0; trial < 20; ++trial) {
-    const Eigen::Quaterniond q(random.Gaussian(), random.Gaussian(), random.Gaussian(),
-                               random.Gaussian());
-    PoseBlock pose = ToPoseBlock(Rigid3d(
-        q.normalized(),
-        Eigen::Vector3d(random.Uniform(-1, 1), random.Uniform(-1, 1), random.Uniform(-1, 1))));
+    // One draw per declarator, in the order GCC evaluated them as arguments of one call (right
+    // to left; clang goes left to right, which made other poses).
+    const double qz = random.Gaussian(), qy = random.Gaussian(), qx = random.Gaussian(),
+                 qw = random.Gaussian();
+    const Eigen::Quaterniond q(qw, qx, qy, qz);
+    const double tz = random.Uniform(-1, 1), ty = random.Uniform(-1, 1), tx = random.Uniform(-1, 1);
+    PoseBlock pose = ToPoseBlock(Rigid3d(q.normalized(), Eigen::Vector3d(tx, ty, tz)));
     // A point 2-6 m in front of the camera.
     const Rigid3d cam_from_world = FromPoseBlock(pose.data());
-    Eigen::Vector3d point =
-        cam_from_world.Inverse() *
-        Eigen::Vector3d(random.Uniform(-1, 1), random.Uniform(-1, 1), random.Uniform(2, 6));
+    const double pz = random.Uniform(2, 6), py = random.Uniform(-1, 1), px = random.Uniform(-1, 1);
+    Eigen::Vector3d point = cam_from_world.Inverse() * Eigen::Vector3d(px, py, pz);
     std::unique_ptr<ceres::CostFunction> autodiff(
         ReprojectionError<kDim>::Create(k, measured, 0.7));
     std::unique_ptr<ceres::CostFunction> analytic(
@@ -272,10 +273,10 @@ TEST(ManifoldsTest, InvariantsHold) {
   using ceres::Vector;
   using namespace ceres;  // NOLINT: the invariant macro names its matchers unqualified
   Random random(7);
-  auto random_quaternion = [&random]() {
-    return Eigen::Quaterniond(random.Gaussian(), random.Gaussian(), random.Gaussian(),
-                              random.Gaussian())
-        .normalized();
+  auto random_quaternion = [&random]() {  // draws in the order GCC evaluated four arguments
+    const double z = random.Gaussian(), y = random.Gaussian(), x = random.Gaussian(),
+                 w = random.Gaussian();
+    return Eigen::Quaterniond(w, x, y, z).normalized();
   };
   {
     const std::unique_ptr<ceres::Manifold> owner = NewPoseManifold();

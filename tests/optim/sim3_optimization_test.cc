@@ -25,8 +25,11 @@ std::vector<Sim3Match> MakeMatches(const Camera& camera, const Sim3d& cam2_from_
                                    std::vector<bool>* is_outlier) {
   std::vector<Sim3Match> matches;
   while (static_cast<int>(matches.size()) < count) {
-    const Eigen::Vector3d x1(random->Uniform(-2, 2), random->Uniform(-1.5, 1.5),
-                             random->Uniform(3, 8));
+    // One draw per declarator, in the order GCC evaluated them as constructor arguments (right
+    // to left; clang goes left to right, which made another scene).
+    const double z = random->Uniform(3, 8), y = random->Uniform(-1.5, 1.5),
+                 x = random->Uniform(-2, 2);
+    const Eigen::Vector3d x1(x, y, z);
     const Eigen::Vector3d x2 = cam2_from_cam1 * x1;
     if (x2.z() <= 0.1) continue;
     Sim3Match m;

@@ -284,12 +284,17 @@ TEST(PnpRansacTest, RecoversThePoseAndTheInliers) {
   std::vector<bool> expected;
   for (int i = 0; i < 100; ++i) {
     tracking::PnpCorrespondence c;
-    const Eigen::Vector3d in_cam(random.Uniform(-2, 2), random.Uniform(-1.5, 1.5),
-                                 random.Uniform(2, 6));
+    // One draw per declarator, in the order GCC evaluated them as constructor arguments (right
+    // to left; clang goes left to right, which made another scene).
+    const double z = random.Uniform(2, 6), y = random.Uniform(-1.5, 1.5), x = random.Uniform(-2, 2);
+    const Eigen::Vector3d in_cam(x, y, z);
     c.point_in_world = truth.Inverse() * in_cam;
     c.pixel = camera.Project(in_cam);
     const bool outlier = i % 5 < 2;
-    if (outlier) c.pixel = Eigen::Vector2d(random.Uniform(0, 640), random.Uniform(0, 480));
+    if (outlier) {
+      const double v = random.Uniform(0, 480), u = random.Uniform(0, 640);
+      c.pixel = Eigen::Vector2d(u, v);
+    }
     c.sigma2 = 1.0;
     correspondences.push_back(c);
     expected.push_back(!outlier);

@@ -73,8 +73,11 @@ class SyntheticWorld {
       : options_(options), camera_(TestCamera()), scales_(TestScales()) {
     Random random(options.seed);
     for (int i = 0; i < options.num_points; ++i) {
-      points_.emplace_back(random.Uniform(options.min_x, options.max_x), random.Uniform(-2.5, 2.5),
-                           random.Uniform(options.min_z, options.max_z));
+      // One draw per declarator, in the order GCC evaluated them as constructor arguments
+      // (right to left; clang goes left to right, which made another scene).
+      const double z = random.Uniform(options.min_z, options.max_z), y = random.Uniform(-2.5, 2.5),
+                   x = random.Uniform(options.min_x, options.max_x);
+      points_.emplace_back(x, y, z);
       sizes_.push_back(random.Uniform(options.min_size, options.max_size));
       angles_.push_back(static_cast<float>(random.Uniform(0.0, 360.0)));
     }
@@ -107,9 +110,8 @@ class SyntheticWorld {
           std::clamp(static_cast<int>(std::lround(std::log(apparent / 31.0) / std::log(1.2))), 0,
                      static_cast<int>(scales_.size()) - 1);
       const double sigma = view.pixel_noise * scales_[level];
-      const Eigen::Vector2d uv =
-          camera_.Project(in_cam) +
-          Eigen::Vector2d(random.Gaussian(0, sigma), random.Gaussian(0, sigma));
+      const double noise_y = random.Gaussian(0, sigma), noise_x = random.Gaussian(0, sigma);
+      const Eigen::Vector2d uv = camera_.Project(in_cam) + Eigen::Vector2d(noise_x, noise_y);
       if (!Inside(uv, occupied)) continue;
       keypoints.emplace_back(static_cast<float>(uv.x()), static_cast<float>(uv.y()),
                              static_cast<float>(31.0 * scales_[level]),
