@@ -26,10 +26,23 @@ if(DFSLAM_BUILD_TOOLS AND IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/tools")
   target_include_directories(dfslam_tools_test PRIVATE ${PROJECT_SOURCE_DIR}/tools)
 endif()
 
-# The installed package works from an external project (find_package(dfslam)).
+# The installed package works from an external project (find_package(dfslam)). The consumer is
+# built with this build's C++ compiler and, in a sanitizer or fuzz build, with the same
+# -fsanitize flags: instrumented libraries need the sanitizer runtime in the program that links
+# them (undefined __asan_* / __ubsan_* / __sanitizer_cov_* symbols otherwise), as they would in a
+# user's project.
+set(dfslam_consumer_flags "")
+if(DFSLAM_SANITIZE)
+  string(APPEND dfslam_consumer_flags " -fsanitize=${DFSLAM_SANITIZE}")
+endif()
+if(DFSLAM_FUZZ)
+  string(APPEND dfslam_consumer_flags " -fsanitize=fuzzer-no-link")
+endif()
 add_test(NAME install.find_package
   COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
-          -DWORK_DIR=${PROJECT_BINARY_DIR}/install_test -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
+          -DWORK_DIR=${PROJECT_BINARY_DIR}/install_test -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+          "-DCONSUMER_FLAGS=${dfslam_consumer_flags}"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_test.cmake)
 set_tests_properties(install.find_package PROPERTIES LABELS install TIMEOUT 600)
 
 # The TFeat training pipeline end to end on a tiny procedural dataset (docs/training.md, Tests).
