@@ -10,25 +10,35 @@
 #   --build-dir DIR     build folder (default build-asan)
 #   --fuzz-seconds N    seconds per fuzz target (default 30; 0 skips the fuzz smoke)
 #   --no-build          use the binaries already built there
+#   --all-labels        run every test, also the labels left out by default (see below)
 #
+# By default the labels in SLOW_LABELS below are left out (docs/sanitizers.md, "Test selection":
+# the whole-system runs on rendered sequences: system, loop and regression, which alone would
+# take longer under ASan than the rest of .ci/run together, and regression's 300 s timeouts are
+# for a Release build); everything else runs. This is what .ci/run calls.
 # Environment: DFSLAM_JOBS (build and ctest jobs, default: number of cores).
-# Extra arguments go to ctest, e.g. -LE 'regression|training' to leave out labels.
+# Extra arguments go to ctest, e.g. -R 'TwoView' or -L '^geometry$'.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="$root/build-asan"
 fuzz_seconds=30
 do_build=1
+all_labels=0
 ctest_args=()
+# Left out by default (docs/sanitizers.md, "Test selection"), a ctest -LE regex.
+SLOW_LABELS='^(system|loop|regression)$'
 while [ $# -gt 0 ]; do
   case "$1" in
     --build-dir) build="$(realpath -m "$2")"; shift 2 ;;
     --fuzz-seconds) fuzz_seconds="$2"; shift 2 ;;
     --no-build) do_build=0; shift ;;
-    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --all-labels) all_labels=1; shift ;;
+    -h|--help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) ctest_args+=("$1"); shift ;;
   esac
 done
 jobs="${DFSLAM_JOBS:-$(nproc)}"
+stage_start=$(date +%s)
 
 if [ "$do_build" = 1 ]; then
   start=$(date +%s)
@@ -48,15 +58,13 @@ fi
 # build has -fno-sanitize-recover=undefined; halt_on_error covers what is recoverable anyway).
 export ASAN_OPTIONS="detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=0:${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
-# Left out by name (docs/sanitizers.md, "The suite under ASan + UBSan"): accuracy assertions
-# that miss their bounds by a little in the clang-14 build (no sanitizer report; they pass in
-# the GCC Release stage), and install.find_package, which links an uninstrumented project
-# against the instrumented libraries (undefined __asan_* symbols).
-exclude='^(TwoViewTest\.(GeneralSceneChoosesFundamental|PlanarSceneChoosesHomography|PlaneWithoutInlierRuleFallsToFundamental)'
-exclude+='|BothDescriptors/BowSearchTest\.(KeyFrameToFrame|TriangulationFindsEpipolarMatches)/tfeat'
-exclude+='|BundleAdjustmentTest\.StereoBaWithOneFixedPose|install\.find_package)( .*)?$'
+# Every test of the selected labels runs: the accuracy tests once left out here failed in the
+# clang build because of test scenes drawn with an unspecified argument evaluation order (fixed),
+# and install.find_package builds its consumer with this build's -fsanitize flags.
+label_args=()
+[ "$all_labels" = 1 ] || label_args=(-LE "$SLOW_LABELS")
 start=$(date +%s)
-(cd "$build" && ctest --output-on-failure --parallel "$jobs" --timeout 1500 -E "$exclude" \
+(cd "$build" && ctest --output-on-failure --parallel "$jobs" --timeout 1500 "${label_args[@]}" \
   "${ctest_args[@]}")
 echo "run_sanitized_tests.sh: sanitized ctest $(( $(date +%s) - start )) s"
 
@@ -65,3 +73,4 @@ if [ "$fuzz_seconds" != 0 ]; then
   bash "$root/scripts/fuzz.sh" --no-build --build-dir "$build" --seconds "$fuzz_seconds"
   echo "run_sanitized_tests.sh: fuzz smoke $(( $(date +%s) - start )) s"
 fi
+echo "run_sanitized_tests.sh: PASS, whole stage $(( $(date +%s) - stage_start )) s"
