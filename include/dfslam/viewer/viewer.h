@@ -35,7 +35,7 @@ namespace dfslam::viewer {
 struct ViewerOptions {
   int port = 8080;                         // TCP port; 0 = any free port (see Viewer::port())
   std::string bind_address = "127.0.0.1";  // IPv4 address to listen on (0.0.0.0: every one)
-  double max_rate_hz = 10.0;               // snapshots per second at most, in (0, 10]
+  double max_rate_hz = 5.0;                // snapshots per second at most, in (0, 10]
   int jpeg_quality = 70;                   // of the streamed image, 1..100
   std::string three_js_dir = kDefaultThreeJsDir;  // Debian libjs-three's files
   bool Check(std::string* why) const;
