@@ -575,11 +575,9 @@ void PrintRows(const std::vector<std::unique_ptr<Row>>& rows, int first_threads)
 }
 
 int Main(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (std::string(argv[i]) == "-h" || std::string(argv[i]) == "--help") {
-      std::cout << kUsage;
-      return 0;
-    }
+  if (tools::HelpRequested(argc, argv)) {
+    std::cout << kUsage;
+    return 0;
   }
   const Args args = ParseArgs(argc, argv);
   const TFeatWeights weights = LoadTFeatOnnx(args.model);

@@ -38,6 +38,7 @@
 #include "dfslam/util/random.h"
 #include "dfslam/util/timer.h"
 #include "bench_util.h"
+#include "tool_main.h"
 
 namespace {
 
@@ -735,11 +736,9 @@ void WriteJson(const Args& args, const std::vector<ImagePair>& pairs,
 }
 
 int Main(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (std::string(argv[i]) == "-h" || std::string(argv[i]) == "--help") {
-      std::cout << kUsage;
-      return 0;
-    }
+  if (tools::HelpRequested(argc, argv)) {
+    std::cout << kUsage;
+    return 0;
   }
   const Args args = ParseArgs(argc, argv);
   // An existing DIR must be empty, so that no earlier export is overwritten or mixed in.

@@ -33,6 +33,7 @@
 #include "dfslam/util/file.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
+#include "tool_main.h"
 
 namespace {
 
@@ -337,11 +338,9 @@ void WriteThresholds(const Args& args, const Settings& settings, const Suggestio
 }
 
 int Main(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (std::string(argv[i]) == "-h" || std::string(argv[i]) == "--help") {
-      std::cout << kUsage;
-      return 0;
-    }
+  if (tools::HelpRequested(argc, argv)) {
+    std::cout << kUsage;
+    return 0;
   }
   const Args args = ParseArgs(argc, argv);
   const std::vector<std::string> images = ListImages(args.images);

@@ -34,6 +34,7 @@
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
 #include "dfslam_descbench.h"
+#include "tool_main.h"
 
 namespace dfslam {
 namespace {
@@ -561,11 +562,9 @@ void Match(const Args& args) {
 }
 
 int Main(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (std::string(argv[i]) == "-h" || std::string(argv[i]) == "--help") {
-      std::cout << kUsage;
-      return 0;
-    }
+  if (tools::HelpRequested(argc, argv)) {
+    std::cout << kUsage;
+    return 0;
   }
   const Args args = ParseArgs(argc, argv);
   if (!args.eval.empty() || !args.match_hpatches.empty() || !args.match_graf.empty()) {

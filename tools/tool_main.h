@@ -6,11 +6,22 @@
 
 #include <exception>
 #include <iostream>
+#include <string>
 
 #include "dfslam/util/error.h"
 #include "dfslam/util/logging.h"
 
 namespace dfslam::tools {
+
+// True when any argument is -h or --help (wherever it stands, so that `tool --x 1 --help` shows
+// the help instead of running).
+inline bool HelpRequested(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "-h" || a == "--help") return true;
+  }
+  return false;
+}
 
 template <class Body>
 int RunToolMain(const char* name, char** argv, const Body& body) {
