@@ -247,8 +247,10 @@ void LocalMapper::Run() {
   }
   while (true) {
     {
+      // A finish request lets the keyframes already handed over be processed first: they are in
+      // the map and the database, and a saved map should hold them with their points and links.
       std::lock_guard<std::mutex> lock(m.mutex);
-      if (m.finish_requested) break;
+      if (m.finish_requested && m.queue.empty()) break;
       m.accept_keyframes = false;
     }
     if (std::shared_ptr<KeyFrame> keyframe = m.PopFront()) {
@@ -269,7 +271,7 @@ void LocalMapper::Run() {
     if (m.reset_requested) m.ResetLocked();
     m.accept_keyframes = true;
     m.cv.notify_all();  // a tracker may wait for an idle mapper (WaitUntilAcceptsKeyFrames)
-    if (m.finish_requested) break;
+    if (m.finish_requested && m.queue.empty()) break;
     // Sleep until there is work or a request (at most ~3 ms, as ORB-SLAM2's usleep(3000)).
     m.cv.wait_for(lock, std::chrono::milliseconds(3), [&m] {
       return !m.queue.empty() || m.reset_requested || m.finish_requested ||
@@ -278,6 +280,10 @@ void LocalMapper::Run() {
   }
   std::lock_guard<std::mutex> lock(m.mutex);
   if (m.reset_requested) m.ResetLocked();
+  // Left only when the finish came while stopped (a loop correction or localization mode):
+  // counted, so that processed + dropped always equals what was handed over.
+  m.stats.keyframes_dropped += static_cast<int>(m.queue.size());
+  m.queue.clear();
   m.running = false;
   m.run_finished = true;
   m.stopped = true;  // as ORB-SLAM2 SetFinish
