@@ -291,6 +291,7 @@ std::string SummaryJson(const ExampleInfo& info, const ExampleArgs& args, const 
     << "  \"deterministic\": " << (deterministic ? "true" : "false") << ",\n"
     << "  \"frames\": " << s.frames << ",\n  \"frames_tracked\": " << s.frames_tracked << ",\n"
     << "  \"frames_lost\": " << s.frames_lost << ",\n"
+    << "  \"frames_rotation_only\": " << s.frames_rotation_only << ",\n"
     << "  \"tracked_ratio\": " << (s.frames > 0 ? double(s.frames_tracked) / s.frames : 0.0)
     << ",\n"
     << "  \"init_frame\": " << s.init_frame << ",\n  \"keyframes\": " << s.keyframes << ",\n"
@@ -336,9 +337,10 @@ std::string SummaryJson(const ExampleInfo& info, const ExampleArgs& args, const 
 void PrintSummary(const ExampleInfo& info, const ExampleArgs& args, TrajectoryFormat format,
                   const RunSummary& s) {
   std::printf("%s: done.\n", info.program);
-  std::printf("  frames %d, tracked %d (%.1f%%), lost %d, init frame %d, resets %d\n", s.frames,
-              s.frames_tracked, s.frames > 0 ? 100.0 * s.frames_tracked / s.frames : 0.0,
-              s.frames_lost, s.init_frame, s.resets);
+  std::printf(
+      "  frames %d, tracked %d (%.1f%%), rotation only %d, lost %d, init frame %d, resets %d\n",
+      s.frames, s.frames_tracked, s.frames > 0 ? 100.0 * s.frames_tracked / s.frames : 0.0,
+      s.frames_rotation_only, s.frames_lost, s.init_frame, s.resets);
   std::printf("  keyframes %d, map points %d, relocalizations %d, loops closed %d (detected %d)\n",
               s.keyframes, s.map_points, s.relocalizations, s.loops_closed, s.loops_detected);
   std::printf(
@@ -391,9 +393,10 @@ bool IsBadFrameError(const Error& e) {
 void PrintProgress(size_t i, size_t n, const System& slam, int skipped) {
   const SystemStats st = slam.stats();
   std::fprintf(stderr,
-               "  frame %zu / %zu: %s, tracked %d, lost %d, keyframes %d, map points %d, maps %d, "
-               "skipped %d, median %.1f ms\n",
-               i + 1, n, TrackingStateName(slam.state()), st.frames_tracked, st.frames_lost,
+               "  frame %zu / %zu: %s, tracked %d, rotation only %d, lost %d, keyframes %d, "
+               "map points %d, maps %d, skipped %d, median %.1f ms\n",
+               i + 1, n, TrackingStateName(slam.state()), st.frames_tracked,
+               st.frames_rotation_only, st.frames_lost,
                st.num_keyframes, st.num_map_points, st.maps_created, skipped,
                st.tracking_ms.median);
 }
@@ -485,6 +488,7 @@ void FillSummary(const System& slam, RunSummary* s) {
   s->frames = st.frames;
   s->frames_tracked = st.frames_tracked;
   s->frames_lost = st.frames_lost;
+  s->frames_rotation_only = st.frames_rotation_only;
   s->keyframes = st.num_keyframes;
   s->map_points = st.num_map_points;
   s->resets = st.num_resets;

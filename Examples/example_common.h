@@ -94,6 +94,7 @@ struct RunSummary {
   int frames = 0;            // frames passed to the System
   int frames_tracked = 0;    // frames that ended in TrackingState::kOk
   int frames_lost = 0;       // frames that ended in kLost
+  int frames_rotation_only = 0;  // monocular frames that ended in kRotationOnly (with a pose)
   int init_frame = -1;       // index of the first frame that ended in kOk (-1: never)
   int keyframes = 0;         // at the end of the run
   int map_points = 0;        // at the end of the run

@@ -93,6 +93,7 @@ const std::set<std::string>& KnownKeys() {
                                              "System.deterministic",
                                              "Tracking.multiMap",
                                              "Tracking.lostSecondsBeforeNewMap",
+                                             "Tracking.rotationOnlySeconds",
                                              "Tracking.busyMapperWaitMs",
                                              "LocalMapping.clearBadPointLinks",
                                              "LEFT.height",
@@ -376,6 +377,7 @@ void ReadDescriptor(const KeyReader& keys, Settings* s) {
   s->multi_map = keys.Integer("Tracking.multiMap", 1, 0, 1) == 1;
   s->lost_seconds_before_new_map =
       keys.Real("Tracking.lostSecondsBeforeNewMap", 1.0, Range{0.0, 3600.0});
+  s->rotation_only_seconds = keys.Real("Tracking.rotationOnlySeconds", 1.0, Range{0.0, 10.0});
   s->busy_mapper_wait_ms = keys.Real("Tracking.busyMapperWaitMs", 0.0, Range{0.0, 60000.0});
   s->clear_bad_point_links = keys.Integer("LocalMapping.clearBadPointLinks", 1, 0, 1) == 1;
 }

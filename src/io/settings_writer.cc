@@ -113,6 +113,7 @@ std::string FormatSettings(const Settings& s) {
   out << "System.deterministic: " << (s.deterministic ? 1 : 0) << "\n";
   out << "Tracking.multiMap: " << (s.multi_map ? 1 : 0) << "\n";
   out << "Tracking.lostSecondsBeforeNewMap: " << s.lost_seconds_before_new_map << "\n";
+  out << "Tracking.rotationOnlySeconds: " << s.rotation_only_seconds << "\n";
   out << "Tracking.busyMapperWaitMs: " << s.busy_mapper_wait_ms << "\n";
   out << "LocalMapping.clearBadPointLinks: " << (s.clear_bad_point_links ? 1 : 0) << "\n";
   return out.str();

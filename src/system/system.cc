@@ -106,7 +106,7 @@ struct System::Impl {
 
   mutable std::mutex stats_mutex;  // guards the fields below (stats() may run in any thread)
   std::vector<double> tracking_ms, extraction_ms;
-  int frames = 0, frames_tracked = 0, frames_lost = 0, num_resets = 0;
+  int frames = 0, frames_tracked = 0, frames_lost = 0, frames_rotation_only = 0, num_resets = 0;
   int relocalizations = 0;                    // frames the tracker relocalized (issue 7)
   std::atomic<bool> localization_mode{false};  // ActivateLocalizationMode (issue 7)
   SystemObserver* observer = nullptr;  // tracking thread only
@@ -290,6 +290,7 @@ std::optional<Rigid3d> System::Impl::Finish(Frame frame, const Timer& total,
     ++frames;
     if (tracked_state == TrackingState::kOk) ++frames_tracked;
     if (tracked_state == TrackingState::kLost) ++frames_lost;
+    if (tracked_state == TrackingState::kRotationOnly) ++frames_rotation_only;
     if (reset) ++num_resets;
     if (!reset && tracker->relocalized()) ++relocalizations;
     extraction_ms.push_back(frame_extraction_ms);
@@ -305,7 +306,9 @@ void System::Impl::NotifyObserver(double frame_ms, bool final) {
   if (!final) {
     view.image = &observed_image;
     view.frame = frame ? &*frame : nullptr;
-    if (frame && frame->HasPose() && tracker->state() == TrackingState::kOk)
+    const TrackingState now = tracker->state();
+    if (frame && frame->HasPose() &&
+        (now == TrackingState::kOk || now == TrackingState::kRotationOnly))
       view.cam_from_world = frame->cam_from_world();
   }
   view.state = tracker->state();
@@ -398,6 +401,7 @@ SystemStats System::stats() const {
     stats.frames = impl_->frames;
     stats.frames_tracked = impl_->frames_tracked;
     stats.frames_lost = impl_->frames_lost;
+    stats.frames_rotation_only = impl_->frames_rotation_only;
     stats.num_resets = impl_->num_resets;
     stats.relocalizations = impl_->relocalizations;
   }

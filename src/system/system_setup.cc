@@ -150,6 +150,7 @@ TrackerOptions TrackerOptionsFromSettings(const Settings& settings, SensorType s
   options.close_point_depth = sensor == SensorType::kMonocular ? 0.0 : settings.ClosePointDepth();
   options.multi_map = settings.multi_map;
   options.lost_seconds_before_new_map = settings.lost_seconds_before_new_map;
+  options.rotation_only.max_seconds = settings.rotation_only_seconds;
   options.keyframes.busy_mapper_wait_ms = settings.busy_mapper_wait_ms;
   ScaleInitializationToBudget(settings.extractor.num_features, &options);
   return options;

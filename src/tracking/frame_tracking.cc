@@ -9,11 +9,11 @@
 
 namespace dfslam::tracking {
 
-namespace {
-
 void ClearAssociations(Frame* frame) {
   for (int i = 0; i < frame->size(); ++i) frame->ClearMapPoint(i);
 }
+
+namespace {
 
 // Pose BA + discard shared by both steps.
 StepResult OptimizeAndDiscard(const TrackerOptions& options, int matches,

@@ -31,6 +31,9 @@ struct StepResult {
   std::vector<std::shared_ptr<MapPoint>> discarded;  // outliers dropped (see DiscardResult)
 };
 
+// Clears every keypoint's map-point association (and its outlier flag).
+void ClearAssociations(Frame* frame);
+
 // ORB-SLAM2's velocity: current cam_from_world * last world_from_cam (maps the last camera into
 // the current one), and the pose it predicts for the next frame.
 Rigid3d MotionVelocity(const Rigid3d& current_cam_from_world, const Rigid3d& last_cam_from_world);

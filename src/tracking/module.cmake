@@ -9,6 +9,7 @@ dfslam_add_library(tracking
        tracking/pnp_ransac.cc
        tracking/pose_adapter.cc
        tracking/relocalization.cc
+       tracking/rotation_only.cc
        tracking/stereo_initializer.cc
        tracking/tracker.cc
        tracking/tracker_options.cc

@@ -10,6 +10,7 @@
 #include "dfslam/map/map_point.h"
 #include "dfslam/util/logging.h"
 #include "dfslam/util/random.h"
+#include "tracking/frame_tracking.h"
 #include "tracking/pnp_ransac.h"
 #include "tracking/pose_adapter.h"
 
@@ -23,10 +24,6 @@ bool Fail(std::string* why, const std::string& field, const std::string& problem
 }
 
 bool Positive(double value) { return std::isfinite(value) && value > 0.0; }
-
-void ClearAssociations(Frame* frame) {
-  for (int i = 0; i < frame->size(); ++i) frame->ClearMapPoint(i);
-}
 
 // Pose BA on the frame's associations, then outliers dropped; returns the remaining inliers
 // (0 when the BA had too few correspondences).
@@ -96,7 +93,7 @@ int VerifyCandidate(const RelocalizationOptions& options, const SearchThresholds
                     const tracking::PnpRansacResult& ransac,
                     const std::vector<std::shared_ptr<MapPoint>>& matches,
                     const std::vector<int>& indices, Frame* frame) {
-  ClearAssociations(frame);
+  tracking::ClearAssociations(frame);
   frame->SetPose(ransac.cam_from_world);
   for (size_t k = 0; k < indices.size(); ++k) {
     if (!ransac.inliers[k]) continue;
@@ -206,7 +203,7 @@ RelocalizationResult Relocalize(const RelocalizationOptions& options,
       return result;
     }
   }
-  ClearAssociations(frame);
+  tracking::ClearAssociations(frame);
   return result;
 }
 

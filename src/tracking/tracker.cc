@@ -15,6 +15,7 @@
 #include "tracking/local_map.h"
 #include "tracking/mono_initializer.h"
 #include "tracking/pose_adapter.h"
+#include "tracking/rotation_only.h"
 #include "tracking/stereo_initializer.h"
 
 namespace dfslam {
@@ -54,6 +55,14 @@ struct Tracker::Impl {
   std::string init_diagnosis;  // InitializationDiagnosis()
   Map scratch_map;  // issues the never-added observer keyframes of temporary points
   tracking::VisualOdometryPoints temporaries;
+  // Rotation-only frames (RotationOnlyOptions): the last frame tracked against the map before
+  // the loss (its points are searched again from each rotation-only pose), the rotation from the
+  // frame before the last one with a pose to that one (the prediction), and this frame's
+  // rotation-only pose once estimated.
+  std::optional<Frame> anchor;
+  std::optional<Eigen::Quaterniond> rotation_step;
+  std::optional<Rigid3d> rotation_pose;
+  int num_rotation_resumed = 0;
 
   void Initialize(Frame* frame);
   void AdoptNewMap(const std::vector<std::shared_ptr<KeyFrame>>& keyframes);
@@ -62,6 +71,10 @@ struct Tracker::Impl {
   void FinishTrackingStep(bool was_ok, bool ok, bool relocalized_now,
                           const std::vector<std::shared_ptr<MapPoint>>& discarded, Frame* frame);
   void HandleLost(const Frame& frame);
+  bool RotationOnlyAllowed(const Frame& frame) const;
+  bool EstimateRotationPose(Frame* frame);
+  bool ResumeFromRotation(Frame* frame, std::vector<std::shared_ptr<MapPoint>>* discarded);
+  void UpdateRotationStep(const Frame& frame);
   void GiveUpMap(const Frame& frame);
   bool TrackFirstStep(Frame* frame, std::vector<std::shared_ptr<MapPoint>>* discarded);
   void PrepareLastFrame(bool visual_odometry_points);
@@ -124,9 +137,12 @@ std::optional<Rigid3d> Tracker::Track(Frame frame) {
       s.TrackWithMap(&frame);
     }
   }
+  s.UpdateRotationStep(frame);
   s.Record(frame);
   s.last_frame = std::move(frame);
-  if (s.state != TrackingState::kOk) return std::nullopt;
+  if (s.state != TrackingState::kOk && s.state != TrackingState::kRotationOnly) {
+    return std::nullopt;
+  }
   return s.last_frame->cam_from_world();
 }
 
@@ -357,10 +373,16 @@ void Tracker::Impl::TrackWithMap(Frame* frame) {
   bool ok = false;
   bool relocalized_now = false;
   std::vector<std::shared_ptr<MapPoint>> discarded;
+  rotation_pose.reset();
   if (!was_ok) {
-    // Lost: relocalization only, in the active map (localization mode: in any map).
+    // Lost: relocalization, in the active map (localization mode: in any map); then, monocular,
+    // the rotation since the last frame with a pose and a search of the map from there.
     ok = relocalized_now = Relocalize(frame, localization_mode ? -1 : map->active_map_id());
-    if (relocalized_now) visual_odometry = false;
+    if (relocalized_now) {
+      visual_odometry = false;
+    } else if (RotationOnlyAllowed(*frame) && EstimateRotationPose(frame)) {
+      ok = ResumeFromRotation(frame, &discarded);
+    }
   } else if (localization_mode) {
     ok = TrackLocalizationOnly(frame, &discarded, &relocalized_now);
   } else {
@@ -383,9 +405,22 @@ void Tracker::Impl::FinishTrackingStep(bool was_ok, bool ok, bool relocalized_no
   DropTemporaries(frame);
   if (!ok) {
     velocity.reset();
+    if (was_ok) anchor = *last_frame;  // the last frame tracked against the map
     HandleLost(*frame);
+    if (state == TrackingState::kLost && RotationOnlyAllowed(*frame) &&
+        (rotation_pose || EstimateRotationPose(frame))) {
+      tracking::ClearAssociations(frame);
+      frame->SetPose(*rotation_pose);
+      state = TrackingState::kRotationOnly;
+    }
     return;
   }
+  if (!was_ok && !relocalized_now && rotation_pose) {
+    ++num_rotation_resumed;
+    VLOG(1) << "frame " << frame->index() << ": tracking resumed from a rotation-only pose ("
+            << inliers << " inliers)";
+  }
+  anchor.reset();
   lost_since.reset();
   if (relocalized_now) {
     relocalized = true;
@@ -423,6 +458,62 @@ void Tracker::Impl::HandleLost(const Frame& frame) {
   }
 }
 
+bool Tracker::Impl::RotationOnlyAllowed(const Frame& frame) const {
+  if (options.sensor != SensorType::kMonocular || localization_mode) return false;
+  if (!(options.rotation_only.max_seconds > 0.0) || !lost_since) return false;
+  if (frame.timestamp() - *lost_since > options.rotation_only.max_seconds) return false;
+  // The last frame needs a pose of its own: tracked, or rotation-only itself.
+  if (!last_frame || !last_frame->HasPose() || records.empty()) return false;
+  const TrackingState last = records.back().state;
+  return last == TrackingState::kOk || last == TrackingState::kRotationOnly;
+}
+
+// The rotation from the last frame, applied with the camera centre held, into rotation_pose.
+bool Tracker::Impl::EstimateRotationPose(Frame* frame) {
+  Random random(options.rotation_only.seed + frame->index());
+  const Eigen::Quaterniond predicted =
+      rotation_step ? *rotation_step : Eigen::Quaterniond::Identity();
+  const tracking::RotationOnlyResult result = tracking::EstimateRotationOnly(
+      last_frame->features(), frame->features(), predicted, options.thresholds,
+      options.rotation_only, &random);
+  VLOG(1) << "frame " << frame->index() << ": rotation only " << (result.ok ? "ok" : "refused")
+          << " (" << result.matches << " matches, " << result.inliers << " inliers, rms "
+          << result.rms_px << " px)";
+  if (!result.ok) return false;
+  const Rigid3d& last_pose = last_frame->cam_from_world();
+  const Eigen::Vector3d center = last_pose.Inverse().translation;
+  const Eigen::Quaterniond rotation = result.cam2_from_cam1 * last_pose.rotation;
+  rotation_pose = Rigid3d(rotation, -(rotation.normalized() * center));
+  return true;
+}
+
+// From the rotation-only pose, the points of the last frame tracked against the map are searched
+// as the motion model searches the last frame's; FinishTrackingStep then tracks the local map
+// and decides with the usual inlier count.
+bool Tracker::Impl::ResumeFromRotation(Frame* frame,
+                                       std::vector<std::shared_ptr<MapPoint>>* discarded) {
+  if (!anchor) return false;
+  tracking::ReplaceFusedPoints(&*anchor);
+  const Rigid3d from_anchor = *rotation_pose * anchor->cam_from_world().Inverse();
+  const tracking::StepResult step =
+      tracking::TrackWithMotionModel(options, *anchor, from_anchor, temporaries.addresses, frame);
+  discarded->insert(discarded->end(), step.discarded.begin(), step.discarded.end());
+  return step.ok;
+}
+
+void Tracker::Impl::UpdateRotationStep(const Frame& frame) {
+  const bool has_pose = state == TrackingState::kOk || state == TrackingState::kRotationOnly;
+  const bool last_has_pose =
+      !records.empty() && last_frame && last_frame->HasPose() &&
+      (records.back().state == TrackingState::kOk ||
+       records.back().state == TrackingState::kRotationOnly);
+  if (has_pose && last_has_pose && frame.HasPose()) {
+    rotation_step = frame.cam_from_world().rotation * last_frame->cam_from_world().rotation.conjugate();
+  } else {
+    rotation_step.reset();
+  }
+}
+
 void Tracker::Impl::GiveUpMap(const Frame& frame) {
   LOG(WARNING) << "frame " << frame.index() << ": lost for "
                << frame.timestamp() - lost_since.value_or(frame.timestamp()) << " s; map "
@@ -432,6 +523,7 @@ void Tracker::Impl::GiveUpMap(const Frame& frame) {
   awaiting_new_map = true;
   lost_since.reset();
   last_relocalization_index.reset();
+  anchor.reset();
   mono.Clear();
 }
 
@@ -520,7 +612,10 @@ int Tracker::Impl::MinInliers(uint64_t frame_index) const {
 std::shared_ptr<KeyFrame> WalkToLiveReference(const FrameRecord& record,
                                               Rigid3d* cam_from_keyframe, bool* reached_live) {
   if (reached_live != nullptr) *reached_live = true;
-  if (record.reference == nullptr || record.state != TrackingState::kOk) return nullptr;
+  if (record.reference == nullptr) return nullptr;
+  if (record.state != TrackingState::kOk && record.state != TrackingState::kRotationOnly) {
+    return nullptr;
+  }
   std::shared_ptr<KeyFrame> keyframe = record.reference;
   *cam_from_keyframe = record.cam_from_reference;
   while (keyframe->IsBad()) {
@@ -565,7 +660,8 @@ void Tracker::Impl::Record(const Frame& frame) {
   record.frame_index = frame.index();
   record.timestamp = frame.timestamp();
   record.state = state;
-  if (state == TrackingState::kOk && frame.HasPose() && reference != nullptr) {
+  const bool posed = state == TrackingState::kOk || state == TrackingState::kRotationOnly;
+  if (posed && frame.HasPose() && reference != nullptr) {
     record.reference = reference;
     record.cam_from_reference = frame.cam_from_world() * reference->world_from_cam();
     record.reference_scale = reference->map_scale();
@@ -596,6 +692,10 @@ void Tracker::Reset() {
   s.init_diagnosis.clear();
   s.temporaries = tracking::VisualOdometryPoints();
   s.scratch_map.Clear();
+  s.anchor.reset();
+  s.rotation_step.reset();
+  s.rotation_pose.reset();
+  s.num_rotation_resumed = 0;
   s.wait_before_next = false;
   s.waited_for_mapper = false;
 }

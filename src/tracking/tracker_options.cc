@@ -37,6 +37,8 @@ const char* TrackingStateName(TrackingState state) {
       return "ok";
     case TrackingState::kLost:
       return "lost";
+    case TrackingState::kRotationOnly:
+      return "rotation_only";
   }
   return "unknown";
 }
@@ -86,6 +88,19 @@ bool KeyFramePolicyOptions::Check(std::string* why) const {
   return true;
 }
 
+bool RotationOnlyOptions::Check(std::string* why) const {
+  if (!(max_seconds >= 0.0) || !std::isfinite(max_seconds)) {
+    return Fail(why, "max_seconds", "must be a finite value >= 0");
+  }
+  if (!Positive(window)) return Fail(why, "window", "must be > 0");
+  if (!(ratio > 0.0 && ratio <= 1.0)) return Fail(why, "ratio", "must be in (0, 1]");
+  if (min_inliers < 2) return Fail(why, "min_inliers", "must be >= 2");
+  if (!Fraction(min_inlier_ratio)) return Fail(why, "min_inlier_ratio", "must be in [0, 1]");
+  if (!Positive(chi2)) return Fail(why, "chi2", "must be > 0");
+  if (iterations < 1) return Fail(why, "iterations", "must be >= 1");
+  return true;
+}
+
 bool TrackerOptions::Check(std::string* why) const {
   if (!Positive(fps)) return Fail(why, "fps", "must be > 0");
   if (sensor != SensorType::kMonocular && !Positive(close_point_depth)) {
@@ -114,7 +129,8 @@ bool TrackerOptions::Check(std::string* why) const {
          CheckNested(relocalization, "relocalization:", why) &&
          CheckNested(pose, "pose:", why) && CheckNested(init_search, "init_search:", why) &&
          CheckNested(init_ba, "init_ba:", why) && CheckNested(steps, "steps:", why) &&
-         CheckNested(keyframes, "keyframes:", why);
+         CheckNested(keyframes, "keyframes:", why) &&
+         CheckNested(rotation_only, "rotation_only:", why);
 }
 
 }  // namespace dfslam

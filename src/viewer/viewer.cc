@@ -70,6 +70,8 @@ std::string StateName(TrackingState state) {
       return "tracking";
     case TrackingState::kLost:
       return "lost";
+    case TrackingState::kRotationOnly:
+      return "rotation only";
   }
   return "unknown";
 }

@@ -99,6 +99,7 @@ TEST_F(SettingsTest, ReadsOrbSlam2FileUnchanged) {
   EXPECT_DOUBLE_EQ(s.matcher_tfeat.ratio, 0.8);
   EXPECT_FALSE(s.deterministic);
   EXPECT_EQ(s.busy_mapper_wait_ms, 0.0);  // ORB-SLAM2: the tracker never waits
+  EXPECT_EQ(s.rotation_only_seconds, 1.0);
   EXPECT_TRUE(s.clear_bad_point_links);
   EXPECT_FALSE(s.rectification.has_value());
   EXPECT_DOUBLE_EQ(s.camera.bf, 0.0);
@@ -241,6 +242,7 @@ TEST_F(SettingsTest, OutOfRangeValues) {
       {"System.deterministic", "System.deterministic: 3", "[0, 1]"},
       {"Tracking.busyMapperWaitMs", "Tracking.busyMapperWaitMs: -1", "[0, 60000]"},
       {"Tracking.lostSecondsBeforeNewMap", "Tracking.lostSecondsBeforeNewMap: -1", "[0, 3600]"},
+      {"Tracking.rotationOnlySeconds", "Tracking.rotationOnlySeconds: 11", "[0, 10]"},
       {"LocalMapping.clearBadPointLinks", "LocalMapping.clearBadPointLinks: 2", "[0, 1]"},
       {"Camera.type", "Camera.type: \"KannalaBrandt8\"", "PinHole"},
   };
@@ -463,6 +465,7 @@ void ExpectSameSettings(const Settings& a, const Settings& b) {
   }
   EXPECT_EQ(a.deterministic, b.deterministic);
   EXPECT_EQ(a.busy_mapper_wait_ms, b.busy_mapper_wait_ms);
+  EXPECT_EQ(a.rotation_only_seconds, b.rotation_only_seconds);
   EXPECT_EQ(a.clear_bad_point_links, b.clear_bad_point_links);
   ASSERT_EQ(a.rectification.has_value(), b.rectification.has_value());
   if (a.rectification) {
@@ -494,6 +497,7 @@ TEST_F(SettingsTest, WriteThenLoadRoundTrips) {
   s.matcher_tfeat = {0.3333333333333333, 1.7, 0.9};
   s.deterministic = true;
   s.busy_mapper_wait_ms = 37.5;
+  s.rotation_only_seconds = 0.25;
   s.clear_bad_point_links = false;
   const std::string out = dir_.File("written.yaml");
   WriteSettings(out, s);

@@ -126,6 +126,9 @@ struct Settings {
   // relocalizing forever; Tracking.lostSecondsBeforeNewMap: how long relocalization is tried.
   bool multi_map = true;
   double lost_seconds_before_new_map = 1.0;
+  // Tracking.rotationOnlySeconds: how long a lost monocular tracker keeps a pose from the
+  // rotation since the last frame (RotationOnlyOptions::max_seconds; 0 = ORB-SLAM2, none).
+  double rotation_only_seconds = 1.0;
   // Tracking.busyMapperWaitMs: how long the tracker waits for a busy local mapper when a keyframe
   // is due (KeyFramePolicyOptions::busy_mapper_wait_ms; 0 = ORB-SLAM2, never).
   double busy_mapper_wait_ms = 0.0;

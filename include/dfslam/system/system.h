@@ -68,6 +68,9 @@ struct SystemStats {
   int frames = 0;
   int frames_tracked = 0;  // frames that ended in TrackingState::kOk
   int frames_lost = 0;     // frames that ended in kLost
+  // Monocular frames that ended in kRotationOnly: lost against the map, with a pose from the
+  // rotation since the last frame (TrackerOptions::rotation_only; they are in the trajectory).
+  int frames_rotation_only = 0;
   int num_keyframes = 0;
   int num_map_points = 0;
   int num_resets = 0;

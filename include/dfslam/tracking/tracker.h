@@ -68,6 +68,9 @@ enum class TrackingState {
   kNotInitialized,  // images received, no map yet
   kOk,              // tracking
   kLost,            // tracking lost; the map is kept, frames are relocalized
+  // Monocular, lost against the map but with a pose from the rotation since the last frame with
+  // one, camera centre held (RotationOnlyOptions); frames are relocalized as when lost.
+  kRotationOnly,
 };
 const char* TrackingStateName(TrackingState state);
 
@@ -156,6 +159,25 @@ inline TwoViewOptions TrackerTwoViewOptions() {
   return options;
 }
 
+// Rotation-only frames (addition; docs/tracking.md, "Rotation-only frames"): a monocular tracker
+// that loses the map keeps a pose for up to max_seconds (frame timestamps) from the rotation
+// between the last frame with a pose and the current one, with the camera centre held. The pose
+// counts only when the rotation explains the keypoint matches of the two frames (chi-square gate
+// on the reprojection error); meanwhile each frame is relocalized as usual and searched against
+// the map from that pose, and tracking resumes as soon as the map confirms it (min_inliers).
+// No keyframe is made from such a frame. max_seconds 0: ORB-SLAM2 (lost frames have no pose).
+struct RotationOnlyOptions {
+  double max_seconds = 1.0;
+  double window = 40.0;          // search radius around the predicted position (pixels)
+  double ratio = 0.8;            // nearest / second-nearest ratio test of that search
+  int min_inliers = 60;          // matches the rotation must explain
+  double min_inlier_ratio = 0.6;  // ... and this share of all matches
+  double chi2 = 5.991;           // gate: squared error < chi2 * sigma2 (2 dof, 95%)
+  int iterations = 200;          // two-point RANSAC samples
+  uint64_t seed = 7;             // + frame index: each frame's RANSAC is reproducible
+  bool Check(std::string* why) const;
+};
+
 struct TrackerOptions {
   SensorType sensor = SensorType::kMonocular;
   SearchThresholds thresholds;  // descriptor thresholds (Settings::Matcher())
@@ -208,6 +230,7 @@ struct TrackerOptions {
   // (relocalize forever; a small monocular map is reset, the trajectory with it).
   bool multi_map = true;
   double lost_seconds_before_new_map = 1.0;
+  RotationOnlyOptions rotation_only;  // monocular only
   TrackingStepOptions steps;
   KeyFramePolicyOptions keyframes;
   bool Check(std::string* why) const;
