@@ -101,7 +101,24 @@ RotationOnlyResult EstimateRotationOnly(const FrameFeatures& frame1, const Frame
   search.check_orientation = true;
   search.max_level = 255;
   std::vector<int> matches12;
-  SearchForInitialization(frame1, frame2, thresholds, search, &predicted_pixels, &matches12);
+  int found = SearchForInitialization(frame1, frame2, thresholds, search, &predicted_pixels,
+                                      &matches12);
+  // A prediction that missed (the camera reversed its turn) finds little: search again around
+  // the keypoints' own positions, as if the camera had not moved.
+  if (found < options.min_inliers && predicted.angularDistance(Eigen::Quaterniond::Identity()) > 0.0) {
+    std::vector<Eigen::Vector2d> unmoved;
+    unmoved.reserve(frame1.size());
+    for (int i = 0; i < frame1.size(); ++i) {
+      unmoved.emplace_back(frame1.undistorted(i).pt.x, frame1.undistorted(i).pt.y);
+    }
+    std::vector<int> again;
+    const int found_again =
+        SearchForInitialization(frame1, frame2, thresholds, search, &unmoved, &again);
+    if (found_again > found) {
+      found = found_again;
+      matches12 = std::move(again);
+    }
+  }
 
   Matched m;
   for (int i1 = 0; i1 < frame1.size(); ++i1) {
