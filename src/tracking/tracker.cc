@@ -62,6 +62,7 @@ struct Tracker::Impl {
   std::optional<Frame> anchor;
   std::optional<Eigen::Quaterniond> rotation_step;
   std::optional<Rigid3d> rotation_pose;
+  bool resuming = false;  // this frame's map search started from its rotation-only pose
   int num_rotation_resumed = 0;
 
   void Initialize(Frame* frame);
@@ -374,6 +375,7 @@ void Tracker::Impl::TrackWithMap(Frame* frame) {
   bool relocalized_now = false;
   std::vector<std::shared_ptr<MapPoint>> discarded;
   rotation_pose.reset();
+  resuming = false;
   if (!was_ok) {
     // Lost: relocalization, in the active map (localization mode: in any map); then, monocular,
     // the rotation since the last frame with a pose and a search of the map from there.
@@ -381,7 +383,7 @@ void Tracker::Impl::TrackWithMap(Frame* frame) {
     if (relocalized_now) {
       visual_odometry = false;
     } else if (RotationOnlyAllowed(*frame) && EstimateRotationPose(frame)) {
-      ok = ResumeFromRotation(frame, &discarded);
+      ok = resuming = ResumeFromRotation(frame, &discarded);
     }
   } else if (localization_mode) {
     ok = TrackLocalizationOnly(frame, &discarded, &relocalized_now);
@@ -602,6 +604,8 @@ void Tracker::Impl::AddKeyFrameCounters(const KeyFrameCounters& delta) {
 }
 
 int Tracker::Impl::MinInliers(uint64_t frame_index) const {
+  // Resuming from a rotation-only pose asks as much of the map as a relocalization does.
+  if (resuming) return std::max(options.min_inliers, options.min_inliers_after_relocalization);
   if (last_relocalization_index &&
       frame_index < *last_relocalization_index + static_cast<uint64_t>(options.fps)) {
     return std::max(options.min_inliers, options.min_inliers_after_relocalization);
