@@ -91,12 +91,14 @@ Options take their value as the next argument or after '=' (--descriptor=tfeat).
 The trajectory holds world_from_cam of every frame that had a pose, each stored relative to its
 reference keyframe so that map corrections apply (monocular: the map's arbitrary scale; align
 with Sim3). Frames that were not tracked are absent, which KITTI files cannot show (no
-timestamps): prefer tum or euroc when frames may be lost.
+timestamps): prefer tum or euroc when frames may be lost. Monocular frames lost against the map
+for at most Tracking.rotationOnlySeconds keep a pose from the rotation since the last frame
+(camera centre held) and are in the trajectory.
 
-At the end it prints frames, tracked, lost, init frame, resets, keyframes, map points,
-relocalizations, loops closed and the tracking time per frame (the System's: the whole Track
-call, feature extraction included, and in deterministic mode the inline local mapping and loop
-closing too).
+At the end it prints frames, tracked, rotation only, lost, init frame, resets, keyframes, map
+points, relocalizations, loops closed and the tracking time per frame (the System's: the whole
+Track call, feature extraction included, and in deterministic mode the inline local mapping and
+loop closing too).
 
 exit status: 0 on success; 1 on any error (bad option, missing or malformed file, settings,
 vocabulary of the other descriptor, ...), with a message on stderr naming the file or option.

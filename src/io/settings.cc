@@ -540,6 +540,61 @@ MatcherThresholds DefaultMatcherThresholds(DescriptorType type) {
   return {};
 }
 
+namespace {
+
+// The first line of `text` that cannot be part of a YAML map of settings, as "line N: ...", or
+// empty. OpenCV's YAML parser never returns on some malformed files (a fuzz finding, OpenCV 4.6:
+// "%YAML:1.0\n a: 1\nORB-0\n" loops forever: an indented first key, then a line without ':'
+// whose third or fourth character is '-'), so such files are refused before it sees them. Every
+// line outside a flow collection ([...] / {...}, which may span lines) must be blank, a comment, a
+// directive or document marker (%..., ---, ...), a block-sequence item ("- ...") or contain a
+// ':' outside quotes: a map key. Valid settings files (ORB-SLAM2's, OpenCV's own output) pass.
+std::string UnparsableLine(const std::string& text) {
+  int depth = 0;  // open [ and { outside quotes, carried across lines
+  int number = 0;
+  size_t start = 0;
+  while (start <= text.size()) {
+    size_t end = text.find('\n', start);
+    if (end == std::string::npos) end = text.size();
+    const std::string line = text.substr(start, end - start);
+    ++number;
+    const bool in_flow = depth > 0;
+    bool colon = false;
+    char quote = 0;
+    size_t first = std::string::npos;  // first character that is not a space
+    for (size_t i = 0; i < line.size(); ++i) {
+      const char c = line[i];
+      if (quote != 0) {
+        if (c == quote) quote = 0;
+        continue;
+      }
+      if (c == '#' && (i == 0 || line[i - 1] == ' ' || line[i - 1] == '\t')) break;  // comment
+      if (first == std::string::npos && c != ' ' && c != '\t' && c != '\r') first = i;
+      if (c == '"' || c == '\'') quote = c;
+      else if (c == '[' || c == '{') ++depth;
+      else if ((c == ']' || c == '}') && depth > 0) --depth;
+      else if (c == ':') colon = true;
+    }
+    if (!in_flow && first != std::string::npos && !colon) {
+      const std::string rest = line.substr(first);
+      const bool marker = rest[0] == '%' || rest.rfind("---", 0) == 0 || rest.rfind("...", 0) == 0;
+      const bool item = rest[0] == '-' && (rest.size() == 1 || rest[1] == ' ');
+      if (!marker && !item && rest[0] != '[' && rest[0] != '{') {
+        std::string shown = rest.substr(0, 40);
+        for (char& ch : shown) {
+          if (static_cast<unsigned char>(ch) < 0x20 || static_cast<unsigned char>(ch) > 0x7e) ch = '?';
+        }
+        return "line " + std::to_string(number) + ": expected 'key: value', found '" + shown + "'";
+      }
+    }
+    if (end == text.size()) break;
+    start = end + 1;
+  }
+  return "";
+}
+
+}  // namespace
+
 Settings LoadSettings(const std::string& path, std::optional<SensorType> sensor) {
   RequireFile(path, "settings file");
   std::string text = ReadFileToString(path);
@@ -547,6 +602,17 @@ Settings LoadSettings(const std::string& path, std::optional<SensorType> sensor)
   // hand-written files that lack it.
   const bool add_directive = text.rfind("%YAML", 0) != 0;
   if (add_directive) text = "%YAML:1.0\n" + text;
+  const std::string unparsable = UnparsableLine(text);
+  if (!unparsable.empty()) {
+    // Line numbers of the file as written (without the directive added above).
+    std::string why = unparsable;
+    if (add_directive) {
+      const size_t space = why.find(':');
+      const int n = std::stoi(why.substr(5, space - 5)) - 1;
+      why = "line " + std::to_string(n) + why.substr(space);
+    }
+    throw FileError(DescribeProblem(path, "", "not a YAML map of 'key: value' settings: " + why));
+  }
   cv::FileStorage storage;
   try {
     storage.open(text,

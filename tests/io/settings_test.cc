@@ -177,6 +177,39 @@ TEST_F(SettingsTest, ParserExceptionsOtherThanCvExceptionAreFileErrors) {
   }
 }
 
+// Fuzz finding (the settings target, this session): OpenCV's YAML parser never returns on some
+// malformed files, an indented first key followed by a key-less line such as "ORB-0" (rgbd_tum ran
+// until killed). Such lines are refused before OpenCV parses the file, naming file and line;
+// multi-line flow sequences, block-sequence items, comments and markers still pass.
+TEST_F(SettingsTest, KeyLessLinesAreRefusedBeforeOpenCvCanHang) {
+  // (The third has no %YAML directive: its key-less line is its own line 2.)
+  for (const std::string text : {"%YAML:1.0\n a: [0.9, 0.0]\nORB--0\n#--- x",
+                                 "%YAML:1.0\n a: 1\nORB-0\n", "\n a: 1\nXY--0\n"}) {
+    const std::string path = Write(text);
+    try {
+      LoadSettings(path);
+      ADD_FAILURE() << "loaded: " << text;
+    } catch (const FileError& e) {
+      EXPECT_THAT(e.what(), AllOf(HasSubstr(path), HasSubstr("expected 'key: value'"),
+                                  HasSubstr("line 3")))
+          << text;
+    }
+  }
+  try {
+    LoadSettings(Write(std::string(kMinimal) + "just words\n"));
+    ADD_FAILURE() << "loaded";
+  } catch (const FileError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("expected 'key: value', found 'just words'"));
+  }
+  // Valid shapes around it still load: a flow sequence over several lines (its continuation line
+  // has no ':' and is not checked), a block sequence, comments with colons or dashes, a document marker.
+  const std::string valid = std::string("%YAML:1.0\n---\n# a comment: with -- dashes\n") +
+                            std::string(kMinimal).substr(std::string(kMinimal).find('\n') + 1) +
+                            "Extra.list: [1, 2,\n  3, 4]\nExtra.items:\n  - 1\n  - 2\n";
+  const Settings loaded = LoadSettings(Write(valid));
+  EXPECT_EQ(loaded.unknown_keys.size(), 2u);
+}
+
 // Fuzz finding: cv::FileStorage allocates an !!opencv-matrix's rows x cols before reading its
 // data, so "rows: 100000" made LoadSettings allocate gigabytes. Sizes are checked first now.
 TEST_F(SettingsTest, HugeMatrixSizesAreRefusedBeforeOpenCvAllocates) {
