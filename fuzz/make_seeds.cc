@@ -11,6 +11,7 @@
 #include "dfslam/map/frame.h"
 #include "dfslam/map/map.h"
 #include "dfslam/map/map_point.h"
+#include "dfslam/vocabulary/keyframe_database.h"
 #include "fuzz_support.h"
 #include "make_patches/patch_dataset.h"
 #include "map/map_test_support.h"
@@ -89,6 +90,28 @@ std::string ImageSeed(bool encoded) {
   return bytes + std::string(reinterpret_cast<const char*>(image.data), image.total());
 }
 
+// A seed the reader refuses fuzzes only the checks before the refusal: after a format change the
+// map seed was refused at its header (vocabulary hash), and the map target's coverage fell from
+// about 2,500 edges to 338 without any finding. Each seed of a versioned format must load.
+void CheckSeedLoads(const std::string& path, const char* what, void (*load)(const std::string&)) {
+  try {
+    load(path);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "dfslam_fuzz_seeds: the %s seed %s does not load: %s\n", what,
+                 path.c_str(), e.what());
+    std::exit(1);
+  }
+}
+
+void LoadSeedMap(const std::string& path) {
+  const MapFileContext context = SeedMapContext();
+  Map map;
+  KeyFrameDatabase database(context.vocabulary->size());
+  LoadMapFile(path, context, &map, &database);
+}
+
+void LoadSeedVocabulary(const std::string& path) { Vocabulary::LoadAnyType(path); }
+
 void Write(const std::string& dir, const std::string& name, const std::string& bytes) {
   std::filesystem::create_directories(dir);
   std::FILE* f = std::fopen((dir + "/" + name).c_str(), "wb");
@@ -115,6 +138,9 @@ int main(int argc, char** argv) {
   Write(out + "/vocabulary", "tiny_tfeat.dfvoc",
         TinyVocabulary(dfslam::DescriptorType::kTFeat).Serialize());
   Write(out + "/map", "tiny.dfmap", SeedMap());
+  CheckSeedLoads(out + "/vocabulary/tiny_orb.dfvoc", "vocabulary", LoadSeedVocabulary);
+  CheckSeedLoads(out + "/vocabulary/tiny_tfeat.dfvoc", "vocabulary", LoadSeedVocabulary);
+  CheckSeedLoads(out + "/map/tiny.dfmap", "map", LoadSeedMap);
   Write(out + "/onnx", "small_tfeat_graph.onnx", SmallTFeatGraph());
   Write(out + "/image", "checkerboard_raw", ImageSeed(false));
   Write(out + "/image", "checkerboard_png", ImageSeed(true));

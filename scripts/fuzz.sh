@@ -3,8 +3,9 @@
 # under AddressSanitizer + UndefinedBehaviorSanitizer. Configures and builds the combined
 # sanitizer + fuzz configuration (clang-14, -DDFSLAM_SANITIZE=address,undefined -DDFSLAM_FUZZ=ON)
 # unless --no-build, assembles each target's corpus (fuzz/corpus/<target>, the generated seeds
-# of dfslam_fuzz_seeds and shipped files) in BUILD/fuzz/corpus/<target>, and runs every target
-# for --seconds on it. New coverage stays in that corpus (a later run continues from it);
+# of dfslam_fuzz_seeds and shipped files, copied in again before every run) in
+# BUILD/fuzz/corpus/<target>, and runs every target for --seconds on it. New coverage stays in
+# that corpus (a later run continues from it);
 # findings go to BUILD/fuzz/artifacts/<target>/. The reproducers of fixed findings
 # (fuzz/regressions/<target>/) are replayed first. Prints one line per target (executions,
 # edge coverage "cov", features "ft", the execution at which cov last grew, corpus size,
@@ -37,7 +38,7 @@ while [ $# -gt 0 ]; do
     --no-build) do_build=0; shift ;;
     --fresh) fresh=1; shift ;;
     --list) printf '%s\n' "${all_targets[@]}"; exit 0 ;;
-    -h|--help) sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,25p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) echo "fuzz.sh: unknown option '$1' (try --help)" >&2; exit 2 ;;
     *) [[ " ${all_targets[*]} " == *" $1 "* ]] ||
          { echo "fuzz.sh: unknown target '$1' (try --list)" >&2; exit 2; }
@@ -67,6 +68,10 @@ work="$build/fuzz"
 seeds="$work/generated_seeds"
 rm -rf "$seeds"
 "$bin/dfslam_fuzz_seeds" "$seeds" || { echo "FAIL: dfslam_fuzz_seeds"; exit 1; }
+# Run before every run, also on a corpus kept from earlier runs: the generated seeds follow the
+# current formats (a .dfmap seed carries the tiny vocabulary's hash and the map version), and
+# entries an earlier build wrote may all be refused at the header now. Adding only to a new corpus
+# once left the map target on 1,081 stale entries refused at the vocabulary check (cov 338).
 corpus_init() {  # corpus_init TARGET DIR
   local t="$1" dir="$2" f
   mkdir -p "$dir"
@@ -89,7 +94,7 @@ for t in "${targets[@]}"; do
   corpus="$work/corpus/$t"
   artifacts="$work/artifacts/$t"
   [ "$fresh" = 1 ] && rm -rf "$corpus"
-  [ -d "$corpus" ] || corpus_init "$t" "$corpus"
+  corpus_init "$t" "$corpus"
   mkdir -p "$artifacts"
   log="$work/$t.log"
   dict=()
