@@ -100,10 +100,12 @@ function(dfslam_add_tool name)
   install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endfunction()
 
-# dfslam_add_test_module(<module> [DEPS ...]): one GoogleTest binary per module built from
-# tests/<module>/*_test.cc, each test registered with CTest under the label <module>.
+# dfslam_add_test_module(<module> [DEPS ...] [SLOW_ACCURACY <gtest filter>]): one GoogleTest
+# binary per module built from tests/<module>/*_test.cc, each test registered with CTest under the
+# label <module>. The tests matching SLOW_ACCURACY (a --gtest_filter pattern) also get the label
+# slow_accuracy, which the sanitizer stage leaves out (docs/sanitizers.md, "Test selection").
 function(dfslam_add_test_module module)
-  cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "SLOW_ACCURACY" "DEPS" ${ARGN})
   file(GLOB srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cc")
   if(NOT srcs)
     return()
@@ -113,10 +115,34 @@ function(dfslam_add_test_module module)
   target_link_libraries(${target} PRIVATE dfslam_testing ${ARG_DEPS} GTest::gtest GTest::gmock)
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR})
   dfslam_set_warnings(${target})
+  if(NOT ARG_SLOW_ACCURACY)
+    gtest_discover_tests(${target}
+      WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
+      PROPERTIES LABELS ${module}
+      DISCOVERY_TIMEOUT 60)
+    return()
+  endif()
+  # Two complementary discoveries of the same binary: every test is registered exactly once.
   gtest_discover_tests(${target}
+    TEST_FILTER "-${ARG_SLOW_ACCURACY}"
     WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
     PROPERTIES LABELS ${module}
     DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${target}
+    TEST_FILTER "${ARG_SLOW_ACCURACY}"
+    TEST_LIST ${target}_slow_accuracy
+    WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
+    PROPERTIES LABELS ${module}
+    DISCOVERY_TIMEOUT 60)
+  # gtest_discover_tests' PROPERTIES flattens a two-label list ("LABELS vocabulary slow_accuracy"
+  # registered the label vocabulary only), so CTest sets both labels after reading the discovered
+  # tests: this include file comes after the discovery's own in TEST_INCLUDE_FILES.
+  set(labels_file "${CMAKE_CURRENT_BINARY_DIR}/${target}_slow_accuracy_labels.cmake")
+  file(WRITE "${labels_file}"
+    "if(${target}_slow_accuracy)\n"
+    "  set_tests_properties(\${${target}_slow_accuracy} PROPERTIES LABELS \"${module};slow_accuracy\")\n"
+    "endif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${labels_file}")
 endfunction()
 
 function(dfslam_install_package)

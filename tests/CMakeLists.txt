@@ -6,11 +6,20 @@ target_compile_definitions(dfslam_testing PUBLIC
   DFSLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   DFSLAM_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
+# The slowest accuracy tests on rendered sequences (label slow_accuracy besides their module's;
+# the sanitizer stage leaves them out: docs/sanitizers.md, "Test selection"): place recognition
+# over the TUM and EuRoC loops (120-260 s each under ASan) and the rendered RGB-D / monocular
+# tracking runs (47-129 s each). The keyframe database and tracker they drive stay checked by
+# KeyFrameDatabaseTest, RgbdTrackingTest, MonocularTrackingTest, RelocalizationTest and others.
+set(slow_accuracy_vocabulary "PlaceRecognitionTest.*")
+set(slow_accuracy_tracking "Descriptors/RenderedRgbdTest.*")
+
 # One test binary per module: tests/<module>/*_test.cc (the layout mirrors src/).
 foreach(module IN ITEMS util geometry io eval synth feature vocabulary map match optim
                         tracking mapping loop system viewer)
   if(IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/${module}")
-    dfslam_add_test_module(${module} DEPS dfslam::dfslam GTest::gtest_main)
+    dfslam_add_test_module(${module} DEPS dfslam::dfslam GTest::gtest_main
+                           SLOW_ACCURACY "${slow_accuracy_${module}}")
   endif()
 endforeach()
 
