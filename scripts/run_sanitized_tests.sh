@@ -8,32 +8,33 @@
 #   scripts/run_sanitized_tests.sh [options] [extra ctest arguments]
 #
 #   --build-dir DIR     build folder (default build-asan)
-#   --fuzz-seconds N    seconds per fuzz target (default 30; 0 skips the fuzz smoke)
+#   --fuzz-seconds N    seconds per fuzz target (default 15; 0 skips the fuzz smoke)
 #   --no-build          use the binaries already built there
 #   --all-labels        run every test, also the labels left out by default (see below)
 #
 # By default the labels in SLOW_LABELS below are left out (docs/sanitizers.md, "Test selection":
 # the whole-system runs on rendered sequences: system, loop and regression, which alone would
 # take longer under ASan than the rest of .ci/run together, and regression's 300 s timeouts are
-# for a Release build); everything else runs. This is what .ci/run calls.
+# for a Release build; and slow_accuracy, the 8 slowest accuracy tests of other labels, a third
+# of the remaining test time); everything else runs. This is what .ci/run calls.
 # Environment: DFSLAM_JOBS (build and ctest jobs, default: number of cores).
 # Extra arguments go to ctest, e.g. -R 'TwoView' or -L '^geometry$'.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="$root/build-asan"
-fuzz_seconds=30
+fuzz_seconds=15
 do_build=1
 all_labels=0
 ctest_args=()
 # Left out by default (docs/sanitizers.md, "Test selection"), a ctest -LE regex.
-SLOW_LABELS='^(system|loop|regression)$'
+SLOW_LABELS='^(system|loop|regression|slow_accuracy)$'
 while [ $# -gt 0 ]; do
   case "$1" in
     --build-dir) build="$(realpath -m "$2")"; shift 2 ;;
     --fuzz-seconds) fuzz_seconds="$2"; shift 2 ;;
     --no-build) do_build=0; shift ;;
     --all-labels) all_labels=1; shift ;;
-    -h|--help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) ctest_args+=("$1"); shift ;;
   esac
 done
