@@ -547,11 +547,12 @@ namespace {
 // "%YAML:1.0\n a: 1\nORB-0\n" loops forever: an indented first key, then a line without ':'
 // whose third or fourth character is '-'), so such files are refused before it sees them. Every
 // line outside a flow collection ([...] / {...}, which may span lines) must be blank, a comment, a
-// directive or document marker (%..., ---, ...), a block-sequence item ("- ...") or contain a
-// ':' outside quotes: a map key. Valid settings files (ORB-SLAM2's, OpenCV's own output) pass.
+// directive (%..., before any content) or document marker ("---", "--- value", "..."), a
+// block-sequence item ("- ...") or contain a ':' outside quotes: a map key. Valid settings files (ORB-SLAM2's, OpenCV's own output) pass.
 std::string UnparsableLine(const std::string& text) {
   int depth = 0;  // open [ and { outside quotes, carried across lines
   int number = 0;
+  bool content = false;  // a line other than a directive or comment came before
   size_t start = 0;
   while (start <= text.size()) {
     size_t end = text.find('\n', start);
@@ -576,8 +577,15 @@ std::string UnparsableLine(const std::string& text) {
       else if (c == ':') colon = true;
     }
     if (!in_flow && first != std::string::npos && !colon) {
-      const std::string rest = line.substr(first);
-      const bool marker = rest[0] == '%' || rest.rfind("---", 0) == 0 || rest.rfind("...", 0) == 0;
+      std::string rest = line.substr(first);
+      while (!rest.empty() && (rest.back() == ' ' || rest.back() == '\t' || rest.back() == '\r')) {
+        rest.pop_back();
+      }
+      // Directives only before any content; document markers exactly "---" (or "--- " and a
+      // value) and "...": lines of dashes such as "--------" make OpenCV loop too (a fuzz
+      // finding).
+      const bool marker = (rest[0] == '%' && !content) || rest == "---" ||
+                          rest.rfind("--- ", 0) == 0 || rest == "...";
       const bool item = rest[0] == '-' && (rest.size() == 1 || rest[1] == ' ');
       if (!marker && !item && rest[0] != '[' && rest[0] != '{') {
         std::string shown = rest.substr(0, 40);
@@ -587,6 +595,7 @@ std::string UnparsableLine(const std::string& text) {
         return "line " + std::to_string(number) + ": expected 'key: value', found '" + shown + "'";
       }
     }
+    if (first != std::string::npos && line[first] != '%') content = true;
     if (end == text.size()) break;
     start = end + 1;
   }

@@ -182,16 +182,22 @@ TEST_F(SettingsTest, ParserExceptionsOtherThanCvExceptionAreFileErrors) {
 // until killed). Such lines are refused before OpenCV parses the file, naming file and line;
 // multi-line flow sequences, block-sequence items, comments and markers still pass.
 TEST_F(SettingsTest, KeyLessLinesAreRefusedBeforeOpenCvCanHang) {
-  // (The third has no %YAML directive: its key-less line is its own line 2.)
-  for (const std::string text : {"%YAML:1.0\n a: [0.9, 0.0]\nORB--0\n#--- x",
-                                 "%YAML:1.0\n a: 1\nORB-0\n", "\n a: 1\nXY--0\n"}) {
+  // {file, the line named}; the third has no %YAML directive (LoadSettings adds one): the line
+  // named is still the file's own. The last is a second finding: lines of dashes are no document
+  // markers.
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"%YAML:1.0\n a: [0.9, 0.0]\nORB--0\n#--- x", "line 3"},
+      {"%YAML:1.0\n a: 1\nORB-0\n", "line 3"},
+      {"\n a: 1\nXY--0\n", "line 3"},
+      {"3%YAML:1.0b\"\n--------\rb\"\n----&-----b\"\n------ metre\n", "line 2"}};
+  for (const auto& [text, line] : cases) {
     const std::string path = Write(text);
     try {
       LoadSettings(path);
       ADD_FAILURE() << "loaded: " << text;
     } catch (const FileError& e) {
-      EXPECT_THAT(e.what(), AllOf(HasSubstr(path), HasSubstr("expected 'key: value'"),
-                                  HasSubstr("line 3")))
+      EXPECT_THAT(e.what(),
+                  AllOf(HasSubstr(path), HasSubstr("expected 'key: value'"), HasSubstr(line)))
           << text;
     }
   }
