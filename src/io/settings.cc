@@ -607,21 +607,16 @@ std::string UnparsableLine(const std::string& text) {
 Settings LoadSettings(const std::string& path, std::optional<SensorType> sensor) {
   RequireFile(path, "settings file");
   std::string text = ReadFileToString(path);
+  // Checked as written, so that the line numbers are the file's own.
+  const std::string unparsable = UnparsableLine(text);
+  if (!unparsable.empty()) {
+    throw FileError(
+        DescribeProblem(path, "", "not a YAML map of 'key: value' settings: " + unparsable));
+  }
   // ORB-SLAM2 files start with the %YAML:1.0 directive, which cv::FileStorage needs; accept
   // hand-written files that lack it.
   const bool add_directive = text.rfind("%YAML", 0) != 0;
   if (add_directive) text = "%YAML:1.0\n" + text;
-  const std::string unparsable = UnparsableLine(text);
-  if (!unparsable.empty()) {
-    // Line numbers of the file as written (without the directive added above).
-    std::string why = unparsable;
-    if (add_directive) {
-      const size_t space = why.find(':');
-      const int n = std::stoi(why.substr(5, space - 5)) - 1;
-      why = "line " + std::to_string(n) + why.substr(space);
-    }
-    throw FileError(DescribeProblem(path, "", "not a YAML map of 'key: value' settings: " + why));
-  }
   cv::FileStorage storage;
   try {
     storage.open(text,

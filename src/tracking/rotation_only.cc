@@ -106,11 +106,7 @@ RotationOnlyResult EstimateRotationOnly(const FrameFeatures& frame1, const Frame
   // A prediction that missed (the camera reversed its turn) finds little: search again around
   // the keypoints' own positions, as if the camera had not moved.
   if (found < options.min_inliers && predicted.angularDistance(Eigen::Quaterniond::Identity()) > 0.0) {
-    std::vector<Eigen::Vector2d> unmoved;
-    unmoved.reserve(frame1.size());
-    for (int i = 0; i < frame1.size(); ++i) {
-      unmoved.emplace_back(frame1.undistorted(i).pt.x, frame1.undistorted(i).pt.y);
-    }
+    std::vector<Eigen::Vector2d> unmoved;  // empty: the search starts from frame 1's keypoints
     std::vector<int> again;
     const int found_again =
         SearchForInitialization(frame1, frame2, thresholds, search, &unmoved, &again);

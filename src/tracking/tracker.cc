@@ -63,7 +63,6 @@ struct Tracker::Impl {
   std::optional<Eigen::Quaterniond> rotation_step;
   std::optional<Rigid3d> rotation_pose;
   bool resuming = false;  // this frame's map search started from its rotation-only pose
-  int num_rotation_resumed = 0;
 
   void Initialize(Frame* frame);
   void AdoptNewMap(const std::vector<std::shared_ptr<KeyFrame>>& keyframes);
@@ -72,6 +71,7 @@ struct Tracker::Impl {
   void FinishTrackingStep(bool was_ok, bool ok, bool relocalized_now,
                           const std::vector<std::shared_ptr<MapPoint>>& discarded, Frame* frame);
   void HandleLost(const Frame& frame);
+  bool LastFrameHasPose() const;
   bool RotationOnlyAllowed(const Frame& frame) const;
   bool EstimateRotationPose(Frame* frame);
   bool ResumeFromRotation(Frame* frame, std::vector<std::shared_ptr<MapPoint>>* discarded);
@@ -417,8 +417,7 @@ void Tracker::Impl::FinishTrackingStep(bool was_ok, bool ok, bool relocalized_no
     }
     return;
   }
-  if (!was_ok && !relocalized_now && rotation_pose) {
-    ++num_rotation_resumed;
+  if (resuming) {
     VLOG(1) << "frame " << frame->index() << ": tracking resumed from a rotation-only pose ("
             << inliers << " inliers)";
   }
@@ -464,7 +463,11 @@ bool Tracker::Impl::RotationOnlyAllowed(const Frame& frame) const {
   if (options.sensor != SensorType::kMonocular || localization_mode) return false;
   if (!(options.rotation_only.max_seconds > 0.0) || !lost_since) return false;
   if (frame.timestamp() - *lost_since > options.rotation_only.max_seconds) return false;
-  // The last frame needs a pose of its own: tracked, or rotation-only itself.
+  return LastFrameHasPose();
+}
+
+// The last frame has a pose of its own: tracked, or rotation-only itself.
+bool Tracker::Impl::LastFrameHasPose() const {
   if (!last_frame || !last_frame->HasPose() || records.empty()) return false;
   const TrackingState last = records.back().state;
   return last == TrackingState::kOk || last == TrackingState::kRotationOnly;
@@ -505,11 +508,7 @@ bool Tracker::Impl::ResumeFromRotation(Frame* frame,
 
 void Tracker::Impl::UpdateRotationStep(const Frame& frame) {
   const bool has_pose = state == TrackingState::kOk || state == TrackingState::kRotationOnly;
-  const bool last_has_pose =
-      !records.empty() && last_frame && last_frame->HasPose() &&
-      (records.back().state == TrackingState::kOk ||
-       records.back().state == TrackingState::kRotationOnly);
-  if (has_pose && last_has_pose && frame.HasPose()) {
+  if (has_pose && LastFrameHasPose() && frame.HasPose()) {
     rotation_step = frame.cam_from_world().rotation * last_frame->cam_from_world().rotation.conjugate();
   } else {
     rotation_step.reset();
@@ -699,7 +698,7 @@ void Tracker::Reset() {
   s.anchor.reset();
   s.rotation_step.reset();
   s.rotation_pose.reset();
-  s.num_rotation_resumed = 0;
+  s.resuming = false;
   s.wait_before_next = false;
   s.waited_for_mapper = false;
 }
